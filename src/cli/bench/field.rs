@@ -1,0 +1,249 @@
+//! `caldera bench field`: what accuracy costs in time. Every algorithm on a deterministic cave at
+//! 256² and 512²: median time of a full compute, errors against `exact` (everywhere and inside the
+//! collision band |d| <= 2 px), wrong signs; then incremental brush updates.
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use caldera::field::{Algorithm, DistanceField, FieldEngine, FieldSettings};
+use caldera::terrain::{cave, material};
+use serde_json::{Value, json};
+
+use super::timing::{Budget, machine, measure, measure_part, percentile};
+use super::{BenchArgs, plot};
+
+/// Error of a field against the exact one.
+struct Errors {
+    max: f64,
+    mean: f64,
+    p99: f64,
+    band_max: f64,
+    band_mean: f64,
+    band_p99: f64,
+    wrong_sign: f64,
+}
+
+fn errors(f: &DistanceField, exact: &DistanceField) -> Errors {
+    let mut all = Vec::with_capacity(f.values().len());
+    let mut band = Vec::new();
+    let mut wrong = 0usize;
+    for (&v, &e) in f.values().iter().zip(exact.values()) {
+        let err = (v as f64 - e as f64).abs();
+        all.push(err);
+        if e.abs() <= 2.0 {
+            band.push(err);
+        }
+        if (v > 0.0) != (e > 0.0) {
+            wrong += 1;
+        }
+    }
+    let stats = |v: &mut Vec<f64>| -> (f64, f64, f64) {
+        if v.is_empty() {
+            return (0.0, 0.0, 0.0);
+        }
+        v.sort_by(|a, b| a.total_cmp(b));
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        (*v.last().unwrap_or(&0.0), mean, percentile(v, 0.99))
+    };
+    let (max, mean, p99) = stats(&mut all);
+    let (band_max, band_mean, band_p99) = stats(&mut band);
+    Errors {
+        max,
+        mean,
+        p99,
+        band_max,
+        band_mean,
+        band_p99,
+        wrong_sign: wrong as f64 / f.values().len() as f64,
+    }
+}
+
+fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
+    Ok(rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?)
+}
+
+pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
+    let budget = Budget::new(a.quick);
+    let one = pool(1)?;
+    let two = pool(2)?;
+    let mut rows: Vec<Value> = Vec::new();
+    let mut med256 = std::collections::HashMap::new();
+    for size in [256usize, 512] {
+        let wall = cave::cave(size, 1)?;
+        let exact = caldera::field::compute(&wall, FieldSettings::full(Algorithm::Exact))?;
+        let mut settings: Vec<(String, FieldSettings)> = Algorithm::ALL
+            .iter()
+            .map(|&al| (al.name().to_string(), FieldSettings::full(al)))
+            .collect();
+        settings.push((
+            "exact band 16 (collision)".into(),
+            FieldSettings::collision(),
+        ));
+        for (label, s) in settings {
+            let mut engine = FieldEngine::new(s)?;
+            let mut field = engine.compute(&wall);
+            let t1 = one.install(|| measure(budget, || engine.compute_into(&wall, &mut field)));
+            let is_jfa = matches!(
+                s.algorithm,
+                Algorithm::Jfa | Algorithm::JfaPlus1 | Algorithm::OnePlusJfa
+            );
+            let t2 = if is_jfa {
+                Some(two.install(|| measure(budget, || engine.compute_into(&wall, &mut field))))
+            } else {
+                None
+            };
+            // The banded collision field is compared on its own terms: against exact clamped alike.
+            let reference = s.band.map_or_else(|| exact.clone(), |b| exact.clamped(b));
+            let e = errors(&field, &reference);
+            let median = t1.median();
+            if size == 256 {
+                med256.insert(label.clone(), median);
+            }
+            let ratio = if size == 512 {
+                med256.get(&label).map(|m| median / m)
+            } else {
+                None
+            };
+            rows.push(json!({
+                "what": "full",
+                "algorithm": label,
+                "size_px": size,
+                "median_us": median,
+                "p95_us": t1.p95(),
+                "runs": t1.runs(),
+                "median_2_threads_us": t2.as_ref().map(|t| t.median()),
+                "ratio_to_256": ratio,
+                "max_err_px": e.max,
+                "mean_err_px": e.mean,
+                "p99_err_px": e.p99,
+                "band2_max_err_px": e.band_max,
+                "band2_mean_err_px": e.band_mean,
+                "band2_p99_err_px": e.band_p99,
+                "wrong_sign_share": e.wrong_sign,
+            }));
+        }
+    }
+    // Incremental: a brush painted and taken back again at the same spot, over and over.
+    let wall0 = cave::cave(256, 1)?;
+    for algo in Algorithm::ALL
+        .into_iter()
+        .filter(|a| a.supports_incremental())
+    {
+        for radius in [8.0f32, 16.0] {
+            let s = FieldSettings::new(algo, Some(16.0))?;
+            let mut engine = FieldEngine::new(s)?;
+            let mut wall = wall0.clone();
+            let mut field = engine.compute(&wall);
+            let mut toggle = false;
+            let mut region = 0usize;
+            let t = one.install(|| {
+                measure_part(budget, || {
+                    toggle = !toggle;
+                    let dirty = if toggle {
+                        wall.paint_disc(128.0, 96.0, radius, material::ROCK)
+                            .unwrap_or_default()
+                    } else {
+                        wall.assign(&wall0)
+                    };
+                    let t = Instant::now();
+                    let r = engine.update_region(&wall, dirty, &mut field);
+                    let dt = t.elapsed();
+                    if let Ok(r) = r {
+                        region = region.max(r.area());
+                    }
+                    dt
+                })
+            });
+            rows.push(json!({
+                "what": "incremental",
+                "algorithm": algo.name(),
+                "size_px": 256,
+                "band_px": 16.0,
+                "brush_radius_px": radius,
+                "median_us": t.median(),
+                "p95_us": t.p95(),
+                "runs": t.runs(),
+                "region_px": region,
+            }));
+        }
+    }
+    if let Some(p) = &a.plot {
+        plot::accuracy_svg(p, &rows)?;
+    }
+    let report = json!({ "bench": "field", "machine": machine(), "threads": 1, "rows": rows });
+    if a.json {
+        println!("{report}");
+    } else {
+        print_tables(&report);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn num(v: &Value, k: &str) -> String {
+    match v.get(k).and_then(|x| x.as_f64()) {
+        Some(x) if x.abs() >= 100.0 => format!("{x:.0}"),
+        Some(x) => format!("{x:.3}"),
+        None => "-".into(),
+    }
+}
+
+fn print_tables(report: &Value) {
+    println!(
+        "caldera bench field — cave(size, seed 1), medians, one thread unless noted; {}",
+        report["machine"].as_str().unwrap_or("")
+    );
+    println!(
+        "errors in px against exact (band2 = pixels with |exact| <= 2 px, where particles collide)"
+    );
+    println!(
+        "{:<26} {:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7}",
+        "algorithm",
+        "size",
+        "median_us",
+        "2thr_us",
+        "x256",
+        "max",
+        "mean",
+        "p99",
+        "band2max",
+        "band2mean",
+        "band2p99",
+        "wrong"
+    );
+    let rows = report["rows"].as_array().cloned().unwrap_or_default();
+    for r in rows.iter().filter(|r| r["what"] == "full") {
+        println!(
+            "{:<26} {:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7}",
+            r["algorithm"].as_str().unwrap_or(""),
+            r["size_px"],
+            num(r, "median_us"),
+            num(r, "median_2_threads_us"),
+            num(r, "ratio_to_256"),
+            num(r, "max_err_px"),
+            num(r, "mean_err_px"),
+            num(r, "p99_err_px"),
+            num(r, "band2_max_err_px"),
+            num(r, "band2_mean_err_px"),
+            num(r, "band2_p99_err_px"),
+            num(r, "wrong_sign_share"),
+        );
+    }
+    println!();
+    println!("incremental update after a brush edit (256², band 16 px), one thread");
+    println!(
+        "{:<26} {:>10} {:>10} {:>10} {:>10}",
+        "algorithm", "radius_px", "median_us", "p95_us", "region_px"
+    );
+    for r in rows.iter().filter(|r| r["what"] == "incremental") {
+        println!(
+            "{:<26} {:>10} {:>10} {:>10} {:>10}",
+            r["algorithm"].as_str().unwrap_or(""),
+            r["brush_radius_px"],
+            num(r, "median_us"),
+            num(r, "p95_us"),
+            r["region_px"]
+        );
+    }
+}

@@ -1,0 +1,312 @@
+//! Distance fields: `WallMap` → `DistanceField`, signed, positive inside walls, in the contract's
+//! convention (`±(d - 0.5)`, d the centre-to-centre distance to the nearest pixel of the other
+//! class). One file per algorithm; the chamfer family shares one kernel. A `FieldEngine` keeps the
+//! scratch buffers (no allocation once warm) and the state for incremental updates, which are
+//! bit-identical to a full recompute. This stage reads wall maps only; it never edits them.
+
+mod algorithm;
+mod cell;
+mod chamfer;
+mod chamfer_3_4;
+mod chamfer_5_7_11;
+mod chamfer_7x7;
+mod dead_reckoning;
+mod distance_field;
+mod error;
+mod euclid_3x3;
+mod exact;
+mod jfa;
+mod manhattan;
+mod pfm;
+
+pub use algorithm::Algorithm;
+pub use distance_field::{DistanceField, PICTURE_LEVELS_PER_PX};
+pub use error::FieldError;
+pub use jfa::JfaRun;
+
+use crate::terrain::{Rect, WallMap};
+use chamfer::{Mask, Taps};
+
+/// The band the fluid's collision field uses by default, in px.
+pub const DEFAULT_BAND: f32 = 16.0;
+
+/// What to compute: an algorithm and an optional band (values clamped to ±band px).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FieldSettings {
+    pub algorithm: Algorithm,
+    /// Clamp magnitude in px. `None`: the full field, saturating only where no pixel of the other
+    /// class exists. Incremental updates need a band: it is what makes an edit's reach local.
+    pub band: Option<f32>,
+}
+
+impl FieldSettings {
+    pub fn new(algorithm: Algorithm, band: Option<f32>) -> Result<Self, FieldError> {
+        if let Some(b) = band
+            && (!b.is_finite() || b <= 0.0)
+        {
+            return Err(FieldError::BadBand(b));
+        }
+        Ok(FieldSettings { algorithm, band })
+    }
+
+    /// The fluid's collision field: exact, banded at [`DEFAULT_BAND`], incrementally updatable.
+    pub fn collision() -> Self {
+        FieldSettings {
+            algorithm: Algorithm::Exact,
+            band: Some(DEFAULT_BAND),
+        }
+    }
+
+    /// The full, unbanded field of `algorithm`.
+    pub fn full(algorithm: Algorithm) -> Self {
+        FieldSettings {
+            algorithm,
+            band: None,
+        }
+    }
+
+    fn saturation(&self, w: usize, h: usize) -> f32 {
+        self.band.unwrap_or((w + h) as f32)
+    }
+}
+
+/// `d` (distance to the nearest other-class pixel, px, may be infinite) → the stored value.
+#[inline(always)]
+pub(crate) fn signed_value(is_wall: bool, d: f32, sat: f32) -> f32 {
+    let v = (d - 0.5).min(sat);
+    if is_wall { v } else { -v }
+}
+
+#[derive(Default)]
+struct Scratch {
+    c16: Vec<u16>,
+    t16: Vec<u16>,
+    c32: Vec<u32>,
+    t32: Vec<u32>,
+    cf: Vec<f32>,
+    tf: Vec<f32>,
+    exact: exact::ExactScratch,
+}
+
+/// Computes fields with reused buffers and keeps what an incremental update needs.
+pub struct FieldEngine {
+    settings: FieldSettings,
+    scratch: Scratch,
+    dr: dead_reckoning::DrState,
+    base: Option<(usize, usize)>,
+}
+
+impl FieldEngine {
+    pub fn new(settings: FieldSettings) -> Result<Self, FieldError> {
+        let settings = FieldSettings::new(settings.algorithm, settings.band)?;
+        Ok(FieldEngine {
+            settings,
+            scratch: Scratch::default(),
+            dr: Default::default(),
+            base: None,
+        })
+    }
+
+    pub fn settings(&self) -> FieldSettings {
+        self.settings
+    }
+
+    /// A full compute.
+    pub fn compute(&mut self, wall: &WallMap) -> DistanceField {
+        let mut f = DistanceField::filled(0, 0, 0.0, 0.0);
+        self.compute_into(wall, &mut f);
+        f
+    }
+
+    /// A full compute into an existing field (its buffer is reused).
+    pub fn compute_into(&mut self, wall: &WallMap, field: &mut DistanceField) {
+        let (w, h) = (wall.width(), wall.height());
+        let sat = self.settings.saturation(w, h);
+        let band = self.settings.band;
+        field.reset(w, h, sat);
+        let full = wall.bounds();
+        match self.settings.algorithm {
+            Algorithm::Jfa | Algorithm::JfaPlus1 | Algorithm::OnePlusJfa => {
+                let mut run = JfaRun::new(wall, self.settings.algorithm, band);
+                run.run(usize::MAX);
+                run.finish_into(field);
+            }
+            Algorithm::DeadReckoning => self.dr.compute(wall, band, field.values_mut(), sat),
+            Algorithm::Exact => match band {
+                Some(b) if exact::reach(b) <= exact::MAX_BANDED_REACH => exact::banded(
+                    wall,
+                    full,
+                    exact::reach(b),
+                    field.values_mut(),
+                    sat,
+                    &mut self.scratch.exact,
+                ),
+                _ => exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact),
+            },
+            _ => self.chamfer_region(wall, full, full, field),
+        }
+        self.base = Some((w, h));
+    }
+
+    /// Refreshes `field` after the cells inside `dirty` changed in `wall`. `field` must be this
+    /// engine's last result for the map before the edit. The result is bit-identical to a full
+    /// [`FieldEngine::compute`] of the edited map; only pixels the edit can reach are touched.
+    /// Returns the rectangle of rewritten values.
+    pub fn update_region(
+        &mut self,
+        wall: &WallMap,
+        dirty: Rect,
+        field: &mut DistanceField,
+    ) -> Result<Rect, FieldError> {
+        let (w, h) = (wall.width(), wall.height());
+        let algo = self.settings.algorithm;
+        if !algo.supports_incremental() {
+            return Err(FieldError::NoIncremental(algo));
+        }
+        let Some(band) = self.settings.band else {
+            return Err(FieldError::IncrementalNeedsBand);
+        };
+        let (bw, bh) = self.base.unwrap_or((0, 0));
+        if (bw, bh) != (w, h) || field.width() != w || field.height() != h {
+            return Err(FieldError::NoBase {
+                w: bw,
+                h: bh,
+                got_w: w,
+                got_h: h,
+            });
+        }
+        let dirty = dirty.intersect(&wall.bounds());
+        if dirty.is_empty() {
+            return Ok(Rect::EMPTY);
+        }
+        let sat = self.settings.saturation(w, h);
+        // Every algorithm here reaches at most `reach` px (L∞): a chamfer length is never shorter
+        // than the L∞ distance, and the Euclidean one neither.
+        let reach = exact::reach(band);
+        let touched = dirty.expand(reach, w, h);
+        match algo {
+            Algorithm::DeadReckoning => {
+                if !self.dr.is_for(w, h) {
+                    return Err(FieldError::NoBase {
+                        w: bw,
+                        h: bh,
+                        got_w: w,
+                        got_h: h,
+                    });
+                }
+                Ok(self.dr.update(wall, dirty, field.values_mut(), sat))
+            }
+            Algorithm::Exact => {
+                if reach <= exact::MAX_BANDED_REACH {
+                    exact::banded(
+                        wall,
+                        touched,
+                        reach,
+                        field.values_mut(),
+                        sat,
+                        &mut self.scratch.exact,
+                    );
+                } else {
+                    // A band this wide reaches most of a stage anyway; recompute in full.
+                    exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact);
+                    return Ok(wall.bounds());
+                }
+                Ok(touched)
+            }
+            _ => {
+                let window = touched.expand(reach, w, h);
+                self.chamfer_region(wall, window, touched, field);
+                Ok(touched)
+            }
+        }
+    }
+
+    /// Runs the chamfer kernel over `window` and writes the values of `out` (inside it).
+    fn chamfer_region(
+        &mut self,
+        wall: &WallMap,
+        window: Rect,
+        out: Rect,
+        field: &mut DistanceField,
+    ) {
+        let (w, h) = (wall.width(), wall.height());
+        let sat = self.settings.saturation(w, h);
+        let algo = self.settings.algorithm;
+        let mask: &Mask = match algo {
+            Algorithm::Manhattan => &manhattan::MASK,
+            Algorithm::Chamfer34 => &chamfer_3_4::MASK,
+            Algorithm::Chamfer5711 => &chamfer_5_7_11::MASK,
+            Algorithm::Chamfer7x7 => &chamfer_7x7::MASK,
+            _ => {
+                let taps = euclid_3x3::taps();
+                chamfer::transform(
+                    wall,
+                    window,
+                    &taps,
+                    &mut self.scratch.cf,
+                    &mut self.scratch.tf,
+                );
+                write_region(wall, window, out, &self.scratch.cf, 1.0, sat, field);
+                return;
+            }
+        };
+        // u16 cells (saturating) are exact up to 65534 units: enough for any distance inside the
+        // map when the map is small, or for any distance inside the band.
+        let longest_units = match self.settings.band {
+            Some(b) => (b as f64 + 4.0) * mask.horizontal as f64,
+            None => (w + h + 4) as f64 * mask.horizontal as f64,
+        };
+        let scale = mask.scale as f32;
+        if longest_units < 65_000.0 {
+            let taps: Taps<u16> = Taps::from_mask(mask);
+            chamfer::transform(
+                wall,
+                window,
+                &taps,
+                &mut self.scratch.c16,
+                &mut self.scratch.t16,
+            );
+            write_region(wall, window, out, &self.scratch.c16, scale, sat, field);
+        } else {
+            let taps: Taps<u32> = Taps::from_mask(mask);
+            chamfer::transform(
+                wall,
+                window,
+                &taps,
+                &mut self.scratch.c32,
+                &mut self.scratch.t32,
+            );
+            write_region(wall, window, out, &self.scratch.c32, scale, sat, field);
+        }
+    }
+}
+
+/// Converts kernel cells of `window` to field values for the pixels of `out`.
+fn write_region<C: cell::Cell>(
+    wall: &WallMap,
+    window: Rect,
+    out: Rect,
+    d: &[C],
+    scale: f32,
+    sat: f32,
+    field: &mut DistanceField,
+) {
+    let w = wall.width();
+    let ww = window.width();
+    let values = field.values_mut();
+    for y in out.y0..out.y1 {
+        let row = wall.row(y);
+        let drow = &d[(y - window.y0) * ww..(y - window.y0 + 1) * ww];
+        for x in out.x0..out.x1 {
+            let dist = drow[x - window.x0]
+                .distance()
+                .map_or(f32::INFINITY, |u| u / scale);
+            values[y * w + x] = signed_value(row[x] != 0, dist, sat);
+        }
+    }
+}
+
+/// A full compute with fresh buffers (convenience for one-off use).
+pub fn compute(wall: &WallMap, settings: FieldSettings) -> Result<DistanceField, FieldError> {
+    Ok(FieldEngine::new(settings)?.compute(wall))
+}

@@ -1,0 +1,10 @@
+//! caldera: a stage editor with an embedded SPU-style particle-fluid simulator.
+//!
+//! The data flows one way, one module per stage:
+//! `terrain` (wall bitmap) → `field` (signed distance field) → fluid → render → editor,
+//! with stages saved and loaded as Rhai scripts. Each stage takes plain data and returns plain
+//! data; the CLI and the editor orchestrate.
+
+pub mod atomic_file;
+pub mod field;
+pub mod terrain;

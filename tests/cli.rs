@@ -1,0 +1,127 @@
+//! The command line: exit codes and messages of every subcommand.
+
+use caldera::field::DistanceField;
+
+use crate::common::{caldera, repo, stderr, stdout, temp_dir};
+
+#[test]
+fn field_writes_pfm_and_picture() {
+    let dir = temp_dir("cli-field");
+    let (pfm, png) = (dir.join("f.pfm"), dir.join("f.png"));
+    let wall = repo("tests/data/cave256.png");
+    let o = caldera(&[
+        "field",
+        wall.to_str().unwrap(),
+        "--algo",
+        "chamfer-5-7-11",
+        "--out",
+        pfm.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("chamfer-5-7-11"));
+    let f = DistanceField::load_pfm(&pfm).unwrap();
+    assert_eq!((f.width(), f.height()), (256, 256));
+    let pic = caldera::terrain::WallMap::load_png(&png).unwrap();
+    assert_eq!(pic.width(), 256);
+}
+
+#[test]
+fn field_json_names_the_algorithm_and_time() {
+    let wall = repo("tests/data/cave256.png");
+    let o = caldera(&["field", wall.to_str().unwrap(), "--algo", "jfa+1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(j["algorithm"], "jfa+1");
+    assert!(j["compute_ms"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn field_bad_input_exits_1_and_names_the_file() {
+    let dir = temp_dir("cli-field-bad");
+    let not_png = dir.join("notes.png");
+    std::fs::write(&not_png, "not an image").unwrap();
+    let empty = dir.join("empty.png");
+    std::fs::write(&empty, "").unwrap();
+    for (path, needle) in [
+        (dir.join("missing.png"), "missing.png"),
+        (not_png, "notes.png"),
+        (empty, "empty.png"),
+    ] {
+        let o = caldera(&["field", path.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1));
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+    }
+    let wall = repo("tests/data/cave256.png");
+    let o = caldera(&["field", wall.to_str().unwrap(), "--algo", "nope"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("unknown distance-field algorithm 'nope'"));
+    let o = caldera(&["field", wall.to_str().unwrap(), "--band=-2"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("band"));
+    // Writing into a directory that does not exist fails cleanly.
+    let o = caldera(&[
+        "field",
+        wall.to_str().unwrap(),
+        "--out",
+        dir.join("no/such/dir/f.pfm").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("f.pfm"), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_command_lines_exit_2() {
+    for args in [
+        &["frobnicate"][..],
+        &["field"],
+        &["bench", "nothing"],
+        &["field", "x.png", "--no-such-flag"],
+    ] {
+        let o = caldera(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn bench_field_quick_json_has_rows_with_units() {
+    let o = caldera(&["bench", "field", "--quick", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    // 11 settings × 2 sizes of full computes, 7 incremental algorithms × 2 brushes.
+    assert_eq!(rows.iter().filter(|r| r["what"] == "full").count(), 22);
+    assert_eq!(
+        rows.iter().filter(|r| r["what"] == "incremental").count(),
+        14
+    );
+    for r in rows {
+        assert!(r["median_us"].as_f64().unwrap() > 0.0, "{r}");
+    }
+    let exact = rows
+        .iter()
+        .find(|r| r["algorithm"] == "exact" && r["size_px"] == 256)
+        .unwrap();
+    assert_eq!(exact["max_err_px"].as_f64(), Some(0.0));
+    assert!(
+        rows.iter()
+            .all(|r| r["what"] != "full" || r["wrong_sign_share"].as_f64() == Some(0.0))
+    );
+}
+
+#[test]
+fn bench_field_plot_is_an_svg_with_every_algorithm() {
+    let dir = temp_dir("cli-plot");
+    let svg = dir.join("acc.svg");
+    let o = caldera(&["bench", "field", "--quick", "--plot", svg.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = std::fs::read_to_string(&svg).unwrap();
+    assert!(s.starts_with("<svg"));
+    for name in caldera::field::Algorithm::names() {
+        assert!(
+            s.contains(&format!(">{name}<")),
+            "{name} missing from the plot"
+        );
+    }
+}

@@ -1,0 +1,7 @@
+//! caldera's integration tests: one binary, one module per stage of the data flow.
+
+mod cli;
+mod common;
+mod field;
+mod field_incremental;
+mod terrain;
