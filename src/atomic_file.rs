@@ -15,20 +15,14 @@ pub struct AtomicOptions {
 
 /// The temporary path used beside `path` while writing.
 fn temp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = format!(".{name}.tmp-{}", std::process::id());
     path.with_file_name(tmp)
 }
 
 /// The backup path kept by [`AtomicOptions::keep_backup`].
 pub fn backup_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     path.with_file_name(format!("{name}.bak"))
 }
 

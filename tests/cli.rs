@@ -44,11 +44,7 @@ fn field_bad_input_exits_1_and_names_the_file() {
     std::fs::write(&not_png, "not an image").unwrap();
     let empty = dir.join("empty.png");
     std::fs::write(&empty, "").unwrap();
-    for (path, needle) in [
-        (dir.join("missing.png"), "missing.png"),
-        (not_png, "notes.png"),
-        (empty, "empty.png"),
-    ] {
+    for (path, needle) in [(dir.join("missing.png"), "missing.png"), (not_png, "notes.png"), (empty, "empty.png")] {
         let o = caldera(&["field", path.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(1));
         assert!(stderr(&o).contains(needle), "{}", stderr(&o));
@@ -61,24 +57,14 @@ fn field_bad_input_exits_1_and_names_the_file() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("band"));
     // Writing into a directory that does not exist fails cleanly.
-    let o = caldera(&[
-        "field",
-        wall.to_str().unwrap(),
-        "--out",
-        dir.join("no/such/dir/f.pfm").to_str().unwrap(),
-    ]);
+    let o = caldera(&["field", wall.to_str().unwrap(), "--out", dir.join("no/such/dir/f.pfm").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("f.pfm"), "{}", stderr(&o));
 }
 
 #[test]
 fn bad_command_lines_exit_2() {
-    for args in [
-        &["frobnicate"][..],
-        &["field"],
-        &["bench", "nothing"],
-        &["field", "x.png", "--no-such-flag"],
-    ] {
+    for args in [&["frobnicate"][..], &["field"], &["bench", "nothing"], &["field", "x.png", "--no-such-flag"]] {
         let o = caldera(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
     }
@@ -92,22 +78,13 @@ fn bench_field_quick_json_has_rows_with_units() {
     let rows = j["rows"].as_array().unwrap();
     // 11 settings × 2 sizes of full computes, 7 incremental algorithms × 2 brushes.
     assert_eq!(rows.iter().filter(|r| r["what"] == "full").count(), 22);
-    assert_eq!(
-        rows.iter().filter(|r| r["what"] == "incremental").count(),
-        14
-    );
+    assert_eq!(rows.iter().filter(|r| r["what"] == "incremental").count(), 14);
     for r in rows {
         assert!(r["median_us"].as_f64().unwrap() > 0.0, "{r}");
     }
-    let exact = rows
-        .iter()
-        .find(|r| r["algorithm"] == "exact" && r["size_px"] == 256)
-        .unwrap();
+    let exact = rows.iter().find(|r| r["algorithm"] == "exact" && r["size_px"] == 256).unwrap();
     assert_eq!(exact["max_err_px"].as_f64(), Some(0.0));
-    assert!(
-        rows.iter()
-            .all(|r| r["what"] != "full" || r["wrong_sign_share"].as_f64() == Some(0.0))
-    );
+    assert!(rows.iter().all(|r| r["what"] != "full" || r["wrong_sign_share"].as_f64() == Some(0.0)));
 }
 
 #[test]
@@ -119,9 +96,6 @@ fn bench_field_plot_is_an_svg_with_every_algorithm() {
     let s = std::fs::read_to_string(&svg).unwrap();
     assert!(s.starts_with("<svg"));
     for name in caldera::field::Algorithm::names() {
-        assert!(
-            s.contains(&format!(">{name}<")),
-            "{name} missing from the plot"
-        );
+        assert!(s.contains(&format!(">{name}<")), "{name} missing from the plot");
     }
 }

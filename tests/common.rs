@@ -17,8 +17,7 @@ pub fn brute_force(wall: &WallMap, sat: f64) -> Vec<f64> {
             for qy in 0..h {
                 for qx in 0..w {
                     if (wall.get(qx, qy) != 0) != c {
-                        let d = ((x as f64 - qx as f64).powi(2) + (y as f64 - qy as f64).powi(2))
-                            .sqrt();
+                        let d = ((x as f64 - qx as f64).powi(2) + (y as f64 - qy as f64).powi(2)).sqrt();
                         best = best.min(d);
                     }
                 }
@@ -34,13 +33,7 @@ pub fn brute_force(wall: &WallMap, sat: f64) -> Vec<f64> {
 pub fn map_from(rows: &[&str]) -> WallMap {
     let h = rows.len();
     let w = rows[0].len();
-    let cells = rows
-        .iter()
-        .flat_map(|r| {
-            r.bytes()
-                .map(|b| if b == b'#' { material::ROCK } else { 0 })
-        })
-        .collect();
+    let cells = rows.iter().flat_map(|r| r.bytes().map(|b| if b == b'#' { material::ROCK } else { 0 })).collect();
     WallMap::from_cells(w, h, cells).expect("valid test map")
 }
 
@@ -67,10 +60,7 @@ pub fn temp_dir(name: &str) -> PathBuf {
 
 /// Runs the `caldera` binary with `args`.
 pub fn caldera(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_caldera"))
-        .args(args)
-        .output()
-        .expect("run caldera")
+    Command::new(env!("CARGO_BIN_EXE_caldera")).args(args).output().expect("run caldera")
 }
 
 pub fn stdout(o: &Output) -> String {

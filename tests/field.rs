@@ -68,10 +68,7 @@ fn assert_within_bounds(wall: &WallMap, algo: Algorithm) {
         let (da, de) = (a.abs() as f64 + 0.5, e.abs() as f64 + 0.5);
         let (lo, hi) = ratio_bounds(algo);
         let r = da / de;
-        assert!(
-            r >= lo && r <= hi,
-            "{algo}: ratio {r} outside [{lo}, {hi}] at {x},{y} (got {da}, exact {de})"
-        );
+        assert!(r >= lo && r <= hi, "{algo}: ratio {r} outside [{lo}, {hi}] at {x},{y} (got {da}, exact {de})");
     }
 }
 
@@ -95,16 +92,8 @@ fn single_wall_pixel_gives_euclidean_distances() {
 fn analytic_shapes_match_the_reference() {
     let shapes: Vec<(&str, WallMap)> = vec![
         ("line", map_where(20, 12, |_, y| y == 5)),
-        (
-            "disc",
-            map_where(31, 31, |x, y| {
-                (x as f32 - 15.0).powi(2) + (y as f32 - 15.0).powi(2) <= 64.0
-            }),
-        ),
-        (
-            "square",
-            map_where(24, 24, |x, y| (6..18).contains(&x) && (6..18).contains(&y)),
-        ),
+        ("disc", map_where(31, 31, |x, y| (x as f32 - 15.0).powi(2) + (y as f32 - 15.0).powi(2) <= 64.0)),
+        ("square", map_where(24, 24, |x, y| (6..18).contains(&x) && (6..18).contains(&y))),
         ("thin wall", map_where(25, 9, |x, _| x == 12)),
         ("checkerboard", map_where(16, 16, |x, y| (x + y) % 2 == 0)),
         ("non-square", map_where(37, 5, |x, y| x * 3 + y * 7 < 40)),
@@ -140,11 +129,7 @@ fn thin_wall_axial_distances_are_exact_for_every_algorithm() {
         for x in 0..25usize {
             let k = x.abs_diff(12) as f32;
             let expect = if k == 0.0 { 0.5 } else { 0.5 - k };
-            assert!(
-                (f.at(x, 4) - expect).abs() < 1e-5,
-                "{algo} x={x}: {} vs {expect}",
-                f.at(x, 4)
-            );
+            assert!((f.at(x, 4) - expect).abs() < 1e-5, "{algo} x={x}: {} vs {expect}", f.at(x, 4));
         }
     }
 }
@@ -181,11 +166,7 @@ fn one_by_one_maps() {
 #[test]
 fn band_clamps_values() {
     let wall = map_where(64, 64, |x, _| x < 2);
-    let f = compute(
-        &wall,
-        FieldSettings::new(Algorithm::Exact, Some(10.0)).unwrap(),
-    )
-    .unwrap();
+    let f = compute(&wall, FieldSettings::new(Algorithm::Exact, Some(10.0)).unwrap()).unwrap();
     assert_eq!(f.at(63, 10), -10.0);
     assert_eq!(f.at(5, 10), -3.5);
     assert!(FieldSettings::new(Algorithm::Exact, Some(0.0)).is_err());
@@ -199,19 +180,11 @@ fn banded_exact_equals_clamped_envelope() {
     // the band, and both clamp the same outside it.
     let wall = caldera::terrain::cave::cave(128, 3).unwrap();
     for band in [1.0f32, 2.5, 7.0, 16.0, 40.0] {
-        let banded = compute(
-            &wall,
-            FieldSettings::new(Algorithm::Exact, Some(band)).unwrap(),
-        )
-        .unwrap();
+        let banded = compute(&wall, FieldSettings::new(Algorithm::Exact, Some(band)).unwrap()).unwrap();
         let unbanded = full(&wall, Algorithm::Exact);
         for (i, (&a, &b)) in banded.values().iter().zip(unbanded.values()).enumerate() {
             let clamped = b.clamp(-band, band);
-            assert_eq!(
-                a.to_bits(),
-                clamped.to_bits(),
-                "band {band} pixel {i}: {a} vs {clamped}"
-            );
+            assert_eq!(a.to_bits(), clamped.to_bits(), "band {band} pixel {i}: {a} vs {clamped}");
         }
     }
 }
@@ -221,18 +194,12 @@ fn large_4096_square_map_works_for_every_algorithm() {
     // A disc of rock in a 4096² map: every algorithm finishes, keeps the sign, and (exact) gives
     // the analytic distance at a few far pixels.
     let n = 4096;
-    let wall = map_where(n, n, |x, y| {
-        (x as f32 - 2048.0).powi(2) + (y as f32 - 2048.0).powi(2) < 100.0 * 100.0
-    });
+    let wall = map_where(n, n, |x, y| (x as f32 - 2048.0).powi(2) + (y as f32 - 2048.0).powi(2) < 100.0 * 100.0);
     for algo in Algorithm::ALL {
         let f = full(&wall, algo);
         assert!(f.values().iter().all(|v| v.is_finite()), "{algo}");
         for &(x, y) in &[(0usize, 0usize), (2048, 2048), (4095, 17), (2048, 1000)] {
-            assert_eq!(
-                f.at(x, y) > 0.0,
-                wall.get(x, y) != 0,
-                "{algo} sign at {x},{y}"
-            );
+            assert_eq!(f.at(x, y) > 0.0, wall.get(x, y) != 0, "{algo} sign at {x},{y}");
         }
         if algo == Algorithm::Exact {
             // Pixel (2048, 1000): nearest rock pixel is (2048, 1949) (the disc's top row).
@@ -253,26 +220,15 @@ fn jfa_in_slices_equals_jfa_at_once() {
         assert_eq!(run.passes_done(), 4);
         assert!(run.run(4) == (total == 8));
         run.run(usize::MAX);
-        assert!(
-            run.finish().values() == whole.values(),
-            "{algo}: sliced run differs"
-        );
+        assert!(run.finish().values() == whole.values(), "{algo}: sliced run differs");
     }
 }
 
 #[test]
 fn jfa_does_not_depend_on_thread_count() {
     let wall = caldera::terrain::cave::cave(256, 9).unwrap();
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap()
-        .install(|| full(&wall, Algorithm::Jfa));
-    let two = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap()
-        .install(|| full(&wall, Algorithm::Jfa));
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| full(&wall, Algorithm::Jfa));
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| full(&wall, Algorithm::Jfa));
     assert_eq!(one, two);
 }
 
@@ -300,11 +256,7 @@ fn gradient_points_into_the_wall() {
     let expect = Vec2::new(1.0, 1.0).normalize();
     assert!(n.dot(expect) > 0.99, "{n:?}");
     // On a saturated flat region there is no normal rather than a NaN one.
-    let flat = compute(
-        &WallMap::new(8, 8).unwrap(),
-        FieldSettings::full(Algorithm::Exact),
-    )
-    .unwrap();
+    let flat = compute(&WallMap::new(8, 8).unwrap(), FieldSettings::full(Algorithm::Exact)).unwrap();
     assert_eq!(flat.normal(Vec2::new(4.0, 4.0)), None);
 }
 
@@ -360,19 +312,16 @@ fn arb_map(max: usize) -> impl Strategy<Value = WallMap> {
 
 /// Random blobs: the shapes where propagation errors show (rather than salt-and-pepper noise).
 fn arb_blobs(max: usize) -> impl Strategy<Value = WallMap> {
-    (
-        8..=max,
-        8..=max,
-        prop::collection::vec((0.0f32..1.0, 0.0f32..1.0, 0.5f32..6.0), 1..6),
-    )
-        .prop_map(|(w, h, discs)| {
+    (8..=max, 8..=max, prop::collection::vec((0.0f32..1.0, 0.0f32..1.0, 0.5f32..6.0), 1..6)).prop_map(
+        |(w, h, discs)| {
             map_where(w, h, |x, y| {
                 discs.iter().any(|&(u, v, r)| {
                     let (cx, cy) = (u * w as f32, v * h as f32);
                     (x as f32 + 0.5 - cx).powi(2) + (y as f32 + 0.5 - cy).powi(2) <= r * r
                 })
             })
-        })
+        },
+    )
 }
 
 /// Fixed-seed cases for the empirical bounds (see `ratio_bounds`).

@@ -8,19 +8,8 @@ use proptest::prelude::*;
 /// One edit: a disc or a rectangle, painting (with a material) or erasing.
 #[derive(Clone, Debug)]
 enum Edit {
-    Disc {
-        x: f32,
-        y: f32,
-        r: f32,
-        value: u8,
-    },
-    Rect {
-        x: usize,
-        y: usize,
-        w: usize,
-        h: usize,
-        value: u8,
-    },
+    Disc { x: f32, y: f32, r: f32, value: u8 },
+    Rect { x: usize, y: usize, w: usize, h: usize, value: u8 },
 }
 
 fn apply(wall: &mut WallMap, e: &Edit) -> Rect {
@@ -32,20 +21,16 @@ fn apply(wall: &mut WallMap, e: &Edit) -> Rect {
 
 fn arb_edit(size: usize) -> impl Strategy<Value = Edit> {
     let s = size as f32;
-    let value = prop_oneof![
-        Just(material::FREE),
-        Just(material::ROCK),
-        Just(material::ICE)
-    ];
+    let value = prop_oneof![Just(material::FREE), Just(material::ROCK), Just(material::ICE)];
     prop_oneof![
-        (0.0..s, 0.0..s, 0.0f32..12.0, value.clone()).prop_map(|(x, y, r, value)| Edit::Disc {
+        (0.0..s, 0.0..s, 0.0f32..12.0, value.clone()).prop_map(|(x, y, r, value)| Edit::Disc { x, y, r, value }),
+        (0..size, 0..size, 1usize..20, 1usize..20, value).prop_map(|(x, y, w, h, value)| Edit::Rect {
             x,
             y,
-            r,
+            w,
+            h,
             value
         }),
-        (0..size, 0..size, 1usize..20, 1usize..20, value)
-            .prop_map(|(x, y, w, h, value)| Edit::Rect { x, y, w, h, value }),
     ]
 }
 
@@ -69,11 +54,7 @@ fn check_sequence(size: usize, seed: u32, band: f32, edits: &[Edit]) {
             let dirty = apply(&mut wall, e);
             let touched = engine.update_region(&wall, dirty, &mut field).unwrap();
             let reference = FieldEngine::new(settings).unwrap().compute(&wall);
-            let bad = field
-                .values()
-                .iter()
-                .zip(reference.values())
-                .position(|(a, b)| a.to_bits() != b.to_bits());
+            let bad = field.values().iter().zip(reference.values()).position(|(a, b)| a.to_bits() != b.to_bits());
             if let Some(i) = bad {
                 panic!(
                     "{algo} band {band}: edit {k} {e:?} (dirty {dirty}, touched {touched}): pixel {},{} is {} but a full compute gives {}",
@@ -110,10 +91,7 @@ fn a_brush_stroke_touches_only_its_neighbourhood() {
     let dirty = wall.paint_disc(128.0, 128.0, 16.0, material::FREE).unwrap();
     let touched = engine.update_region(&wall, dirty, &mut field).unwrap();
     // 16 px brush, band 16: the reach is band + 0.5 rounded up, plus one.
-    assert!(
-        touched.width() <= dirty.width() + 2 * 18 && touched.height() <= dirty.height() + 2 * 18,
-        "{touched}"
-    );
+    assert!(touched.width() <= dirty.width() + 2 * 18 && touched.height() <= dirty.height() + 2 * 18, "{touched}");
     for y in 0..256 {
         for x in 0..256 {
             if !touched.contains(x, y) {
@@ -146,13 +124,7 @@ fn incremental_needs_a_band_and_a_base() {
     let mut unbanded = FieldEngine::new(FieldSettings::full(Algorithm::Exact)).unwrap();
     let mut field = unbanded.compute(&wall);
     let dirty = wall.paint_disc(10.0, 10.0, 3.0, material::FREE).unwrap();
-    assert!(matches!(
-        unbanded.update_region(&wall, dirty, &mut field),
-        Err(FieldError::IncrementalNeedsBand)
-    ));
+    assert!(matches!(unbanded.update_region(&wall, dirty, &mut field), Err(FieldError::IncrementalNeedsBand)));
     let mut fresh = FieldEngine::new(FieldSettings::collision()).unwrap();
-    assert!(matches!(
-        fresh.update_region(&wall, dirty, &mut field),
-        Err(FieldError::NoBase { .. })
-    ));
+    assert!(matches!(fresh.update_region(&wall, dirty, &mut field), Err(FieldError::NoBase { .. })));
 }

@@ -11,10 +11,7 @@ fn fill_rect_reports_only_changed_cells() {
     assert_eq!(d, Rect::new(2, 3, 6, 5));
     assert_eq!(m.wall_count(), 8);
     // Repainting the same cells changes nothing.
-    assert!(
-        m.fill_rect(Rect::new(2, 3, 6, 5), material::ROCK)
-            .is_empty()
-    );
+    assert!(m.fill_rect(Rect::new(2, 3, 6, 5), material::ROCK).is_empty());
     // A rectangle sticking out of the map is clipped.
     let d = m.fill_rect(Rect::new(8, 6, 20, 20), material::ICE);
     assert_eq!(d, Rect::new(8, 6, 10, 8));
@@ -109,17 +106,11 @@ fn bad_png_input_names_the_file() {
     let dir = temp_dir("bad-png");
     let missing = dir.join("missing.png");
     let e = WallMap::load_png(&missing).unwrap_err().to_string();
-    assert!(
-        e.contains("missing.png") && e.contains("cannot read"),
-        "{e}"
-    );
+    assert!(e.contains("missing.png") && e.contains("cannot read"), "{e}");
     let not_png = dir.join("text.png");
     std::fs::write(&not_png, b"hello, not a png").unwrap();
     let e = WallMap::load_png(&not_png).unwrap_err().to_string();
-    assert!(
-        e.contains("text.png") && e.contains("not a readable PNG"),
-        "{e}"
-    );
+    assert!(e.contains("text.png") && e.contains("not a readable PNG"), "{e}");
     let empty = dir.join("empty.png");
     std::fs::write(&empty, b"").unwrap();
     let e = WallMap::load_png(&empty).unwrap_err().to_string();
@@ -135,18 +126,12 @@ fn absurd_png_size_is_refused_before_decoding() {
         let mut e = png::Encoder::new(&mut bytes, side, 1);
         e.set_color(png::ColorType::Grayscale);
         e.set_depth(png::BitDepth::Eight);
-        e.write_header()
-            .unwrap()
-            .write_image_data(&vec![0u8; side as usize])
-            .unwrap();
+        e.write_header().unwrap().write_image_data(&vec![0u8; side as usize]).unwrap();
     }
     let p = dir.join("wide.png");
     std::fs::write(&p, &bytes).unwrap();
     let e = WallMap::load_png(&p).unwrap_err().to_string();
-    assert!(
-        e.contains("wide.png") && e.contains(&format!("{side}x1")),
-        "{e}"
-    );
+    assert!(e.contains("wide.png") && e.contains(&format!("{side}x1")), "{e}");
 }
 
 #[test]

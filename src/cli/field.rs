@@ -39,17 +39,12 @@ pub fn run(a: FieldArgs) -> anyhow::Result<ExitCode> {
     let field = engine.compute(&wall);
     let ms = t.elapsed().as_secs_f64() * 1e3;
     if let Some(out) = &a.out {
-        field
-            .save_pfm(out)
-            .with_context(|| format!("writing {}", out.display()))?;
+        field.save_pfm(out).with_context(|| format!("writing {}", out.display()))?;
     }
     if let Some(png) = &a.png {
         field.save_picture_png(png)?;
     }
-    let (min, max) = field
-        .values()
-        .iter()
-        .fold((f32::MAX, f32::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let (min, max) = field.values().iter().fold((f32::MAX, f32::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
     if a.json {
         let j = serde_json::json!({
             "wall": a.wall.display().to_string(),
@@ -72,12 +67,8 @@ pub fn run(a: FieldArgs) -> anyhow::Result<ExitCode> {
             wall.width(),
             wall.height(),
             algo,
-            a.out
-                .as_ref()
-                .map_or(String::new(), |p| format!(", PFM {}", p.display())),
-            a.png
-                .as_ref()
-                .map_or(String::new(), |p| format!(", PNG {}", p.display())),
+            a.out.as_ref().map_or(String::new(), |p| format!(", PFM {}", p.display())),
+            a.png.as_ref().map_or(String::new(), |p| format!(", PNG {}", p.display())),
         );
     }
     Ok(ExitCode::SUCCESS)

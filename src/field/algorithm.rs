@@ -66,10 +66,7 @@ impl Algorithm {
 
     /// Whether [`super::FieldEngine::update_region`] works for this algorithm.
     pub fn supports_incremental(self) -> bool {
-        !matches!(
-            self,
-            Algorithm::Jfa | Algorithm::JfaPlus1 | Algorithm::OnePlusJfa
-        )
+        !matches!(self, Algorithm::Jfa | Algorithm::JfaPlus1 | Algorithm::OnePlusJfa)
     }
 
     /// Why an algorithm has no incremental update (empty when it has one).
@@ -91,10 +88,6 @@ impl fmt::Display for Algorithm {
 impl FromStr for Algorithm {
     type Err = FieldError;
     fn from_str(s: &str) -> Result<Self, FieldError> {
-        Self::ALL
-            .iter()
-            .copied()
-            .find(|a| a.name() == s)
-            .ok_or_else(|| FieldError::UnknownAlgorithm(s.to_string()))
+        Self::ALL.iter().copied().find(|a| a.name() == s).ok_or_else(|| FieldError::UnknownAlgorithm(s.to_string()))
     }
 }

@@ -1,6 +1,6 @@
 //! The distance cell types of the chamfer kernel: u16 (saturating, twice the lanes), u32 and f32,
-//! each with its own row chain. Integer chains use a log-step scan (vectorised); the f32 chain stays
-//! sequential so that its rounding is that of the textbook sweep.
+//! each with its own row chain. Integer chains use a blocked log-step scan that the compiler
+//! vectorises; the f32 chain stays sequential so that its rounding is that of the textbook sweep.
 
 /// A distance value the chamfer kernel can propagate.
 pub(crate) trait Cell: Copy + PartialEq + PartialOrd + Send + Sync + 'static {
@@ -10,77 +10,138 @@ pub(crate) trait Cell: Copy + PartialEq + PartialOrd + Send + Sync + 'static {
     /// `self + w`, never wrapping past `INF`'s meaning.
     fn plus(self, w: Self) -> Self;
     fn min_of(self, other: Self) -> Self;
-    /// The distance in cell units, or `None` for "no path".
-    fn distance(self) -> Option<f32>;
+    /// The value as f32 (`INF` need not map to infinity; callers test `== INF`).
+    fn as_f32(self) -> f32;
+    /// Seeding works on bytes. Integer cells store the step weight itself (every mask weight is
+    /// below 255), so widening is a plain conversion; f32 cells store the step's index instead.
+    const SEED_BY_WEIGHT: bool;
+    /// The cell for seed byte `b` (< 255) when `SEED_BY_WEIGHT`.
+    fn from_byte(b: u8) -> Self;
     /// `row[x] = min(row[x], row[x-1] + h)` left to right (the forward sweep's row chain).
     fn chain_forward(row: &mut [Self], h: Self, tmp: &mut [Self]);
     /// `row[x] = min(row[x], row[x+1] + h)` right to left.
     fn chain_backward(row: &mut [Self], h: Self, tmp: &mut [Self]);
+    /// Both chains of `rows` independent rows of `n` cells (the first at `first`, then every
+    /// `stride`).
+    fn chain_rows(d: &mut [Self], first: usize, stride: usize, rows: usize, n: usize, h: Self, tmp: &mut [Self]) {
+        for r in 0..rows {
+            let o = first + r * stride;
+            Self::chain_forward(&mut d[o..o + n], h, tmp);
+            Self::chain_backward(&mut d[o..o + n], h, tmp);
+        }
+    }
 }
 
-/// The chain as a log-step scan: after steps of 1, 2, 4, … each cell holds the minimum over the
-/// cells up to `2s - 1` to its left; the scan stops early once the row is a fixpoint of the chain
-/// (`row[x] <= row[x-1] + h` everywhere), which then equals the sequential result exactly
-/// (integers: the minimum over paths does not depend on the order of additions).
+/// Lanes per block of the chain scan (one AVX-512 register of u16).
+const L: usize = 32;
+
+/// The forward chain `row[x] = min(row[x], row[x-1] + h)`, vectorised: one step of 1 over the
+/// whole row, then a log-step scan (2, 4, 8, 16) inside blocks of [`L`] cells, then the carry from
+/// the block before (`carry + (i + 1)·h`). Every term is a real path from the left, and together
+/// they cover all of them, so the result is the sequential chain's exactly (integers).
 #[inline(always)]
 fn scan_forward<C: Cell>(row: &mut [C], h: C, tmp: &mut [C]) {
     let n = row.len();
-    let mut s = 1;
-    let mut step = h;
-    while s < n {
-        // tmp[x] = min(row[x], row[x - s] + step)
-        let (dst, src) = (&mut tmp[s..n], &row[..n - s]);
-        for ((t, &r), &l) in dst.iter_mut().zip(&row[s..n]).zip(src) {
-            *t = r.min_of(l.plus(step));
+    if n == 0 {
+        return;
+    }
+    tmp[0] = row[0];
+    for ((t, &r), &l) in tmp[1..n].iter_mut().zip(&row[1..n]).zip(&row[..n - 1]) {
+        *t = r.min_of(l.plus(h));
+    }
+    let ramp = ramp(h);
+    let mut carry = C::INF;
+    let mut blocks = tmp[..n].chunks_exact(L);
+    let mut out = row.chunks_exact_mut(L);
+    for (src, dst) in (&mut blocks).zip(&mut out) {
+        let mut v: [C; L] = [C::INF; L];
+        v.copy_from_slice(src);
+        let mut s = 2;
+        let mut step = h.plus(h);
+        while s < L {
+            let mut sh = [C::INF; L];
+            sh[s..].copy_from_slice(&v[..L - s]);
+            for i in 0..L {
+                v[i] = v[i].min_of(sh[i].plus(step));
+            }
+            s *= 2;
+            step = step.plus(step);
         }
-        row[s..n].copy_from_slice(&tmp[s..n]);
-        if is_fixpoint_forward(row, h) {
-            return;
+        for i in 0..L {
+            v[i] = v[i].min_of(carry.plus(ramp[i]));
         }
-        s *= 2;
-        step = step.plus(step);
+        carry = v[L - 1];
+        dst.copy_from_slice(&v);
+    }
+    let done = n - n % L;
+    for x in done..n {
+        let c = carry.plus(h);
+        let t = tmp[x];
+        row[x] = t.min_of(c);
+        carry = row[x];
     }
 }
 
-#[inline(always)]
-fn is_fixpoint_forward<C: Cell>(row: &[C], h: C) -> bool {
-    let mut bad = false;
-    for (&r, &l) in row[1..].iter().zip(&row[..row.len() - 1]) {
-        bad |= l.plus(h) < r;
-    }
-    !bad
-}
-
+/// The mirror image of [`scan_forward`]: `row[x] = min(row[x], row[x+1] + h)`.
 #[inline(always)]
 fn scan_backward<C: Cell>(row: &mut [C], h: C, tmp: &mut [C]) {
     let n = row.len();
-    let mut s = 1;
-    let mut step = h;
-    while s < n {
-        // tmp[x] = min(row[x], row[x + s] + step)
-        for ((t, &r), &l) in tmp[..n - s].iter_mut().zip(&row[..n - s]).zip(&row[s..n]) {
-            *t = r.min_of(l.plus(step));
+    if n == 0 {
+        return;
+    }
+    tmp[n - 1] = row[n - 1];
+    for ((t, &r), &l) in tmp[..n - 1].iter_mut().zip(&row[..n - 1]).zip(&row[1..n]) {
+        *t = r.min_of(l.plus(h));
+    }
+    let ramp = ramp(h);
+    let mut carry = C::INF;
+    // Blocks are aligned to the right end, so the scalar tail is at the left.
+    let head = n % L;
+    for b in (0..(n - head) / L).rev() {
+        let x0 = head + b * L;
+        let mut v: [C; L] = [C::INF; L];
+        v.copy_from_slice(&tmp[x0..x0 + L]);
+        let mut s = 2;
+        let mut step = h.plus(h);
+        while s < L {
+            let mut sh = [C::INF; L];
+            sh[..L - s].copy_from_slice(&v[s..]);
+            for i in 0..L {
+                v[i] = v[i].min_of(sh[i].plus(step));
+            }
+            s *= 2;
+            step = step.plus(step);
         }
-        row[..n - s].copy_from_slice(&tmp[..n - s]);
-        if is_fixpoint_backward(row, h) {
-            return;
+        for i in 0..L {
+            v[i] = v[i].min_of(carry.plus(ramp[L - 1 - i]));
         }
-        s *= 2;
-        step = step.plus(step);
+        carry = v[0];
+        row[x0..x0 + L].copy_from_slice(&v);
+    }
+    for x in (0..head).rev() {
+        let c = carry.plus(h);
+        row[x] = tmp[x].min_of(c);
+        carry = row[x];
     }
 }
 
+/// `(i + 1)·h` for each lane (saturating).
 #[inline(always)]
-fn is_fixpoint_backward<C: Cell>(row: &[C], h: C) -> bool {
-    let mut bad = false;
-    for (&r, &l) in row[..row.len() - 1].iter().zip(&row[1..]) {
-        bad |= l.plus(h) < r;
+fn ramp<C: Cell>(h: C) -> [C; L] {
+    let mut r = [h; L];
+    for i in 1..L {
+        r[i] = r[i - 1].plus(h);
     }
-    !bad
+    r
 }
 
 impl Cell for u16 {
     const INF: u16 = u16::MAX;
+    const SEED_BY_WEIGHT: bool = true;
+    #[inline(always)]
+    fn from_byte(b: u8) -> u16 {
+        b as u16
+    }
     fn from_weight(w: u32) -> u16 {
         w.min(u16::MAX as u32 - 1) as u16
     }
@@ -92,16 +153,39 @@ impl Cell for u16 {
     fn min_of(self, o: u16) -> u16 {
         self.min(o)
     }
-    fn distance(self) -> Option<f32> {
-        (self != u16::MAX).then_some(self as f32)
+    #[inline(always)]
+    fn as_f32(self) -> f32 {
+        self as f32
     }
     #[inline(always)]
     fn chain_forward(row: &mut [u16], h: u16, tmp: &mut [u16]) {
+        #[cfg(target_arch = "x86_64")]
+        if h <= super::scan_avx512::MAX_H && std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { super::scan_avx512::chain_u16(row, h, true) };
+        }
         scan_forward(row, h, tmp)
     }
     #[inline(always)]
     fn chain_backward(row: &mut [u16], h: u16, tmp: &mut [u16]) {
+        #[cfg(target_arch = "x86_64")]
+        if h <= super::scan_avx512::MAX_H && std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { super::scan_avx512::chain_u16(row, h, false) };
+        }
         scan_backward(row, h, tmp)
+    }
+    fn chain_rows(d: &mut [u16], first: usize, stride: usize, rows: usize, n: usize, h: u16, tmp: &mut [u16]) {
+        #[cfg(target_arch = "x86_64")]
+        if h <= super::scan_avx512::MAX_H && std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { super::scan_avx512::chain_rows_u16(d, first, stride, rows, n, h) };
+        }
+        for r in 0..rows {
+            let o = first + r * stride;
+            scan_forward(&mut d[o..o + n], h, tmp);
+            scan_backward(&mut d[o..o + n], h, tmp);
+        }
     }
 }
 
@@ -111,6 +195,11 @@ const U32_INF: u32 = 1 << 30;
 
 impl Cell for u32 {
     const INF: u32 = U32_INF;
+    const SEED_BY_WEIGHT: bool = true;
+    #[inline(always)]
+    fn from_byte(b: u8) -> u32 {
+        b as u32
+    }
     fn from_weight(w: u32) -> u32 {
         w.min(U32_INF)
     }
@@ -123,8 +212,9 @@ impl Cell for u32 {
     fn min_of(self, o: u32) -> u32 {
         self.min(o)
     }
-    fn distance(self) -> Option<f32> {
-        (self < U32_INF).then_some(self as f32)
+    #[inline(always)]
+    fn as_f32(self) -> f32 {
+        self as f32
     }
     #[inline(always)]
     fn chain_forward(row: &mut [u32], h: u32, tmp: &mut [u32]) {
@@ -138,6 +228,10 @@ impl Cell for u32 {
 
 impl Cell for f32 {
     const INF: f32 = f32::INFINITY;
+    const SEED_BY_WEIGHT: bool = false;
+    fn from_byte(b: u8) -> f32 {
+        b as f32
+    }
     fn from_weight(w: u32) -> f32 {
         w as f32
     }
@@ -149,8 +243,9 @@ impl Cell for f32 {
     fn min_of(self, o: f32) -> f32 {
         if o < self { o } else { self }
     }
-    fn distance(self) -> Option<f32> {
-        self.is_finite().then_some(self)
+    #[inline(always)]
+    fn as_f32(self) -> f32 {
+        self
     }
     fn chain_forward(row: &mut [f32], h: f32, _tmp: &mut [f32]) {
         let mut prev = f32::INFINITY;

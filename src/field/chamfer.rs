@@ -40,129 +40,211 @@ impl<C: Cell> Taps<C> {
         }
         // Cheapest first, so the seeding min is mostly settled early (order does not change it).
         all.sort_by(|a, b| a.2.partial_cmp(&b.2).unwrap_or(std::cmp::Ordering::Equal));
-        Taps {
-            forward: forward.to_vec(),
-            all,
-            horizontal,
-        }
+        Taps { forward: forward.to_vec(), all, horizontal }
     }
 
     pub fn from_mask(mask: &Mask) -> Self {
-        let fwd: Vec<(i32, i32, C)> = mask
-            .taps
-            .iter()
-            .map(|&(dx, dy, w)| (dx, dy, C::from_weight(w)))
-            .collect();
+        let fwd: Vec<(i32, i32, C)> = mask.taps.iter().map(|&(dx, dy, w)| (dx, dy, C::from_weight(w))).collect();
         Self::new(&fwd, C::from_weight(mask.horizontal))
     }
 }
 
-/// Runs seed + both sweeps over `win` (a rectangle of `wall`), leaving in `d` (row-major over the
-/// window) each pixel's chamfer distance to the nearest other-class pixel, in cell units.
-/// Seeds look at the whole map, so a window sees exactly the seeds a full compute sees.
-pub(crate) fn transform<C: Cell>(
-    wall: &WallMap,
-    win: Rect,
-    taps: &Taps<C>,
-    d: &mut Vec<C>,
-    tmp: &mut Vec<C>,
-) {
-    let (ww, wh) = (win.width(), win.height());
-    d.clear();
-    d.resize(ww * wh, C::INF);
-    tmp.clear();
-    tmp.resize(ww, C::INF);
-    seed(wall, win, &taps.all, d);
-    sweep(d, ww, wh, &taps.forward, taps.horizontal, tmp);
+/// Padding around the window, in cells: the largest mask radius (7×7 reaches 3).
+const PAD: usize = 3;
+/// Cells per chunk of the distance passes (one AVX-512 register of u16).
+const CHUNK: usize = 32;
+/// Bytes per chunk of the seeding pass.
+const SEED_CHUNK: usize = 64;
+
+/// Scratch of [`transform`]. The distance cells are padded by [`PAD`] cells of "no path" on every
+/// side (and the rows rounded up to whole chunks), so that every tap reads inside the buffer and
+/// the inner loops need no bounds logic. A path through padding is never shorter than the
+/// straight one between its ends, so padding cannot change a minimum.
+pub(crate) struct Buffers<C> {
+    d: Vec<C>,
+    stride: usize,
+    tmp: Vec<C>,
+    cls: Vec<u8>,
 }
 
-#[multiversion(targets(
-    "x86_64+avx512f+avx512bw+avx512vl+avx2+avx+sse4.1",
-    "x86_64+avx2+avx+sse4.1"
-))]
-fn seed<C: Cell>(wall: &WallMap, win: Rect, all: &[(i32, i32, C)], d: &mut [C]) {
+impl<C> Default for Buffers<C> {
+    fn default() -> Self {
+        Buffers { d: Vec::new(), stride: 0, tmp: Vec::new(), cls: Vec::new() }
+    }
+}
+
+impl<C: Cell> Buffers<C> {
+    /// The real cells of window row `wy` after [`transform`].
+    pub fn row(&self, wy: usize, ww: usize) -> &[C] {
+        let o = (wy + PAD) * self.stride + PAD;
+        &self.d[o..o + ww]
+    }
+}
+
+fn round_up(n: usize, m: usize) -> usize {
+    n.div_ceil(m) * m
+}
+
+/// Runs seed + sweeps over `win` (a rectangle of `wall`), leaving in the buffers (see
+/// [`Buffers::row`]) each pixel's chamfer distance to the nearest other-class pixel, in cell
+/// units. Seeds look at the whole map, so a window sees exactly the seeds a full compute sees.
+pub(crate) fn transform<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &mut Buffers<C>) {
+    let (ww, wh) = (win.width(), win.height());
+    b.stride = PAD + round_up(ww, CHUNK) + PAD;
+    b.d.clear();
+    b.d.resize(b.stride * (wh + 2 * PAD), C::INF);
+    b.tmp.clear();
+    b.tmp.resize(b.stride, C::INF);
+    seed(wall, win, taps, b);
+    sweep(&mut b.d, b.stride, ww, wh, &taps.forward, taps.horizontal, &mut b.tmp);
+}
+
+/// Seeds every window pixel with the cheapest mask step that reaches a pixel of the other class.
+/// Works on bytes (64 lanes) over a class map of the window plus [`PAD`] (0 free, 1 wall, 2 outside
+/// the map, which differs from neither): each pixel keeps the cheapest such step's weight (integer
+/// cells) or its index in `taps.all`, which is sorted by weight (f32 cells).
+fn seed<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &mut Buffers<C>) {
     let (w, h) = (wall.width() as i64, wall.height() as i64);
-    let ww = win.width();
-    for (wy, drow) in d.chunks_exact_mut(ww).enumerate() {
-        let y = (win.y0 + wy) as i64;
-        let row = &wall.row(y as usize)[win.x0..win.x1];
-        for &(dx, dy, wt) in all {
-            let ny = y + dy as i64;
-            if ny < 0 || ny >= h {
-                continue;
+    let (ww, wh) = (win.width(), win.height());
+    let cs = PAD + round_up(ww, SEED_CHUNK) + PAD;
+    b.cls.clear();
+    b.cls.resize(cs * (wh + 2 * PAD), 2);
+    let x_lo = (win.x0 as i64 - PAD as i64).max(0);
+    let x_hi = (win.x1 as i64 + PAD as i64).min(w);
+    for cy in 0..wh + 2 * PAD {
+        let y = win.y0 as i64 + cy as i64 - PAD as i64;
+        if y < 0 || y >= h || x_lo >= x_hi {
+            continue;
+        }
+        let src = &wall.row(y as usize)[x_lo as usize..x_hi as usize];
+        let o = cy * cs + (x_lo - (win.x0 as i64 - PAD as i64)) as usize;
+        classify(src, &mut b.cls[o..o + src.len()]);
+    }
+    let mut codes = [(0isize, 0u8); 64];
+    for (c, &(dx, dy, wt)) in codes.iter_mut().zip(&taps.all) {
+        let k = taps.all.iter().position(|t| t.0 == dx && t.1 == dy).unwrap_or(0);
+        *c = (dy as isize * cs as isize + dx as isize, if C::SEED_BY_WEIGHT { wt_byte(wt) } else { k as u8 });
+    }
+    let codes = &codes[..taps.all.len().min(64)];
+    let mut lut = [C::INF; 64];
+    for (l, t) in lut.iter_mut().zip(&taps.all) {
+        *l = t.2;
+    }
+    seed_rows(&b.cls, cs, ww, wh, codes, &lut, &mut b.d, b.stride);
+}
+
+#[multiversion(targets = "simd")]
+fn classify(cells: &[u8], out: &mut [u8]) {
+    for (o, &c) in out.iter_mut().zip(cells) {
+        *o = (c != 0) as u8;
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[multiversion(targets = "simd")]
+fn seed_rows<C: Cell>(
+    cls: &[u8],
+    cs: usize,
+    ww: usize,
+    wh: usize,
+    codes: &[(isize, u8)],
+    lut: &[C; 64],
+    d: &mut [C],
+    stride: usize,
+) {
+    for wy in 0..wh {
+        let base = (wy + PAD) * cs + PAD;
+        for x0 in (0..ww).step_by(SEED_CHUNK) {
+            let p: &[u8; SEED_CHUNK] = cls[base + x0..base + x0 + SEED_CHUNK].try_into().unwrap_or(&[2; SEED_CHUNK]);
+            let mut s = [u8::MAX; SEED_CHUNK];
+            for &(off, code) in codes {
+                let o = (base + x0) as isize + off;
+                let n: &[u8; SEED_CHUNK] =
+                    cls[o as usize..o as usize + SEED_CHUNK].try_into().unwrap_or(&[2; SEED_CHUNK]);
+                for i in 0..SEED_CHUNK {
+                    let cand = if (p[i] ^ n[i]) == 1 { code } else { u8::MAX };
+                    s[i] = s[i].min(cand);
+                }
             }
-            let nrow = wall.row(ny as usize);
-            // Window columns whose neighbour x + dx lies inside the map.
-            let lo = (-(dx as i64) - win.x0 as i64).clamp(0, ww as i64) as usize;
-            let hi = (w - dx as i64 - win.x0 as i64).clamp(0, ww as i64) as usize;
-            if lo >= hi {
-                continue;
-            }
-            let nx0 = (win.x0 as i64 + lo as i64 + dx as i64) as usize;
-            let nseg = &nrow[nx0..nx0 + (hi - lo)];
-            for ((dv, &c), &n) in drow[lo..hi].iter_mut().zip(&row[lo..hi]).zip(nseg) {
-                let other = (c == 0) != (n == 0);
-                let cand = if other { wt } else { C::INF };
-                *dv = dv.min_of(cand);
+            let n = SEED_CHUNK.min(ww - x0);
+            let drow = &mut d[(wy + PAD) * stride + PAD + x0..][..n];
+            for (o, &c) in drow.iter_mut().zip(&s[..n]) {
+                *o = if c == u8::MAX {
+                    C::INF
+                } else if C::SEED_BY_WEIGHT {
+                    C::from_byte(c)
+                } else {
+                    lut[(c & 63) as usize]
+                };
             }
         }
     }
 }
 
-#[multiversion(targets(
-    "x86_64+avx512f+avx512bw+avx512vl+avx2+avx+sse4.1",
-    "x86_64+avx2+avx+sse4.1"
-))]
+/// An integer mask weight as a seed byte (all masks here weigh below 255).
+fn wt_byte<C: Cell>(w: C) -> u8 {
+    let f = w.as_f32();
+    if (0.0..255.0).contains(&f) { f as u8 } else { u8::MAX - 1 }
+}
+
+/// The sweeps. Integer cells: a downward pass with the taps from rows above, an upward pass with
+/// the mirrored taps, then the row chains — every row's chain independent of the others, so they
+/// overlap instead of waiting on each other. This order reaches every chamfer optimum: an optimal
+/// path uses the two mask steps that bracket its direction, and two such steps are never one
+/// downward and one upward (horizontal steps lie between), so the path can be taken as its
+/// downward moves, then its upward moves, then its horizontal ones, without leaving the
+/// rectangle spanned by its ends. Integer sums do not depend on the order, so this is exactly the
+/// textbook two-pass result. f32 cells keep the textbook raster order (chain inside each row), so
+/// that their rounding is the textbook's too.
+#[allow(clippy::too_many_arguments)]
+#[multiversion(targets = "simd")]
 fn sweep<C: Cell>(
     d: &mut [C],
+    stride: usize,
     ww: usize,
     wh: usize,
     forward: &[(i32, i32, C)],
     horizontal: C,
     tmp: &mut [C],
 ) {
-    // Forward: rows top to bottom; taps from rows above, then the left-to-right chain.
+    let raster = !C::SEED_BY_WEIGHT;
+    let width = round_up(ww, CHUNK);
+    let down: Vec<(isize, C)> =
+        forward.iter().map(|&(dx, dy, w)| (dy as isize * stride as isize + dx as isize, w)).collect();
     for wy in 0..wh {
-        let (above, rest) = d.split_at_mut(wy * ww);
-        let row = &mut rest[..ww];
-        for &(dx, dy, wt) in forward {
-            let sy = wy as i64 + dy as i64;
-            if sy < 0 {
-                continue;
-            }
-            let src = &above[sy as usize * ww..(sy as usize + 1) * ww];
-            apply_tap(row, src, dx as i64, wt);
+        let r = (wy + PAD) * stride + PAD;
+        taps_row(d, r, width, &down, 1);
+        if raster {
+            C::chain_forward(&mut d[r..r + ww], horizontal, tmp);
         }
-        C::chain_forward(row, horizontal, tmp);
     }
-    // Backward: rows bottom to top; mirrored taps from rows below, then the right-to-left chain.
     for wy in (0..wh).rev() {
-        let (head, below) = d.split_at_mut((wy + 1) * ww);
-        let row = &mut head[wy * ww..];
-        for &(dx, dy, wt) in forward {
-            let sy = wy as i64 - dy as i64;
-            if sy >= wh as i64 {
-                continue;
-            }
-            let off = (sy as usize - wy - 1) * ww;
-            let src = &below[off..off + ww];
-            apply_tap(row, src, -(dx as i64), wt);
+        let r = (wy + PAD) * stride + PAD;
+        taps_row(d, r, width, &down, -1);
+        if raster {
+            C::chain_backward(&mut d[r..r + ww], horizontal, tmp);
         }
-        C::chain_backward(row, horizontal, tmp);
+    }
+    if !raster {
+        C::chain_rows(d, PAD * stride + PAD, stride, wh, ww, horizontal, tmp);
     }
 }
 
-/// `row[x] = min(row[x], src[x + dx] + wt)` wherever `x + dx` is inside the row.
+/// One row of a vertical pass: `d[r + x] = min(d[r + x], d[r + x + sign·off] + w)` over all taps,
+/// a chunk at a time so the row stays in registers while the taps stream past.
 #[inline(always)]
-fn apply_tap<C: Cell>(row: &mut [C], src: &[C], dx: i64, wt: C) {
-    let n = row.len() as i64;
-    let lo = (-dx).clamp(0, n) as usize;
-    let hi = (n - dx).clamp(0, n) as usize;
-    if lo >= hi {
-        return;
-    }
-    let s0 = (lo as i64 + dx) as usize;
-    for (r, &s) in row[lo..hi].iter_mut().zip(&src[s0..s0 + (hi - lo)]) {
-        *r = r.min_of(s.plus(wt));
+fn taps_row<C: Cell>(d: &mut [C], r: usize, width: usize, taps: &[(isize, C)], sign: isize) {
+    for x0 in (0..width).step_by(CHUNK) {
+        let at = r + x0;
+        let mut v: [C; CHUNK] = [C::INF; CHUNK];
+        v.copy_from_slice(&d[at..at + CHUNK]);
+        for &(off, w) in taps {
+            let s = (at as isize + sign * off) as usize;
+            let src = &d[s..s + CHUNK];
+            for i in 0..CHUNK {
+                v[i] = v[i].min_of(src[i].plus(w));
+            }
+        }
+        d[at..at + CHUNK].copy_from_slice(&v);
     }
 }

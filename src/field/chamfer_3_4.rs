@@ -3,8 +3,4 @@
 
 use super::chamfer::Mask;
 
-pub(crate) const MASK: Mask = Mask {
-    scale: 3,
-    horizontal: 3,
-    taps: &[(-1, -1, 4), (0, -1, 3), (1, -1, 4)],
-};
+pub(crate) const MASK: Mask = Mask { scale: 3, horizontal: 3, taps: &[(-1, -1, 4), (0, -1, 3), (1, -1, 4)] };

@@ -58,11 +58,7 @@ impl DrState {
             }
             let (nx, ny) = (nx as usize, ny as usize);
             let n = ny * w + nx;
-            let (nd, np) = if (cls[n] != 0) != c {
-                (0.0, pack(nx, ny))
-            } else {
-                (self.fd[n], self.fpt[n])
-            };
+            let (nd, np) = if (cls[n] != 0) != c { (0.0, pack(nx, ny)) } else { (self.fd[n], self.fpt[n]) };
             if nd + wt < bd {
                 let e = dist(x, y, np);
                 if e <= self.cutoff {
@@ -88,11 +84,7 @@ impl DrState {
             }
             let (nx, ny) = (nx as usize, ny as usize);
             let n = ny * w + nx;
-            let (nd, np) = if (cls[n] != 0) != c {
-                (0.0, pack(nx, ny))
-            } else {
-                (self.d[n], self.pt[n])
-            };
+            let (nd, np) = if (cls[n] != 0) != c { (0.0, pack(nx, ny)) } else { (self.d[n], self.pt[n]) };
             if nd + wt < bd {
                 let e = dist(x, y, np);
                 if e <= self.cutoff {

@@ -28,27 +28,12 @@ impl DistanceField {
     /// A field of the given size filled with `value`. The size is not validated here: fields are
     /// made from already validated wall maps.
     pub fn filled(width: usize, height: usize, saturation: f32, value: f32) -> Self {
-        DistanceField {
-            width,
-            height,
-            values: vec![value; width * height],
-            saturation,
-        }
+        DistanceField { width, height, values: vec![value; width * height], saturation }
     }
 
-    pub(crate) fn from_parts(
-        width: usize,
-        height: usize,
-        values: Vec<f32>,
-        saturation: f32,
-    ) -> Self {
+    pub(crate) fn from_parts(width: usize, height: usize, values: Vec<f32>, saturation: f32) -> Self {
         debug_assert_eq!(values.len(), width * height);
-        DistanceField {
-            width,
-            height,
-            values,
-            saturation,
-        }
+        DistanceField { width, height, values, saturation }
     }
 
     pub fn width(&self) -> usize {
@@ -77,7 +62,7 @@ impl DistanceField {
         self.width = width;
         self.height = height;
         self.saturation = saturation;
-        self.values.clear();
+        // Every compute writes every value, so a buffer of the right size is kept as it is.
         self.values.resize(width * height, 0.0);
     }
 
@@ -85,12 +70,7 @@ impl DistanceField {
     pub fn clamped(&self, band: f32) -> DistanceField {
         let sat = band.min(self.saturation);
         let values = self.values.iter().map(|v| v.clamp(-sat, sat)).collect();
-        DistanceField {
-            width: self.width,
-            height: self.height,
-            values,
-            saturation: sat,
-        }
+        DistanceField { width: self.width, height: self.height, values, saturation: sat }
     }
 
     /// The value stored for pixel `(x, y)`.
@@ -141,23 +121,12 @@ impl DistanceField {
     pub fn normal(&self, p: Vec2) -> Option<Vec2> {
         let g = self.gradient(p);
         let len = g.length();
-        if len > 1e-6 && len.is_finite() {
-            Some(g / len)
-        } else {
-            None
-        }
+        if len > 1e-6 && len.is_finite() { Some(g / len) } else { None }
     }
 
     /// The talk's 8-bit picture: 128 on the border, brighter inside walls, darker in free space,
     /// [`PICTURE_LEVELS_PER_PX`] levels per pixel of distance.
     pub fn picture(&self) -> Vec<u8> {
-        self.values
-            .iter()
-            .map(|&v| {
-                (128.0 + v * PICTURE_LEVELS_PER_PX)
-                    .round()
-                    .clamp(0.0, 255.0) as u8
-            })
-            .collect()
+        self.values.iter().map(|&v| (128.0 + v * PICTURE_LEVELS_PER_PX).round().clamp(0.0, 255.0) as u8).collect()
     }
 }

@@ -14,25 +14,12 @@ pub enum FieldError {
     NoIncremental(Algorithm),
     #[error("incremental update needs a band (a field clamped to ±R px); this engine has none")]
     IncrementalNeedsBand,
-    #[error(
-        "incremental update before any full compute, or on a {got_w}x{got_h} map after a {w}x{h} one"
-    )]
-    NoBase {
-        w: usize,
-        h: usize,
-        got_w: usize,
-        got_h: usize,
-    },
+    #[error("incremental update before any full compute, or on a {got_w}x{got_h} map after a {w}x{h} one")]
+    NoBase { w: usize, h: usize, got_w: usize, got_h: usize },
     #[error("{}: cannot read: {cause}", path.display())]
-    Read {
-        path: PathBuf,
-        cause: std::io::Error,
-    },
+    Read { path: PathBuf, cause: std::io::Error },
     #[error("{}: cannot write: {cause}", path.display())]
-    Write {
-        path: PathBuf,
-        cause: std::io::Error,
-    },
+    Write { path: PathBuf, cause: std::io::Error },
     #[error("{}: not a PFM distance field: {message}", path.display())]
     BadPfm { path: PathBuf, message: String },
 }

@@ -50,55 +50,26 @@ pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactS
         let row = wall.row(y);
         let d2 = &mut s.d2[y * w..(y + 1) * w];
         // Free pixels measure to walls, wall pixels to free space.
-        row_envelope(
-            &s.g_wall[y * w..(y + 1) * w],
-            row,
-            false,
-            d2,
-            &mut s.v,
-            &mut s.z,
-        );
-        row_envelope(
-            &s.g_free[y * w..(y + 1) * w],
-            row,
-            true,
-            d2,
-            &mut s.v,
-            &mut s.z,
-        );
+        row_envelope(&s.g_wall[y * w..(y + 1) * w], row, false, d2, &mut s.v, &mut s.z);
+        row_envelope(&s.g_free[y * w..(y + 1) * w], row, true, d2, &mut s.v, &mut s.z);
     }
     for (i, o) in out.iter_mut().enumerate() {
-        let d = if s.d2[i] == NONE {
-            f32::INFINITY
-        } else {
-            (s.d2[i] as f64).sqrt() as f32
-        };
+        let d = if s.d2[i] == NONE { f32::INFINITY } else { (s.d2[i] as f64).sqrt() as f32 };
         *o = signed_value(wall.cells()[i] != 0, d, sat);
     }
 }
 
 /// Vertical distance to the nearest wall / free pixel in the same column (NONE if the column has
 /// none), by a down and an up sweep vectorised across the row.
-#[multiversion(targets(
-    "x86_64+avx512f+avx512bw+avx512vl+avx2+avx+sse4.1",
-    "x86_64+avx2+avx+sse4.1"
-))]
+#[multiversion(targets = "simd")]
 fn column_pass(wall: &WallMap, gw: &mut [u32], gf: &mut [u32]) {
     let (w, h) = (wall.width(), wall.height());
     let step = |g: u32| if g == NONE { NONE } else { g + 1 };
     for y in 0..h {
         let row = wall.row(y);
         for x in 0..w {
-            let above_w = if y > 0 {
-                step(gw[(y - 1) * w + x])
-            } else {
-                NONE
-            };
-            let above_f = if y > 0 {
-                step(gf[(y - 1) * w + x])
-            } else {
-                NONE
-            };
+            let above_w = if y > 0 { step(gw[(y - 1) * w + x]) } else { NONE };
+            let above_f = if y > 0 { step(gf[(y - 1) * w + x]) } else { NONE };
             let wall_here = row[x] != 0;
             gw[y * w + x] = if wall_here { 0 } else { above_w };
             gf[y * w + x] = if wall_here { above_f } else { 0 };
@@ -119,14 +90,7 @@ fn column_pass(wall: &WallMap, gw: &mut [u32], gf: &mut [u32]) {
 /// over the columns q where `g` is defined, evaluated at the pixels whose class is `want_wall`.
 // `q` indexes g and is also the parabola's abscissa.
 #[allow(clippy::needless_range_loop)]
-fn row_envelope(
-    g: &[u32],
-    row: &[u8],
-    want_wall: bool,
-    d2: &mut [u32],
-    v: &mut [usize],
-    z: &mut [f64],
-) {
+fn row_envelope(g: &[u32], row: &[u8], want_wall: bool, d2: &mut [u32], v: &mut [usize], z: &mut [f64]) {
     let n = g.len();
     let f = |q: usize| -> f64 { (g[q] as f64) * (g[q] as f64) };
     let mut k: usize = 0;
@@ -143,9 +107,8 @@ fn row_envelope(
             continue;
         }
         let fq = f(q) + (q * q) as f64;
-        let intersect = |q: usize, fq: f64, p: usize| {
-            (fq - (f(p) + (p * p) as f64)) / (2.0 * q as f64 - 2.0 * p as f64)
-        };
+        let intersect =
+            |q: usize, fq: f64, p: usize| (fq - (f(p) + (p * p) as f64)) / (2.0 * q as f64 - 2.0 * p as f64);
         // z[0] is -inf, so the loop always stops at k = 0 at the latest.
         let mut s = intersect(q, fq, v[k]);
         while s <= z[k] {
@@ -175,14 +138,7 @@ fn row_envelope(
 
 /// Banded exact field over `out_rect` (reach K = [`reach`] of the band); values outside the band
 /// are clamped by `signed_value`. `values` is the whole field, row-major over the map.
-pub(crate) fn banded(
-    wall: &WallMap,
-    out_rect: Rect,
-    k: usize,
-    values: &mut [f32],
-    sat: f32,
-    s: &mut ExactScratch,
-) {
+pub(crate) fn banded(wall: &WallMap, out_rect: Rect, k: usize, values: &mut [f32], sat: f32, s: &mut ExactScratch) {
     let (w, h) = (wall.width(), wall.height());
     if out_rect.is_empty() {
         return;
@@ -202,18 +158,7 @@ pub(crate) fn banded(
     let xa = cx0.max(0) as usize;
     let xb = ((cx0 + cols as i64) as usize).min(w);
     let off = (xa as i64 - cx0) as usize;
-    banded_columns(
-        wall,
-        ry0,
-        rows,
-        xa,
-        xb,
-        off,
-        cols,
-        cap,
-        &mut s.gw16,
-        &mut s.gf16,
-    );
+    banded_columns(wall, ry0, rows, xa, xb, off, cols, cap, &mut s.gw16, &mut s.gf16);
     // Square, capped at (K+1)², so that dx² + G fits in u16.
     let capsq = (cap as u32 * cap as u32) as u16;
     for g in s.gw16.iter_mut().chain(s.gf16.iter_mut()) {
@@ -224,24 +169,13 @@ pub(crate) fn banded(
     s.df.resize(ow, 0);
     for y in out_rect.y0..out_rect.y1 {
         let gr = (y - ry0) * cols;
-        banded_row(
-            &s.gw16[gr..gr + cols],
-            &s.gf16[gr..gr + cols],
-            k,
-            capsq,
-            &mut s.dw,
-            &mut s.df,
-        );
+        banded_row(&s.gw16[gr..gr + cols], &s.gf16[gr..gr + cols], k, capsq, &mut s.dw, &mut s.df);
         let row = wall.row(y);
         let vrow = &mut values[y * w + out_rect.x0..y * w + out_rect.x1];
         for (i, v) in vrow.iter_mut().enumerate() {
             let is_wall = row[out_rect.x0 + i] != 0;
             let d2 = if is_wall { s.df[i] } else { s.dw[i] };
-            let d = if d2 >= capsq {
-                f32::INFINITY
-            } else {
-                (d2 as f32).sqrt()
-            };
+            let d = if d2 >= capsq { f32::INFINITY } else { (d2 as f32).sqrt() };
             *v = signed_value(is_wall, d, sat);
         }
     }
@@ -250,10 +184,7 @@ pub(crate) fn banded(
 /// Vertical distances (capped at `cap`) to the nearest wall and free pixel for map columns
 /// `xa..xb`, rows `ry0..ry0 + rows`, written at column offset `off` of rows `cols` wide.
 #[allow(clippy::too_many_arguments)]
-#[multiversion(targets(
-    "x86_64+avx512f+avx512bw+avx512vl+avx2+avx+sse4.1",
-    "x86_64+avx2+avx+sse4.1"
-))]
+#[multiversion(targets = "simd")]
 fn banded_columns(
     wall: &WallMap,
     ry0: usize,
@@ -281,13 +212,7 @@ fn banded_columns(
         } else {
             let pw = &prev_w[(r - 1) * cols + off..(r - 1) * cols + off + n];
             let pf = &prev_f[(r - 1) * cols + off..(r - 1) * cols + off + n];
-            for ((((a, b), &c), &u), &v) in cur_w
-                .iter_mut()
-                .zip(cur_f.iter_mut())
-                .zip(src)
-                .zip(pw)
-                .zip(pf)
-            {
+            for ((((a, b), &c), &u), &v) in cur_w.iter_mut().zip(cur_f.iter_mut()).zip(src).zip(pw).zip(pf) {
                 *a = if c != 0 { 0 } else { (u + 1).min(cap) };
                 *b = if c != 0 { (v + 1).min(cap) } else { 0 };
             }
@@ -298,11 +223,8 @@ fn banded_columns(
         let (head_f, below_f) = gf.split_at_mut((r + 1) * cols);
         let cw = &mut head_w[r * cols + off..r * cols + off + n];
         let cf = &mut head_f[r * cols + off..r * cols + off + n];
-        for (((a, b), &u), &v) in cw
-            .iter_mut()
-            .zip(cf.iter_mut())
-            .zip(&below_w[off..off + n])
-            .zip(&below_f[off..off + n])
+        for (((a, b), &u), &v) in
+            cw.iter_mut().zip(cf.iter_mut()).zip(&below_w[off..off + n]).zip(&below_f[off..off + n])
         {
             *a = (*a).min((u + 1).min(cap));
             *b = (*b).min((v + 1).min(cap));
@@ -312,10 +234,7 @@ fn banded_columns(
 
 /// `dw[x] = min over |dx| <= k of dx² + gw[x + k + dx]` (and the same for `df`): the exact search
 /// along the row, vectorised across x, one pass per offset.
-#[multiversion(targets(
-    "x86_64+avx512f+avx512bw+avx512vl+avx2+avx+sse4.1",
-    "x86_64+avx2+avx+sse4.1"
-))]
+#[multiversion(targets = "simd")]
 fn banded_row(gw: &[u16], gf: &[u16], k: usize, capsq: u16, dw: &mut [u16], df: &mut [u16]) {
     let n = dw.len();
     dw.fill(capsq);
@@ -323,12 +242,7 @@ fn banded_row(gw: &[u16], gf: &[u16], k: usize, capsq: u16, dw: &mut [u16], df: 
     for j in 0..=2 * k {
         let dx = j as i64 - k as i64;
         let sq = (dx * dx) as u16;
-        for (((a, b), &u), &v) in dw
-            .iter_mut()
-            .zip(df.iter_mut())
-            .zip(&gw[j..j + n])
-            .zip(&gf[j..j + n])
-        {
+        for (((a, b), &u), &v) in dw.iter_mut().zip(df.iter_mut()).zip(&gw[j..j + n]).zip(&gf[j..j + n]) {
             *a = (*a).min(u.saturating_add(sq));
             *b = (*b).min(v.saturating_add(sq));
         }

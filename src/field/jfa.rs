@@ -100,42 +100,35 @@ impl JfaRun {
     fn pass(&mut self, k: usize) {
         let (w, h) = (self.w, self.h);
         let (cls, cur) = (&self.cls, &self.cur);
-        self.next
-            .par_chunks_mut(w)
-            .enumerate()
-            .for_each(|(y, out)| {
-                let offs = [-(k as i64), 0, k as i64];
-                for (x, o) in out.iter_mut().enumerate() {
-                    let i = y * w + x;
-                    let c = cls[i];
-                    let mut best = cur[i];
-                    let mut bd = d2(x, y, best);
-                    for &dy in &offs {
-                        let ny = y as i64 + dy;
-                        if ny < 0 || ny >= h as i64 {
+        self.next.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
+            let offs = [-(k as i64), 0, k as i64];
+            for (x, o) in out.iter_mut().enumerate() {
+                let i = y * w + x;
+                let c = cls[i];
+                let mut best = cur[i];
+                let mut bd = d2(x, y, best);
+                for &dy in &offs {
+                    let ny = y as i64 + dy;
+                    if ny < 0 || ny >= h as i64 {
+                        continue;
+                    }
+                    for &dx in &offs {
+                        let nx = x as i64 + dx;
+                        if nx < 0 || nx >= w as i64 || (dx == 0 && dy == 0) {
                             continue;
                         }
-                        for &dx in &offs {
-                            let nx = x as i64 + dx;
-                            if nx < 0 || nx >= w as i64 || (dx == 0 && dy == 0) {
-                                continue;
-                            }
-                            let n = ny as usize * w + nx as usize;
-                            let cand = if cls[n] != c {
-                                pack(nx as usize, ny as usize)
-                            } else {
-                                cur[n]
-                            };
-                            let cd = d2(x, y, cand);
-                            if cd < bd {
-                                bd = cd;
-                                best = cand;
-                            }
+                        let n = ny as usize * w + nx as usize;
+                        let cand = if cls[n] != c { pack(nx as usize, ny as usize) } else { cur[n] };
+                        let cd = d2(x, y, cand);
+                        if cd < bd {
+                            bd = cd;
+                            best = cand;
                         }
                     }
-                    *o = best;
                 }
-            });
+                *o = best;
+            }
+        });
         std::mem::swap(&mut self.cur, &mut self.next);
     }
 
@@ -144,22 +137,14 @@ impl JfaRun {
         field.reset(self.w, self.h, self.saturation);
         let sat = self.saturation;
         let w = self.w;
-        field
-            .values_mut()
-            .par_chunks_mut(w)
-            .enumerate()
-            .for_each(|(y, row)| {
-                for (x, v) in row.iter_mut().enumerate() {
-                    let i = y * w + x;
-                    let dd = d2(x, y, self.cur[i]);
-                    let d = if dd == u64::MAX {
-                        f32::INFINITY
-                    } else {
-                        (dd as f64).sqrt() as f32
-                    };
-                    *v = signed_value(self.cls[i] != 0, d, sat);
-                }
-            });
+        field.values_mut().par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            for (x, v) in row.iter_mut().enumerate() {
+                let i = y * w + x;
+                let dd = d2(x, y, self.cur[i]);
+                let d = if dd == u64::MAX { f32::INFINITY } else { (dd as f64).sqrt() as f32 };
+                *v = signed_value(self.cls[i] != 0, d, sat);
+            }
+        });
     }
 
     pub fn finish(&self) -> DistanceField {

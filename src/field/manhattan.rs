@@ -3,8 +3,4 @@
 
 use super::chamfer::Mask;
 
-pub(crate) const MASK: Mask = Mask {
-    scale: 1,
-    horizontal: 1,
-    taps: &[(0, -1, 1)],
-};
+pub(crate) const MASK: Mask = Mask { scale: 1, horizontal: 1, taps: &[(0, -1, 1)] };

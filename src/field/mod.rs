@@ -18,6 +18,7 @@ mod exact;
 mod jfa;
 mod manhattan;
 mod pfm;
+mod scan_avx512;
 
 pub use algorithm::Algorithm;
 pub use distance_field::{DistanceField, PICTURE_LEVELS_PER_PX};
@@ -51,18 +52,12 @@ impl FieldSettings {
 
     /// The fluid's collision field: exact, banded at [`DEFAULT_BAND`], incrementally updatable.
     pub fn collision() -> Self {
-        FieldSettings {
-            algorithm: Algorithm::Exact,
-            band: Some(DEFAULT_BAND),
-        }
+        FieldSettings { algorithm: Algorithm::Exact, band: Some(DEFAULT_BAND) }
     }
 
     /// The full, unbanded field of `algorithm`.
     pub fn full(algorithm: Algorithm) -> Self {
-        FieldSettings {
-            algorithm,
-            band: None,
-        }
+        FieldSettings { algorithm, band: None }
     }
 
     fn saturation(&self, w: usize, h: usize) -> f32 {
@@ -79,12 +74,9 @@ pub(crate) fn signed_value(is_wall: bool, d: f32, sat: f32) -> f32 {
 
 #[derive(Default)]
 struct Scratch {
-    c16: Vec<u16>,
-    t16: Vec<u16>,
-    c32: Vec<u32>,
-    t32: Vec<u32>,
-    cf: Vec<f32>,
-    tf: Vec<f32>,
+    c16: chamfer::Buffers<u16>,
+    c32: chamfer::Buffers<u32>,
+    cf: chamfer::Buffers<f32>,
     exact: exact::ExactScratch,
 }
 
@@ -99,12 +91,7 @@ pub struct FieldEngine {
 impl FieldEngine {
     pub fn new(settings: FieldSettings) -> Result<Self, FieldError> {
         let settings = FieldSettings::new(settings.algorithm, settings.band)?;
-        Ok(FieldEngine {
-            settings,
-            scratch: Scratch::default(),
-            dr: Default::default(),
-            base: None,
-        })
+        Ok(FieldEngine { settings, scratch: Scratch::default(), dr: Default::default(), base: None })
     }
 
     pub fn settings(&self) -> FieldSettings {
@@ -133,14 +120,9 @@ impl FieldEngine {
             }
             Algorithm::DeadReckoning => self.dr.compute(wall, band, field.values_mut(), sat),
             Algorithm::Exact => match band {
-                Some(b) if exact::reach(b) <= exact::MAX_BANDED_REACH => exact::banded(
-                    wall,
-                    full,
-                    exact::reach(b),
-                    field.values_mut(),
-                    sat,
-                    &mut self.scratch.exact,
-                ),
+                Some(b) if exact::reach(b) <= exact::MAX_BANDED_REACH => {
+                    exact::banded(wall, full, exact::reach(b), field.values_mut(), sat, &mut self.scratch.exact)
+                }
                 _ => exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact),
             },
             _ => self.chamfer_region(wall, full, full, field),
@@ -168,12 +150,7 @@ impl FieldEngine {
         };
         let (bw, bh) = self.base.unwrap_or((0, 0));
         if (bw, bh) != (w, h) || field.width() != w || field.height() != h {
-            return Err(FieldError::NoBase {
-                w: bw,
-                h: bh,
-                got_w: w,
-                got_h: h,
-            });
+            return Err(FieldError::NoBase { w: bw, h: bh, got_w: w, got_h: h });
         }
         let dirty = dirty.intersect(&wall.bounds());
         if dirty.is_empty() {
@@ -187,25 +164,13 @@ impl FieldEngine {
         match algo {
             Algorithm::DeadReckoning => {
                 if !self.dr.is_for(w, h) {
-                    return Err(FieldError::NoBase {
-                        w: bw,
-                        h: bh,
-                        got_w: w,
-                        got_h: h,
-                    });
+                    return Err(FieldError::NoBase { w: bw, h: bh, got_w: w, got_h: h });
                 }
                 Ok(self.dr.update(wall, dirty, field.values_mut(), sat))
             }
             Algorithm::Exact => {
                 if reach <= exact::MAX_BANDED_REACH {
-                    exact::banded(
-                        wall,
-                        touched,
-                        reach,
-                        field.values_mut(),
-                        sat,
-                        &mut self.scratch.exact,
-                    );
+                    exact::banded(wall, touched, reach, field.values_mut(), sat, &mut self.scratch.exact);
                 } else {
                     // A band this wide reaches most of a stage anyway; recompute in full.
                     exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact);
@@ -222,13 +187,7 @@ impl FieldEngine {
     }
 
     /// Runs the chamfer kernel over `window` and writes the values of `out` (inside it).
-    fn chamfer_region(
-        &mut self,
-        wall: &WallMap,
-        window: Rect,
-        out: Rect,
-        field: &mut DistanceField,
-    ) {
+    fn chamfer_region(&mut self, wall: &WallMap, window: Rect, out: Rect, field: &mut DistanceField) {
         let (w, h) = (wall.width(), wall.height());
         let sat = self.settings.saturation(w, h);
         let algo = self.settings.algorithm;
@@ -239,13 +198,7 @@ impl FieldEngine {
             Algorithm::Chamfer7x7 => &chamfer_7x7::MASK,
             _ => {
                 let taps = euclid_3x3::taps();
-                chamfer::transform(
-                    wall,
-                    window,
-                    &taps,
-                    &mut self.scratch.cf,
-                    &mut self.scratch.tf,
-                );
+                chamfer::transform(wall, window, &taps, &mut self.scratch.cf);
                 write_region(wall, window, out, &self.scratch.cf, 1.0, sat, field);
                 return;
             }
@@ -259,23 +212,11 @@ impl FieldEngine {
         let scale = mask.scale as f32;
         if longest_units < 65_000.0 {
             let taps: Taps<u16> = Taps::from_mask(mask);
-            chamfer::transform(
-                wall,
-                window,
-                &taps,
-                &mut self.scratch.c16,
-                &mut self.scratch.t16,
-            );
+            chamfer::transform(wall, window, &taps, &mut self.scratch.c16);
             write_region(wall, window, out, &self.scratch.c16, scale, sat, field);
         } else {
             let taps: Taps<u32> = Taps::from_mask(mask);
-            chamfer::transform(
-                wall,
-                window,
-                &taps,
-                &mut self.scratch.c32,
-                &mut self.scratch.t32,
-            );
+            chamfer::transform(wall, window, &taps, &mut self.scratch.c32);
             write_region(wall, window, out, &self.scratch.c32, scale, sat, field);
         }
     }
@@ -286,23 +227,26 @@ fn write_region<C: cell::Cell>(
     wall: &WallMap,
     window: Rect,
     out: Rect,
-    d: &[C],
+    b: &chamfer::Buffers<C>,
     scale: f32,
     sat: f32,
     field: &mut DistanceField,
 ) {
     let w = wall.width();
-    let ww = window.width();
+    let inv = 1.0 / scale;
     let values = field.values_mut();
     for y in out.y0..out.y1 {
-        let row = wall.row(y);
-        let drow = &d[(y - window.y0) * ww..(y - window.y0 + 1) * ww];
-        for x in out.x0..out.x1 {
-            let dist = drow[x - window.x0]
-                .distance()
-                .map_or(f32::INFINITY, |u| u / scale);
-            values[y * w + x] = signed_value(row[x] != 0, dist, sat);
-        }
+        let class = &wall.row(y)[out.x0..out.x1];
+        let cells = &b.row(y - window.y0, window.width())[out.x0 - window.x0..out.x1 - window.x0];
+        convert_row(cells, class, &mut values[y * w + out.x0..y * w + out.x1], inv, sat);
+    }
+}
+
+#[multiversion::multiversion(targets = "simd")]
+fn convert_row<C: cell::Cell>(cells: &[C], class: &[u8], out: &mut [f32], inv_scale: f32, sat: f32) {
+    for ((o, &c), &k) in out.iter_mut().zip(cells).zip(class) {
+        let d = if c == C::INF { f32::INFINITY } else { c.as_f32() * inv_scale };
+        *o = signed_value(k != 0, d, sat);
     }
 }
 

@@ -21,34 +21,22 @@ impl DistanceField {
     }
 
     pub fn save_pfm(&self, path: &Path) -> Result<(), FieldError> {
-        write_atomic(path, &self.encode_pfm(), AtomicOptions::default()).map_err(|cause| {
-            FieldError::Write {
-                path: path.into(),
-                cause,
-            }
-        })
+        write_atomic(path, &self.encode_pfm(), AtomicOptions::default())
+            .map_err(|cause| FieldError::Write { path: path.into(), cause })
     }
 
     /// Saves [`DistanceField::picture`] as an 8-bit grey PNG.
     pub fn save_picture_png(&self, path: &Path) -> Result<(), FieldError> {
         let png = encode_grey_png(self.width(), self.height(), &self.picture());
-        write_atomic(path, &png, AtomicOptions::default()).map_err(|cause| FieldError::Write {
-            path: path.into(),
-            cause,
-        })
+        write_atomic(path, &png, AtomicOptions::default())
+            .map_err(|cause| FieldError::Write { path: path.into(), cause })
     }
 
     /// Reads a grey PFM written by any tool (either endianness). The saturation of the loaded field
     /// is the largest magnitude it holds.
     pub fn load_pfm(path: &Path) -> Result<DistanceField, FieldError> {
-        let bytes = std::fs::read(path).map_err(|cause| FieldError::Read {
-            path: path.into(),
-            cause,
-        })?;
-        Self::decode_pfm(&bytes).map_err(|message| FieldError::BadPfm {
-            path: path.into(),
-            message,
-        })
+        let bytes = std::fs::read(path).map_err(|cause| FieldError::Read { path: path.into(), cause })?;
+        Self::decode_pfm(&bytes).map_err(|message| FieldError::BadPfm { path: path.into(), message })
     }
 
     pub fn decode_pfm(bytes: &[u8]) -> Result<DistanceField, String> {
@@ -84,22 +72,14 @@ impl DistanceField {
         }
         let data = &bytes[pos.min(bytes.len())..];
         if data.len() != w * h * 4 {
-            return Err(format!(
-                "expected {} bytes of samples, found {}",
-                w * h * 4,
-                data.len()
-            ));
+            return Err(format!("expected {} bytes of samples, found {}", w * h * 4, data.len()));
         }
         let little = scale < 0.0;
         let mut values = vec![0.0f32; w * h];
         let mut sat = 0.0f32;
         for (i, c) in data.chunks_exact(4).enumerate() {
             let b = [c[0], c[1], c[2], c[3]];
-            let v = if little {
-                f32::from_le_bytes(b)
-            } else {
-                f32::from_be_bytes(b)
-            };
+            let v = if little { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) };
             let (x, row_from_bottom) = (i % w, i / w);
             values[(h - 1 - row_from_bottom) * w + x] = v;
             if v.is_finite() {

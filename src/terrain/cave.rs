@@ -37,11 +37,7 @@ fn value_noise(x: f32, y: f32, seed: u32) -> f32 {
 /// A `size × size` rock cave (a border at least 3 % of the size thick) for the given seed.
 pub fn cave(size: usize, seed: u32) -> Result<WallMap, TerrainError> {
     if size == 0 || size > super::MAX_SIDE {
-        return Err(TerrainError::Size {
-            width: size,
-            height: size,
-            max: super::MAX_SIDE,
-        });
+        return Err(TerrainError::Size { width: size, height: size, max: super::MAX_SIDE });
     }
     let mut cells = vec![material::FREE; size * size];
     let border = (size as f32 * 0.03).max(1.0);

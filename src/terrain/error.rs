@@ -5,25 +5,15 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum TerrainError {
     #[error("{}: cannot read: {cause}", path.display())]
-    Read {
-        path: PathBuf,
-        cause: std::io::Error,
-    },
+    Read { path: PathBuf, cause: std::io::Error },
     #[error("{}: cannot write: {cause}", path.display())]
-    Write {
-        path: PathBuf,
-        cause: std::io::Error,
-    },
+    Write { path: PathBuf, cause: std::io::Error },
     #[error("{}: not a readable PNG image: {message}", path.display())]
     Decode { path: PathBuf, message: String },
     #[error("{}: {message}", path.display())]
     BadImage { path: PathBuf, message: String },
     #[error("wall map size {width}x{height} is not allowed: each side must be 1..={max}")]
-    Size {
-        width: usize,
-        height: usize,
-        max: usize,
-    },
+    Size { width: usize, height: usize, max: usize },
     #[error("cells: expected {expected} bytes for the wall map, got {got}")]
     CellCount { expected: usize, got: usize },
     #[error("{what} must be a finite number, got {value}")]

@@ -15,12 +15,7 @@ pub const METAL: u8 = 4;
 
 /// `(id, name, grey level in a saved PNG)`. Every grey level is >= 128 so any of them reads back as
 /// wall under the contract's rule, and distinct, so a saved bitmap keeps its materials.
-const TABLE: &[(u8, &str, u8)] = &[
-    (ROCK, "rock", 255),
-    (ICE, "ice", 224),
-    (SOFT, "soft", 192),
-    (METAL, "metal", 160),
-];
+const TABLE: &[(u8, &str, u8)] = &[(ROCK, "rock", 255), (ICE, "ice", 224), (SOFT, "soft", 192), (METAL, "metal", 160)];
 
 /// The known terrain materials, in id order.
 pub fn all() -> impl Iterator<Item = (u8, &'static str)> {

@@ -14,29 +14,16 @@ const MAX_FILE_BYTES: u64 = 256 << 20;
 impl WallMap {
     /// Reads a wall bitmap from a PNG file.
     pub fn load_png(path: &Path) -> Result<WallMap, TerrainError> {
-        let meta = std::fs::metadata(path).map_err(|cause| TerrainError::Read {
-            path: path.into(),
-            cause,
-        })?;
+        let meta = std::fs::metadata(path).map_err(|cause| TerrainError::Read { path: path.into(), cause })?;
         if meta.len() > MAX_FILE_BYTES {
             return Err(TerrainError::BadImage {
                 path: path.into(),
-                message: format!(
-                    "file is {} bytes, more than the {} allowed",
-                    meta.len(),
-                    MAX_FILE_BYTES
-                ),
+                message: format!("file is {} bytes, more than the {} allowed", meta.len(), MAX_FILE_BYTES),
             });
         }
-        let bytes = std::fs::read(path).map_err(|cause| TerrainError::Read {
-            path: path.into(),
-            cause,
-        })?;
+        let bytes = std::fs::read(path).map_err(|cause| TerrainError::Read { path: path.into(), cause })?;
         Self::decode_png(&bytes).map_err(|e| match e {
-            TerrainError::Decode { message, .. } => TerrainError::Decode {
-                path: path.into(),
-                message,
-            },
+            TerrainError::Decode { message, .. } => TerrainError::Decode { path: path.into(), message },
             TerrainError::Size { width, height, max } => TerrainError::BadImage {
                 path: path.into(),
                 message: format!("image is {width}x{height}; each side must be 1..={max}"),
@@ -47,27 +34,18 @@ impl WallMap {
 
     /// Decodes PNG bytes (errors carry an empty path; [`WallMap::load_png`] fills it in).
     pub fn decode_png(bytes: &[u8]) -> Result<WallMap, TerrainError> {
-        let decode_err = |e: png::DecodingError| TerrainError::Decode {
-            path: Default::default(),
-            message: e.to_string(),
-        };
+        let decode_err =
+            |e: png::DecodingError| TerrainError::Decode { path: Default::default(), message: e.to_string() };
         let mut decoder = png::Decoder::new(Cursor::new(bytes));
         decoder.set_transformations(png::Transformations::normalize_to_color8());
         let mut reader = decoder.read_info().map_err(decode_err)?;
         let (w, h) = (reader.info().width as usize, reader.info().height as usize);
         if w == 0 || h == 0 || w > super::MAX_SIDE || h > super::MAX_SIDE {
-            return Err(TerrainError::Size {
-                width: w,
-                height: h,
-                max: super::MAX_SIDE,
-            });
+            return Err(TerrainError::Size { width: w, height: h, max: super::MAX_SIDE });
         }
         let size = reader
             .output_buffer_size()
-            .ok_or_else(|| TerrainError::Decode {
-                path: Default::default(),
-                message: "image too large".into(),
-            })?;
+            .ok_or_else(|| TerrainError::Decode { path: Default::default(), message: "image too large".into() })?;
         let mut buf = vec![0u8; size];
         let info = reader.next_frame(&mut buf).map_err(decode_err)?;
         let (color, _) = reader.output_color_type();
@@ -86,30 +64,20 @@ impl WallMap {
 
     /// Encodes as an 8-bit grey PNG.
     pub fn encode_png(&self) -> Vec<u8> {
-        let grey: Vec<u8> = self
-            .cells()
-            .iter()
-            .map(|&c| material::png_grey(c))
-            .collect();
+        let grey: Vec<u8> = self.cells().iter().map(|&c| material::png_grey(c)).collect();
         encode_grey_png(self.width(), self.height(), &grey)
     }
 
     /// Saves as an 8-bit grey PNG, atomically.
     pub fn save_png(&self, path: &Path) -> Result<(), TerrainError> {
-        write_atomic(path, &self.encode_png(), AtomicOptions::default()).map_err(|cause| {
-            TerrainError::Write {
-                path: path.into(),
-                cause,
-            }
-        })
+        write_atomic(path, &self.encode_png(), AtomicOptions::default())
+            .map_err(|cause| TerrainError::Write { path: path.into(), cause })
     }
 }
 
 /// Grey value of one 8-bit pixel: Rec. 601 luma, alpha composited on black.
 fn grey_of(color: png::ColorType, p: &[u8]) -> u8 {
-    let luma = |r: u8, g: u8, b: u8| {
-        ((299 * r as u32 + 587 * g as u32 + 114 * b as u32 + 500) / 1000) as u8
-    };
+    let luma = |r: u8, g: u8, b: u8| ((299 * r as u32 + 587 * g as u32 + 114 * b as u32 + 500) / 1000) as u8;
     let over_black = |v: u8, a: u8| ((v as u32 * a as u32 + 127) / 255) as u8;
     match color {
         png::ColorType::Grayscale => p[0],
@@ -139,9 +107,7 @@ fn encode_png_bytes(width: usize, height: usize, data: &[u8], color: png::ColorT
         enc.set_depth(png::BitDepth::Eight);
         // Sizes come from validated maps and frames; an encoder error here is a bug, not user input.
         let mut writer = enc.write_header().expect("PNG header for a validated size");
-        writer
-            .write_image_data(data)
-            .expect("PNG data of the declared size");
+        writer.write_image_data(data).expect("PNG data of the declared size");
     }
     out
 }

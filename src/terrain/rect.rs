@@ -12,12 +12,7 @@ pub struct Rect {
 
 impl Rect {
     /// The empty rectangle (the identity of [`Rect::union`]).
-    pub const EMPTY: Rect = Rect {
-        x0: 0,
-        y0: 0,
-        x1: 0,
-        y1: 0,
-    };
+    pub const EMPTY: Rect = Rect { x0: 0, y0: 0, x1: 0, y1: 0 };
 
     pub fn new(x0: usize, y0: usize, x1: usize, y1: usize) -> Self {
         Rect { x0, y0, x1, y1 }
@@ -25,12 +20,7 @@ impl Rect {
 
     /// The whole of a `width × height` image.
     pub fn full(width: usize, height: usize) -> Self {
-        Rect {
-            x0: 0,
-            y0: 0,
-            x1: width,
-            y1: height,
-        }
+        Rect { x0: 0, y0: 0, x1: width, y1: height }
     }
 
     pub fn is_empty(&self) -> bool {

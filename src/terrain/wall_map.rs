@@ -19,11 +19,7 @@ pub struct WallMap {
 
 fn check_size(width: usize, height: usize) -> Result<(), TerrainError> {
     if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
-        return Err(TerrainError::Size {
-            width,
-            height,
-            max: MAX_SIDE,
-        });
+        return Err(TerrainError::Size { width, height, max: MAX_SIDE });
     }
     Ok(())
 }
@@ -32,27 +28,16 @@ impl WallMap {
     /// An all-free map.
     pub fn new(width: usize, height: usize) -> Result<Self, TerrainError> {
         check_size(width, height)?;
-        Ok(WallMap {
-            width,
-            height,
-            cells: vec![material::FREE; width * height],
-        })
+        Ok(WallMap { width, height, cells: vec![material::FREE; width * height] })
     }
 
     /// A map from raw cells (row-major, 0 = free).
     pub fn from_cells(width: usize, height: usize, cells: Vec<u8>) -> Result<Self, TerrainError> {
         check_size(width, height)?;
         if cells.len() != width * height {
-            return Err(TerrainError::CellCount {
-                expected: width * height,
-                got: cells.len(),
-            });
+            return Err(TerrainError::CellCount { expected: width * height, got: cells.len() });
         }
-        Ok(WallMap {
-            width,
-            height,
-            cells,
-        })
+        Ok(WallMap { width, height, cells })
     }
 
     pub fn width(&self) -> usize {
@@ -125,27 +110,14 @@ impl WallMap {
     /// Paints a disc: every cell whose centre `(x + 0.5, y + 0.5)` lies within `radius` of
     /// `(cx, cy)` (world units = pixels) gets `value` (0 erases). Returns the bounding box of the
     /// cells that changed. Non-finite or negative input is refused.
-    pub fn paint_disc(
-        &mut self,
-        cx: f32,
-        cy: f32,
-        radius: f32,
-        value: u8,
-    ) -> Result<Rect, TerrainError> {
-        for (what, v) in [
-            ("disc centre x", cx),
-            ("disc centre y", cy),
-            ("disc radius", radius),
-        ] {
+    pub fn paint_disc(&mut self, cx: f32, cy: f32, radius: f32, value: u8) -> Result<Rect, TerrainError> {
+        for (what, v) in [("disc centre x", cx), ("disc centre y", cy), ("disc radius", radius)] {
             if !v.is_finite() {
                 return Err(TerrainError::NotFinite { what, value: v });
             }
         }
         if radius < 0.0 {
-            return Err(TerrainError::Negative {
-                what: "disc radius",
-                value: radius,
-            });
+            return Err(TerrainError::Negative { what: "disc radius", value: radius });
         }
         let (w, h) = (self.width as f32, self.height as f32);
         let y0 = (cy - radius - 0.5).floor().clamp(0.0, h) as usize;

@@ -47,21 +47,11 @@ fn errors(f: &DistanceField, exact: &DistanceField) -> Errors {
     };
     let (max, mean, p99) = stats(&mut all);
     let (band_max, band_mean, band_p99) = stats(&mut band);
-    Errors {
-        max,
-        mean,
-        p99,
-        band_max,
-        band_mean,
-        band_p99,
-        wrong_sign: wrong as f64 / f.values().len() as f64,
-    }
+    Errors { max, mean, p99, band_max, band_mean, band_p99, wrong_sign: wrong as f64 / f.values().len() as f64 }
 }
 
 fn pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
-    Ok(rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()?)
+    Ok(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)
 }
 
 pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
@@ -73,22 +63,14 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     for size in [256usize, 512] {
         let wall = cave::cave(size, 1)?;
         let exact = caldera::field::compute(&wall, FieldSettings::full(Algorithm::Exact))?;
-        let mut settings: Vec<(String, FieldSettings)> = Algorithm::ALL
-            .iter()
-            .map(|&al| (al.name().to_string(), FieldSettings::full(al)))
-            .collect();
-        settings.push((
-            "exact band 16 (collision)".into(),
-            FieldSettings::collision(),
-        ));
+        let mut settings: Vec<(String, FieldSettings)> =
+            Algorithm::ALL.iter().map(|&al| (al.name().to_string(), FieldSettings::full(al))).collect();
+        settings.push(("exact band 16 (collision)".into(), FieldSettings::collision()));
         for (label, s) in settings {
             let mut engine = FieldEngine::new(s)?;
             let mut field = engine.compute(&wall);
             let t1 = one.install(|| measure(budget, || engine.compute_into(&wall, &mut field)));
-            let is_jfa = matches!(
-                s.algorithm,
-                Algorithm::Jfa | Algorithm::JfaPlus1 | Algorithm::OnePlusJfa
-            );
+            let is_jfa = matches!(s.algorithm, Algorithm::Jfa | Algorithm::JfaPlus1 | Algorithm::OnePlusJfa);
             let t2 = if is_jfa {
                 Some(two.install(|| measure(budget, || engine.compute_into(&wall, &mut field))))
             } else {
@@ -101,11 +83,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             if size == 256 {
                 med256.insert(label.clone(), median);
             }
-            let ratio = if size == 512 {
-                med256.get(&label).map(|m| median / m)
-            } else {
-                None
-            };
+            let ratio = if size == 512 { med256.get(&label).map(|m| median / m) } else { None };
             rows.push(json!({
                 "what": "full",
                 "algorithm": label,
@@ -127,10 +105,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     }
     // Incremental: a brush painted and taken back again at the same spot, over and over.
     let wall0 = cave::cave(256, 1)?;
-    for algo in Algorithm::ALL
-        .into_iter()
-        .filter(|a| a.supports_incremental())
-    {
+    for algo in Algorithm::ALL.into_iter().filter(|a| a.supports_incremental()) {
         for radius in [8.0f32, 16.0] {
             let s = FieldSettings::new(algo, Some(16.0))?;
             let mut engine = FieldEngine::new(s)?;
@@ -142,8 +117,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
                 measure_part(budget, || {
                     toggle = !toggle;
                     let dirty = if toggle {
-                        wall.paint_disc(128.0, 96.0, radius, material::ROCK)
-                            .unwrap_or_default()
+                        wall.paint_disc(128.0, 96.0, radius, material::ROCK).unwrap_or_default()
                     } else {
                         wall.assign(&wall0)
                     };
@@ -194,9 +168,7 @@ fn print_tables(report: &Value) {
         "caldera bench field — cave(size, seed 1), medians, one thread unless noted; {}",
         report["machine"].as_str().unwrap_or("")
     );
-    println!(
-        "errors in px against exact (band2 = pixels with |exact| <= 2 px, where particles collide)"
-    );
+    println!("errors in px against exact (band2 = pixels with |exact| <= 2 px, where particles collide)");
     println!(
         "{:<26} {:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7}",
         "algorithm",
@@ -232,10 +204,7 @@ fn print_tables(report: &Value) {
     }
     println!();
     println!("incremental update after a brush edit (256², band 16 px), one thread");
-    println!(
-        "{:<26} {:>10} {:>10} {:>10} {:>10}",
-        "algorithm", "radius_px", "median_us", "p95_us", "region_px"
-    );
+    println!("{:<26} {:>10} {:>10} {:>10} {:>10}", "algorithm", "radius_px", "median_us", "p95_us", "region_px");
     for r in rows.iter().filter(|r| r["what"] == "incremental") {
         println!(
             "{:<26} {:>10} {:>10} {:>10} {:>10}",

@@ -14,10 +14,7 @@ const FLOOR_PX: f64 = 1e-3;
 
 pub fn accuracy_svg(path: &Path, rows: &[Value]) -> anyhow::Result<()> {
     if path.extension().and_then(|e| e.to_str()) != Some("svg") {
-        anyhow::bail!(
-            "{}: the plot is written as SVG; give a file name ending in .svg",
-            path.display()
-        );
+        anyhow::bail!("{}: the plot is written as SVG; give a file name ending in .svg", path.display());
     }
     let pts: Vec<(String, f64, f64, f64)> = rows
         .iter()
@@ -34,29 +31,10 @@ pub fn accuracy_svg(path: &Path, rows: &[Value]) -> anyhow::Result<()> {
     let (w, h) = (900.0, 560.0);
     let (l, r, t, b) = (80.0, 40.0, 50.0, 60.0);
     let xs: Vec<f64> = pts.iter().map(|p| p.1).collect();
-    let xmin = xs
-        .iter()
-        .cloned()
-        .fold(f64::INFINITY, f64::min)
-        .max(1e-3)
-        .log10()
-        .floor();
-    let xmax = xs
-        .iter()
-        .cloned()
-        .fold(0.0, f64::max)
-        .max(1e-3)
-        .log10()
-        .ceil()
-        .max(xmin + 1.0);
+    let xmin = xs.iter().cloned().fold(f64::INFINITY, f64::min).max(1e-3).log10().floor();
+    let xmax = xs.iter().cloned().fold(0.0, f64::max).max(1e-3).log10().ceil().max(xmin + 1.0);
     let ymin = FLOOR_PX.log10();
-    let ymax = pts
-        .iter()
-        .map(|p| p.2)
-        .fold(1.0, f64::max)
-        .log10()
-        .ceil()
-        .max(ymin + 1.0);
+    let ymax = pts.iter().map(|p| p.2).fold(1.0, f64::max).log10().ceil().max(ymin + 1.0);
     let px = |v: f64| l + (v.log10() - xmin) / (xmax - xmin) * (w - l - r);
     let py = |v: f64| h - b - (v.log10() - ymin) / (ymax - ymin) * (h - t - b);
     let mut s = String::new();
@@ -105,21 +83,12 @@ pub fn accuracy_svg(path: &Path, rows: &[Value]) -> anyhow::Result<()> {
     );
     for (name, us, max, band) in &pts {
         let (x, y, yb) = (px(*us), py(*max), py(*band));
-        let _ = writeln!(
-            s,
-            r##"<line x1="{x}" y1="{y}" x2="{x}" y2="{yb}" stroke="#e08" stroke-dasharray="3,3"/>"##
-        );
+        let _ = writeln!(s, r##"<line x1="{x}" y1="{y}" x2="{x}" y2="{yb}" stroke="#e08" stroke-dasharray="3,3"/>"##);
         let _ = writeln!(
             s,
             r##"<circle cx="{x}" cy="{y}" r="5" fill="#c03"/><circle cx="{x}" cy="{yb}" r="4" fill="none" stroke="#06c" stroke-width="2"/>"##
         );
-        let _ = writeln!(
-            s,
-            r##"<text x="{}" y="{}">{}</text>"##,
-            x + 8.0,
-            y - 6.0,
-            escape(name)
-        );
+        let _ = writeln!(s, r##"<text x="{}" y="{}">{}</text>"##, x + 8.0, y - 6.0, escape(name));
     }
     let _ = writeln!(
         s,
@@ -138,21 +107,14 @@ pub fn accuracy_svg(path: &Path, rows: &[Value]) -> anyhow::Result<()> {
         t + 34.0
     );
     s.push_str("</svg>\n");
-    write_atomic(path, s.as_bytes(), AtomicOptions::default())
-        .with_context(|| format!("writing {}", path.display()))
+    write_atomic(path, s.as_bytes(), AtomicOptions::default()).with_context(|| format!("writing {}", path.display()))
 }
 
 fn fmt_pow(e: i32) -> String {
     let v = 10f64.powi(e);
-    if e >= 0 {
-        format!("{v:.0}")
-    } else {
-        format!("{v}")
-    }
+    if e >= 0 { format!("{v:.0}") } else { format!("{v}") }
 }
 
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }

@@ -13,17 +13,9 @@ pub struct Budget {
 impl Budget {
     pub fn new(quick: bool) -> Self {
         if quick {
-            Budget {
-                min_runs: 3,
-                max_runs: 50,
-                min_time: Duration::from_millis(20),
-            }
+            Budget { min_runs: 3, max_runs: 50, min_time: Duration::from_millis(20) }
         } else {
-            Budget {
-                min_runs: 21,
-                max_runs: 5000,
-                min_time: Duration::from_millis(400),
-            }
+            Budget { min_runs: 21, max_runs: 5000, min_time: Duration::from_millis(400) }
         }
     }
 }
@@ -69,9 +61,7 @@ pub fn measure_part(budget: Budget, mut f: impl FnMut() -> Duration) -> Samples 
     f();
     let mut v = Vec::new();
     let start = Instant::now();
-    while v.len() < budget.max_runs
-        && (v.len() < budget.min_runs || start.elapsed() < budget.min_time)
-    {
+    while v.len() < budget.max_runs && (v.len() < budget.min_runs || start.elapsed() < budget.min_time) {
         v.push(f().as_secs_f64() * 1e6);
     }
     v.sort_by(|a, b| a.total_cmp(b));
