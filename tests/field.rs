@@ -365,3 +365,84 @@ proptest! {
         }
     }
 }
+
+/// The chamfer distance of a displacement in free space, by Dijkstra over the mask's steps (the
+/// definition, independent of any sweep order): `table[(dy + n) * (2n + 1) + dx + n]`.
+fn chamfer_table(steps: &[(i32, i32, u32)], n: i32) -> Vec<u32> {
+    let side = (2 * n + 1) as usize;
+    let mut dist = vec![u32::MAX; side * side];
+    let idx = |x: i32, y: i32| ((y + n) as usize) * side + (x + n) as usize;
+    let mut heap = std::collections::BinaryHeap::new();
+    dist[idx(0, 0)] = 0;
+    heap.push(std::cmp::Reverse((0u32, 0i32, 0i32)));
+    while let Some(std::cmp::Reverse((d, x, y))) = heap.pop() {
+        if d > dist[idx(x, y)] {
+            continue;
+        }
+        for &(sx, sy, w) in steps {
+            for (mx, my) in [(sx, sy), (-sx, sy), (sx, -sy), (-sx, -sy), (sy, sx), (-sy, sx), (sy, -sx), (-sy, -sx)] {
+                let (nx, ny) = (x + mx, y + my);
+                if nx.abs() <= n && ny.abs() <= n && d + w < dist[idx(nx, ny)] {
+                    dist[idx(nx, ny)] = d + w;
+                    heap.push(std::cmp::Reverse((d + w, nx, ny)));
+                }
+            }
+        }
+    }
+    dist
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Every integer chamfer algorithm gives exactly min over other-class pixels q of the chamfer
+    /// distance from p to q (Dijkstra), whatever order its passes run in.
+    #[test]
+    fn integer_chamfers_equal_the_chamfer_metric(wall in arb_map(20)) {
+        type Steps = &'static [(i32, i32, u32)];
+        let cases: [(Algorithm, u32, Steps); 4] = [
+            (Algorithm::Manhattan, 1, &[(1, 0, 1)]),
+            (Algorithm::Chamfer34, 3, &[(1, 0, 3), (1, 1, 4)]),
+            (Algorithm::Chamfer5711, 5, &[(1, 0, 5), (1, 1, 7), (2, 1, 11)]),
+            (Algorithm::Chamfer7x7, 12, &[(1, 0, 12), (1, 1, 17), (2, 1, 27), (3, 1, 38), (3, 2, 43)]),
+        ];
+        let n = 24;
+        let side = (2 * n + 1) as usize;
+        for (algo, scale, steps) in cases {
+            let table = chamfer_table(steps, n);
+            let f = full(&wall, algo);
+            let (w, h) = (wall.width(), wall.height());
+            for y in 0..h {
+                for x in 0..w {
+                    let c = wall.get(x, y) != 0;
+                    let mut best = u32::MAX;
+                    for qy in 0..h {
+                        for qx in 0..w {
+                            if (wall.get(qx, qy) != 0) != c {
+                                let (dx, dy) = (qx as i32 - x as i32, qy as i32 - y as i32);
+                                best = best.min(table[((dy + n) as usize) * side + (dx + n) as usize]);
+                            }
+                        }
+                    }
+                    let expect = if best == u32::MAX {
+                        f.saturation()
+                    } else {
+                        (best as f32 * (1.0 / scale as f32) - 0.5).min(f.saturation())
+                    };
+                    let expect = if c { expect } else { -expect };
+                    prop_assert_eq!(f.at(x, y), expect, "{} at {},{}", algo, x, y);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn exact_rows_beyond_the_search_reach_use_the_envelope() {
+    // A 600-px-wide strip with rock only at its left end: pixels more than 255 px away are
+    // answered by the Felzenszwalb–Huttenlocher fallback, the rest by the row search.
+    let wall = map_where(600, 3, |x, _| x == 0);
+    assert_exact(&wall, &full(&wall, Algorithm::Exact));
+    let wall = map_where(3, 600, |_, y| y == 599);
+    assert_exact(&wall, &full(&wall, Algorithm::Exact));
+}

@@ -3,17 +3,42 @@
 //! do not accumulate along paths. Inside a band, candidates farther than the band are refused,
 //! which keeps changes local.
 //!
-//! The incremental update re-runs exactly the sweep steps whose inputs changed: it keeps the state
-//! after the forward sweep, re-sweeps forward from the edit while anything changes, then backward,
-//! so the result is the full sweep's, bit for bit, without assuming anything about the metric.
+//! Each pixel's step looks at its neighbours in a fixed order: the three in the row above (below,
+//! going back), then the one beside it. The row's three taps are vectorised across the row; the
+//! one beside it is a chain and runs in sequence. The incremental update re-runs exactly the steps
+//! whose inputs changed (it keeps the state after the forward sweep, re-sweeps forward from the
+//! edit while anything changes, then backward), so its result is the full sweep's, bit for bit,
+//! without assuming anything about the metric.
+
+use multiversion::multiversion;
 
 use super::signed_value;
 use crate::terrain::{Rect, WallMap};
 
-const NONE: u32 = u32::MAX;
+/// "No point": far away, and small enough that squared distances stay inside i32.
+const NONE: i32 = -16384;
 const S2: f32 = std::f32::consts::SQRT_2;
-const FORWARD: [(i32, i32, f32); 4] = [(-1, -1, S2), (0, -1, 1.0), (1, -1, S2), (-1, 0, 1.0)];
-const BACKWARD: [(i32, i32, f32); 4] = [(1, 0, 1.0), (-1, 1, S2), (0, 1, 1.0), (1, 1, S2)];
+/// Class of the padding ring: a pixel of neither class.
+const OUTSIDE: u8 = 2;
+
+/// One plane of points and distances, padded by one pixel on every side.
+#[derive(Default, Clone)]
+struct Plane {
+    x: Vec<i32>,
+    y: Vec<i32>,
+    d: Vec<f32>,
+}
+
+impl Plane {
+    fn reset(&mut self, n: usize) {
+        self.x.clear();
+        self.x.resize(n, NONE);
+        self.y.clear();
+        self.y.resize(n, NONE);
+        self.d.clear();
+        self.d.resize(n, f32::INFINITY);
+    }
+}
 
 /// The sweep state, kept between updates.
 #[derive(Default)]
@@ -21,79 +46,83 @@ pub(crate) struct DrState {
     w: usize,
     h: usize,
     cutoff: f32,
-    fpt: Vec<u32>,
-    fd: Vec<f32>,
-    pt: Vec<u32>,
-    d: Vec<f32>,
+    cls: Vec<u8>,
+    fwd: Plane,
+    fin: Plane,
     fwd_changed: Vec<(usize, usize)>,
 }
 
+/// The distance from pixel (x, y) to point (px, py), the same f32 operations everywhere (scalar
+/// and vector), so that every path through the code gives the same bits.
 #[inline(always)]
-fn pack(x: usize, y: usize) -> u32 {
-    ((y as u32) << 16) | x as u32
+fn dist(x: i32, y: i32, px: i32, py: i32) -> f32 {
+    let (dx, dy) = (x - px, y - py);
+    ((dx * dx + dy * dy) as f32).sqrt()
 }
 
+/// The offer of neighbour `n` to a pixel of class `c`, in plane `p`: itself when it is of the
+/// other class, else what it carries.
 #[inline(always)]
-fn dist(x: usize, y: usize, p: u32) -> f32 {
-    let dx = x as i64 - (p & 0xFFFF) as i64;
-    let dy = y as i64 - (p >> 16) as i64;
-    ((dx * dx + dy * dy) as f64).sqrt() as f32
+fn offer(cls: &[u8], p: &Plane, c: u8, n: usize, nx: i32, ny: i32) -> (f32, i32, i32) {
+    if cls[n] ^ c == 1 { (0.0, nx, ny) } else { (p.d[n], p.x[n], p.y[n]) }
 }
 
 impl DrState {
     pub fn is_for(&self, w: usize, h: usize) -> bool {
-        self.w == w && self.h == h && self.fpt.len() == w * h
+        self.w == w && self.h == h && self.cls.len() == (w + 2) * (h + 2)
     }
 
-    /// One forward step at (x, y): the best of the four forward neighbours' offers.
     #[inline(always)]
-    fn forward_at(&self, cls: &[u8], x: usize, y: usize) -> (u32, f32) {
-        let w = self.w;
-        let c = cls[y * w + x] != 0;
-        let (mut bp, mut bd) = (NONE, f32::INFINITY);
-        for &(dx, dy, wt) in &FORWARD {
-            let (nx, ny) = (x as i64 + dx as i64, y as i64 + dy as i64);
-            if nx < 0 || ny < 0 || nx >= w as i64 {
-                continue;
-            }
-            let (nx, ny) = (nx as usize, ny as usize);
-            let n = ny * w + nx;
-            let (nd, np) = if (cls[n] != 0) != c { (0.0, pack(nx, ny)) } else { (self.fd[n], self.fpt[n]) };
-            if nd + wt < bd {
-                let e = dist(x, y, np);
+    fn idx(&self, x: usize, y: usize) -> usize {
+        (y + 1) * (self.w + 2) + x + 1
+    }
+
+    /// One forward step at (x, y), as the row sweep does it: the three taps above, then the left.
+    fn forward_at(&self, x: usize, y: usize) -> (f32, i32, i32) {
+        let pw = (self.w + 2) as isize;
+        let i = self.idx(x, y);
+        let c = self.cls[i];
+        let (xi, yi) = (x as i32, y as i32);
+        let mut best = (f32::INFINITY, NONE, NONE);
+        for (dx, dy, wt) in [(-1isize, -1isize, S2), (0, -1, 1.0), (1, -1, S2), (-1, 0, 1.0)] {
+            let n = (i as isize + dy * pw + dx) as usize;
+            let (nd, px, py) = offer(&self.cls, &self.fwd, c, n, xi + dx as i32, yi + dy as i32);
+            if nd + wt < best.0 {
+                let e = dist(xi, yi, px, py);
                 if e <= self.cutoff {
-                    bp = np;
-                    bd = e;
+                    best = (e, px, py);
                 }
             }
         }
-        (bp, bd)
+        best
     }
 
-    /// One backward step at (x, y), starting from its forward state.
-    #[inline(always)]
-    fn backward_at(&self, cls: &[u8], x: usize, y: usize) -> (u32, f32) {
-        let (w, h) = (self.w, self.h);
-        let i = y * w + x;
-        let c = cls[i] != 0;
-        let (mut bp, mut bd) = (self.fpt[i], self.fd[i]);
-        for &(dx, dy, wt) in &BACKWARD {
-            let (nx, ny) = (x as i64 + dx as i64, y as i64 + dy as i64);
-            if nx < 0 || nx >= w as i64 || ny >= h as i64 {
-                continue;
-            }
-            let (nx, ny) = (nx as usize, ny as usize);
-            let n = ny * w + nx;
-            let (nd, np) = if (cls[n] != 0) != c { (0.0, pack(nx, ny)) } else { (self.d[n], self.pt[n]) };
-            if nd + wt < bd {
-                let e = dist(x, y, np);
+    /// One backward step at (x, y), from its forward state: the three taps below, then the right.
+    fn backward_at(&self, x: usize, y: usize) -> (f32, i32, i32) {
+        let pw = (self.w + 2) as isize;
+        let i = self.idx(x, y);
+        let c = self.cls[i];
+        let (xi, yi) = (x as i32, y as i32);
+        let mut best = (self.fwd.d[i], self.fwd.x[i], self.fwd.y[i]);
+        for (dx, dy, wt) in [(-1isize, 1isize, S2), (0, 1, 1.0), (1, 1, S2), (1, 0, 1.0)] {
+            let n = (i as isize + dy * pw + dx) as usize;
+            let (nd, px, py) = offer(&self.cls, &self.fin, c, n, xi + dx as i32, yi + dy as i32);
+            if nd + wt < best.0 {
+                let e = dist(xi, yi, px, py);
                 if e <= self.cutoff {
-                    bp = np;
-                    bd = e;
+                    best = (e, px, py);
                 }
             }
         }
-        (bp, bd)
+        best
+    }
+
+    fn store(plane: &mut Plane, i: usize, v: (f32, i32, i32)) -> bool {
+        let changed = plane.d[i].to_bits() != v.0.to_bits() || plane.x[i] != v.1 || plane.y[i] != v.2;
+        plane.d[i] = v.0;
+        plane.x[i] = v.1;
+        plane.y[i] = v.2;
+        changed
     }
 
     /// Full compute; leaves the state ready for [`DrState::update`].
@@ -103,40 +132,41 @@ impl DrState {
         self.h = h;
         // A candidate beyond the band (plus a pixel of slack for the sweep's detours) is refused.
         self.cutoff = band.map_or(f32::INFINITY, |r| r + 1.5);
-        for v in [&mut self.fpt, &mut self.pt] {
-            v.clear();
-            v.resize(w * h, NONE);
+        let pw = w + 2;
+        let n = pw * (h + 2);
+        self.cls.clear();
+        self.cls.resize(n, OUTSIDE);
+        for y in 0..h {
+            for (o, &c) in self.cls[(y + 1) * pw + 1..(y + 1) * pw + 1 + w].iter_mut().zip(wall.row(y)) {
+                *o = (c != 0) as u8;
+            }
         }
-        for v in [&mut self.fd, &mut self.d] {
-            v.clear();
-            v.resize(w * h, f32::INFINITY);
-        }
+        self.fwd.reset(n);
+        self.fin.reset(n);
         self.fwd_changed.clear();
         self.fwd_changed.resize(h, (0, 0));
-        let cls = wall.cells();
+        sweep_forward(&self.cls, &mut self.fwd, w, h, self.cutoff);
+        self.fin.clone_from(&self.fwd);
+        sweep_backward(&self.cls, &mut self.fin, w, h, self.cutoff);
         for y in 0..h {
-            for x in 0..w {
-                let (p, d) = self.forward_at(cls, x, y);
-                self.fpt[y * w + x] = p;
-                self.fd[y * w + x] = d;
+            let r = (y + 1) * pw + 1;
+            for ((v, &c), &d) in
+                values[y * w..(y + 1) * w].iter_mut().zip(&self.cls[r..r + w]).zip(&self.fin.d[r..r + w])
+            {
+                *v = signed_value(c == 1, d, sat);
             }
-        }
-        for y in (0..h).rev() {
-            for x in (0..w).rev() {
-                let (p, d) = self.backward_at(cls, x, y);
-                self.pt[y * w + x] = p;
-                self.d[y * w + x] = d;
-            }
-        }
-        for (i, v) in values.iter_mut().enumerate() {
-            *v = signed_value(cls[i] != 0, self.d[i], sat);
         }
     }
 
     /// Re-sweeps after the cells in `dirty` changed; returns the rectangle of rewritten values.
     pub fn update(&mut self, wall: &WallMap, dirty: Rect, values: &mut [f32], sat: f32) -> Rect {
         let (w, h) = (self.w, self.h);
-        let cls = wall.cells();
+        for y in dirty.y0..dirty.y1 {
+            for x in dirty.x0..dirty.x1 {
+                let i = self.idx(x, y);
+                self.cls[i] = (wall.get(x, y) != 0) as u8;
+            }
+        }
         // A pixel's step reads its own class and its neighbours': one pixel around the edit.
         let seeds = dirty.expand(1, w, h);
         if seeds.is_empty() {
@@ -160,11 +190,9 @@ impl DrState {
             let mut x = lo;
             let mut end = hi;
             while x < end {
-                let i = y * w + x;
-                let (p, d) = self.forward_at(cls, x, y);
-                if p != self.fpt[i] || d.to_bits() != self.fd[i].to_bits() {
-                    self.fpt[i] = p;
-                    self.fd[i] = d;
+                let v = self.forward_at(x, y);
+                let i = self.idx(x, y);
+                if Self::store(&mut self.fwd, i, v) {
                     changed = Some(changed.map_or((x, x + 1), |(a, _)| (a, x + 1)));
                     end = end.max((x + 2).min(w));
                 }
@@ -209,11 +237,9 @@ impl DrState {
             let mut start = lo;
             while x > start {
                 x -= 1;
-                let i = y * w + x;
-                let (p, d) = self.backward_at(cls, x, y);
-                if p != self.pt[i] || d.to_bits() != self.d[i].to_bits() {
-                    self.pt[i] = p;
-                    self.d[i] = d;
+                let v = self.backward_at(x, y);
+                let i = self.idx(x, y);
+                if Self::store(&mut self.fin, i, v) {
                     changed = Some(changed.map_or((x, x + 1), |(_, b)| (x, b)));
                     out.include(x, y);
                     start = start.min(x.saturating_sub(1));
@@ -226,10 +252,116 @@ impl DrState {
         }
         for y in out.y0..out.y1 {
             for x in out.x0..out.x1 {
-                let i = y * w + x;
-                values[i] = signed_value(cls[i] != 0, self.d[i], sat);
+                let i = self.idx(x, y);
+                values[y * w + x] = signed_value(self.cls[i] == 1, self.fin.d[i], sat);
             }
         }
         out
+    }
+}
+
+/// One padded row (w + 2 entries) of a plane, borrowed.
+struct Row<'a> {
+    d: &'a [f32],
+    x: &'a [i32],
+    y: &'a [i32],
+}
+
+struct RowMut<'a> {
+    d: &'a mut [f32],
+    x: &'a mut [i32],
+    y: &'a mut [i32],
+}
+
+/// Splits padded rows `cur` (mutable) and `adj` (shared) out of a plane.
+fn split_rows(p: &mut Plane, pw: usize, cur: usize, adj: usize) -> (RowMut<'_>, Row<'_>) {
+    fn two<T>(v: &mut [T], pw: usize, cur: usize, adj: usize) -> (&mut [T], &[T]) {
+        if adj < cur {
+            let (head, tail) = v.split_at_mut(cur * pw);
+            (&mut tail[..pw], &head[adj * pw..(adj + 1) * pw])
+        } else {
+            let (head, tail) = v.split_at_mut(adj * pw);
+            (&mut head[cur * pw..(cur + 1) * pw], &tail[..pw])
+        }
+    }
+    let (dm, ds) = two(&mut p.d, pw, cur, adj);
+    let (xm, xs) = two(&mut p.x, pw, cur, adj);
+    let (ym, ys) = two(&mut p.y, pw, cur, adj);
+    (RowMut { d: dm, x: xm, y: ym }, Row { d: ds, x: xs, y: ys })
+}
+
+/// The three taps of map row `y` from the adjacent row (`dy` = -1 above, +1 below), vectorised
+/// across the row: for each tap in order, a pixel takes the offer if it passes Grevera's test and
+/// lies within the cutoff.
+#[inline(always)]
+fn row_taps(cls: &[u8], p: &mut Plane, w: usize, y: usize, dy: isize, cutoff: f32) {
+    let pw = w + 2;
+    let (cur, adj) = (y + 1, (y as isize + 1 + dy) as usize);
+    let c = &cls[cur * pw + 1..cur * pw + 1 + w];
+    let cadj = &cls[adj * pw..(adj + 1) * pw];
+    let (dst, src) = split_rows(p, pw, cur, adj);
+    let yi = y as i32;
+    let ny = yi + dy as i32;
+    for (dx, wt) in [(-1isize, S2), (0, 1.0), (1, S2)] {
+        let n0 = (1 + dx) as usize;
+        let (cn, sd, sx, sy) = (&cadj[n0..n0 + w], &src.d[n0..n0 + w], &src.x[n0..n0 + w], &src.y[n0..n0 + w]);
+        let (dd, ddx, ddy) = (&mut dst.d[1..1 + w], &mut dst.x[1..1 + w], &mut dst.y[1..1 + w]);
+        for i in 0..w {
+            let xi = i as i32;
+            let opp = (cn[i] ^ c[i]) == 1;
+            let (nd, px, py) = if opp { (0.0, xi + dx as i32, ny) } else { (sd[i], sx[i], sy[i]) };
+            let e = dist(xi, yi, px, py);
+            let take = nd + wt < dd[i] && e <= cutoff;
+            dd[i] = if take { e } else { dd[i] };
+            ddx[i] = if take { px } else { ddx[i] };
+            ddy[i] = if take { py } else { ddy[i] };
+        }
+    }
+}
+
+/// The tap beside each pixel (the previous pixel in sweep order), in sequence along the row.
+#[inline(always)]
+fn row_chain(cls: &[u8], p: &mut Plane, w: usize, y: usize, forward: bool, cutoff: f32) {
+    let r = (y + 1) * (w + 2) + 1;
+    let yi = y as i32;
+    if forward {
+        // x = 0's left neighbour is padding: it offers nothing.
+        for x in 1..w {
+            chain_step(cls, p, r, x, x - 1, yi, cutoff);
+        }
+    } else {
+        for x in (0..w.saturating_sub(1)).rev() {
+            chain_step(cls, p, r, x, x + 1, yi, cutoff);
+        }
+    }
+}
+
+#[inline(always)]
+fn chain_step(cls: &[u8], p: &mut Plane, r: usize, x: usize, n: usize, yi: i32, cutoff: f32) {
+    let (i, j) = (r + x, r + n);
+    let (nd, px, py) = if cls[j] ^ cls[i] == 1 { (0.0, n as i32, yi) } else { (p.d[j], p.x[j], p.y[j]) };
+    if nd + 1.0 < p.d[i] {
+        let e = dist(x as i32, yi, px, py);
+        if e <= cutoff {
+            p.d[i] = e;
+            p.x[i] = px;
+            p.y[i] = py;
+        }
+    }
+}
+
+#[multiversion(targets = "simd")]
+fn sweep_forward(cls: &[u8], fwd: &mut Plane, w: usize, h: usize, cutoff: f32) {
+    for y in 0..h {
+        row_taps(cls, fwd, w, y, -1, cutoff);
+        row_chain(cls, fwd, w, y, true, cutoff);
+    }
+}
+
+#[multiversion(targets = "simd")]
+fn sweep_backward(cls: &[u8], fin: &mut Plane, w: usize, h: usize, cutoff: f32) {
+    for y in (0..h).rev() {
+        row_taps(cls, fin, w, y, 1, cutoff);
+        row_chain(cls, fin, w, y, false, cutoff);
     }
 }

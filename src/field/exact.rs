@@ -22,6 +22,7 @@ pub(crate) struct ExactScratch {
     v: Vec<usize>,
     z: Vec<f64>,
     gw16: Vec<u16>,
+    cls: Vec<u8>,
     gf16: Vec<u16>,
     dw: Vec<u16>,
     df: Vec<u16>,
@@ -34,7 +35,20 @@ pub(crate) fn reach(band: f32) -> usize {
     (band + 0.5).ceil() as usize + 1
 }
 
-/// Full field, no band or a wide one: Felzenszwalb–Huttenlocher.
+/// Half-width of the first, cheap search of the unbanded field.
+const FIRST_REACH: usize = 8;
+/// Largest half-width searched along a row before falling back to the envelope for that row.
+const MAX_ROW_REACH: usize = 255;
+/// Pixels of a row searched with one reach.
+const SEGMENT: usize = 64;
+/// "Nothing within reach" in the u16 search planes.
+const FAR: u16 = u16::MAX;
+
+/// Full field, no band or a wide one. Per row: a vectorised exact search over |dx| <= 8 gives an
+/// upper bound of every pixel's squared distance; its largest value bounds how far the row must be
+/// searched, and the search goes on to that reach. Rows that would need more than
+/// [`MAX_ROW_REACH`] (or have a pixel with nothing found yet) take Felzenszwalb–Huttenlocher
+/// instead. Both give the exact integer squared distance, so the mix changes no bit.
 pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactScratch) {
     let (w, h) = (wall.width(), wall.height());
     s.g_wall.clear();
@@ -46,16 +60,174 @@ pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactS
     s.d2.resize(w * h, NONE);
     s.v.resize(w, 0);
     s.z.resize(w + 1, 0.0);
+    let pad = MAX_ROW_REACH;
+    s.gw16.clear();
+    s.gw16.resize(w + 2 * pad, FAR);
+    s.gf16.clear();
+    s.gf16.resize(w + 2 * pad, FAR);
+    s.dw.resize(w, FAR);
+    s.df.resize(w, FAR);
+    envelope_rows(wall, pad, s);
+    to_values(wall.cells(), &s.d2, sat, out);
+}
+
+/// The per-row work of [`envelope`], in one function so that the vectorised helpers inline into
+/// one instruction-set version (no dispatch per segment).
+#[multiversion(targets = "simd")]
+fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch) {
+    let (w, h) = (wall.width(), wall.height());
     for y in 0..h {
         let row = wall.row(y);
         let d2 = &mut s.d2[y * w..(y + 1) * w];
-        // Free pixels measure to walls, wall pixels to free space.
-        row_envelope(&s.g_wall[y * w..(y + 1) * w], row, false, d2, &mut s.v, &mut s.z);
-        row_envelope(&s.g_free[y * w..(y + 1) * w], row, true, d2, &mut s.v, &mut s.z);
+        let (gw, gf) = (&s.g_wall[y * w..(y + 1) * w], &s.g_free[y * w..(y + 1) * w]);
+        square_u16(gw, &mut s.gw16[pad..pad + w]);
+        square_u16(gf, &mut s.gf16[pad..pad + w]);
+        s.dw.fill(FAR);
+        s.df.fill(FAR);
+        let mut fallback = false;
+        // Segments of the row get their own reach: one far pixel does not widen the search for
+        // the whole row.
+        for x0 in (0..w).step_by(SEGMENT) {
+            let x1 = (x0 + SEGMENT).min(w);
+            let (dw, df, seg) = (&mut s.dw[x0..x1], &mut s.df[x0..x1], &row[x0..x1]);
+            let mut done = FIRST_REACH;
+            search(&s.gw16, &s.gf16, pad + x0, 0, done, dw, df);
+            loop {
+                let worst = worst_bound(seg, dw, df);
+                // FAR: some pixel has found nothing yet (its column's other class is far off):
+                // widen anyway, and give up on the row only at the largest reach.
+                let next = if worst == FAR {
+                    if done >= MAX_ROW_REACH {
+                        fallback = true;
+                        break;
+                    }
+                    (2 * done).min(MAX_ROW_REACH)
+                } else {
+                    let reach = (worst as f64).sqrt() as usize;
+                    if reach <= done {
+                        break;
+                    }
+                    if reach > MAX_ROW_REACH {
+                        fallback = true;
+                        break;
+                    }
+                    // Widen in steps: what the wider search finds tightens the bound again.
+                    reach.min(2 * done)
+                };
+                search(&s.gw16, &s.gf16, pad + x0, done + 1, next, dw, df);
+                done = next;
+            }
+            if fallback {
+                break;
+            }
+        }
+        if fallback {
+            // Free pixels measure to walls, wall pixels to free space.
+            row_envelope(gw, row, false, d2, &mut s.v, &mut s.z);
+            row_envelope(gf, row, true, d2, &mut s.v, &mut s.z);
+        } else {
+            select_d2(row, &s.dw, &s.df, d2);
+        }
     }
-    for (i, o) in out.iter_mut().enumerate() {
-        let d = if s.d2[i] == NONE { f32::INFINITY } else { (s.d2[i] as f64).sqrt() as f32 };
-        *o = signed_value(wall.cells()[i] != 0, d, sat);
+}
+
+/// `out[x] = g[x]²`, or [`FAR`] when that does not fit (or there is no pixel).
+#[inline(always)]
+fn square_u16(g: &[u32], out: &mut [u16]) {
+    for (o, &v) in out.iter_mut().zip(g) {
+        let sq = (v.min(256) * v.min(256)).min(FAR as u32);
+        *o = sq as u16;
+    }
+}
+
+/// The largest squared-distance bound over the row's pixels (each against its own other class).
+#[inline(always)]
+fn worst_bound(row: &[u8], dw: &[u16], df: &[u16]) -> u16 {
+    const C: usize = 32;
+    let n = row.len();
+    let whole = n - n % C;
+    let mut m = [0u16; C];
+    for x0 in (0..whole).step_by(C) {
+        let (r, a, b) = (&row[x0..x0 + C], &dw[x0..x0 + C], &df[x0..x0 + C]);
+        for i in 0..C {
+            m[i] = m[i].max(if r[i] != 0 { b[i] } else { a[i] });
+        }
+    }
+    let mut worst = m.iter().copied().max().unwrap_or(0);
+    for x in whole..n {
+        worst = worst.max(if row[x] != 0 { df[x] } else { dw[x] });
+    }
+    worst
+}
+
+#[inline(always)]
+fn select_d2(row: &[u8], dw: &[u16], df: &[u16], d2: &mut [u32]) {
+    for (((o, &c), &a), &b) in d2.iter_mut().zip(row).zip(dw).zip(df) {
+        *o = if c != 0 { b as u32 } else { a as u32 };
+    }
+}
+
+#[multiversion(targets = "simd")]
+fn to_values(cells: &[u8], d2: &[u32], sat: f32, out: &mut [f32]) {
+    // The vectorised f32 path is exact below 2²⁴ (see `sqrt_d2`); the rare larger values (maps
+    // over 2896 px across) are redone one by one.
+    let mut large = false;
+    for ((o, &c), &q) in out.iter_mut().zip(cells).zip(d2) {
+        let d = if q == NONE { f32::INFINITY } else { (q as f32).sqrt() };
+        large |= q >= 1 << 24 && q != NONE;
+        *o = signed_value(c != 0, d, sat);
+    }
+    if large {
+        for ((o, &c), &q) in out.iter_mut().zip(cells).zip(d2) {
+            *o = signed_value(c != 0, sqrt_d2(q), sat);
+        }
+    }
+}
+
+/// The distance for an exact squared distance: f32 arithmetic is exact below 2²⁴ and `sqrt` is
+/// correctly rounded, so every path through here gives the same bits.
+#[inline(always)]
+pub(crate) fn sqrt_d2(q: u32) -> f32 {
+    if q == NONE {
+        f32::INFINITY
+    } else if q < 1 << 24 {
+        (q as f32).sqrt()
+    } else {
+        (q as f64).sqrt() as f32
+    }
+}
+
+/// For every x: `dw[x] = min(dw[x], min over from <= |j| <= to of j² + gw[pad + x + j])`, and the
+/// same for the free plane: the exact search along the row, vectorised across x, one pass per
+/// offset. `pad` >= `to`, and the planes hold [`FAR`] where there is no map.
+#[inline(always)]
+fn search(gw: &[u16], gf: &[u16], pad: usize, from: usize, to: usize, dw: &mut [u16], df: &mut [u16]) {
+    const C: usize = 32;
+    let n = dw.len();
+    let whole = n - n % C;
+    // Whole chunks keep their 32 results in registers across all offsets.
+    for x0 in (0..whole).step_by(C) {
+        let mut a: [u16; C] = dw[x0..x0 + C].try_into().unwrap_or([FAR; C]);
+        let mut b: [u16; C] = df[x0..x0 + C].try_into().unwrap_or([FAR; C]);
+        for j in from..=to {
+            let sq = (j * j).min(FAR as usize) as u16;
+            let (l, r) = (pad + x0 - j, pad + x0 + j);
+            let (lw, rw, lf, rf) = (&gw[l..l + C], &gw[r..r + C], &gf[l..l + C], &gf[r..r + C]);
+            for i in 0..C {
+                a[i] = a[i].min(lw[i].saturating_add(sq)).min(rw[i].saturating_add(sq));
+                b[i] = b[i].min(lf[i].saturating_add(sq)).min(rf[i].saturating_add(sq));
+            }
+        }
+        dw[x0..x0 + C].copy_from_slice(&a);
+        df[x0..x0 + C].copy_from_slice(&b);
+    }
+    for x in whole..n {
+        for j in from..=to {
+            let sq = (j * j).min(FAR as usize) as u16;
+            let (l, r) = (pad + x - j, pad + x + j);
+            dw[x] = dw[x].min(gw[l].saturating_add(sq)).min(gw[r].saturating_add(sq));
+            df[x] = df[x].min(gf[l].saturating_add(sq)).min(gf[r].saturating_add(sq));
+        }
     }
 }
 
@@ -64,24 +236,26 @@ pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactS
 #[multiversion(targets = "simd")]
 fn column_pass(wall: &WallMap, gw: &mut [u32], gf: &mut [u32]) {
     let (w, h) = (wall.width(), wall.height());
-    let step = |g: u32| if g == NONE { NONE } else { g + 1 };
-    for y in 0..h {
-        let row = wall.row(y);
-        for x in 0..w {
-            let above_w = if y > 0 { step(gw[(y - 1) * w + x]) } else { NONE };
-            let above_f = if y > 0 { step(gf[(y - 1) * w + x]) } else { NONE };
-            let wall_here = row[x] != 0;
-            gw[y * w + x] = if wall_here { 0 } else { above_w };
-            gf[y * w + x] = if wall_here { above_f } else { 0 };
+    // NONE is u32::MAX: saturating_add keeps "no pixel in this column" absorbing.
+    for (a, (b, &c)) in gw[..w].iter_mut().zip(gf[..w].iter_mut().zip(wall.row(0))) {
+        *a = if c != 0 { 0 } else { NONE };
+        *b = if c != 0 { NONE } else { 0 };
+    }
+    for y in 1..h {
+        let (pw, cw) = gw.split_at_mut(y * w);
+        let (pf, cf) = gf.split_at_mut(y * w);
+        let (pw, pf) = (&pw[(y - 1) * w..], &pf[(y - 1) * w..]);
+        for ((((a, b), &c), &u), &v) in cw[..w].iter_mut().zip(cf[..w].iter_mut()).zip(wall.row(y)).zip(pw).zip(pf) {
+            *a = if c != 0 { 0 } else { u.saturating_add(1) };
+            *b = if c != 0 { v.saturating_add(1) } else { 0 };
         }
     }
     for y in (0..h.saturating_sub(1)).rev() {
-        for x in 0..w {
-            let bw = step(gw[(y + 1) * w + x]);
-            let bf = step(gf[(y + 1) * w + x]);
-            let i = y * w + x;
-            gw[i] = gw[i].min(bw);
-            gf[i] = gf[i].min(bf);
+        let (cw, bw) = gw.split_at_mut((y + 1) * w);
+        let (cf, bf) = gf.split_at_mut((y + 1) * w);
+        for (((a, b), &u), &v) in cw[y * w..].iter_mut().zip(cf[y * w..].iter_mut()).zip(&bw[..w]).zip(&bf[..w]) {
+            *a = (*a).min(u.saturating_add(1));
+            *b = (*b).min(v.saturating_add(1));
         }
     }
 }
@@ -138,6 +312,7 @@ fn row_envelope(g: &[u32], row: &[u8], want_wall: bool, d2: &mut [u32], v: &mut 
 
 /// Banded exact field over `out_rect` (reach K = [`reach`] of the band); values outside the band
 /// are clamped by `signed_value`. `values` is the whole field, row-major over the map.
+#[multiversion(targets = "simd")]
 pub(crate) fn banded(wall: &WallMap, out_rect: Rect, k: usize, values: &mut [f32], sat: f32, s: &mut ExactScratch) {
     let (w, h) = (wall.width(), wall.height());
     if out_rect.is_empty() {
@@ -146,7 +321,10 @@ pub(crate) fn banded(wall: &WallMap, out_rect: Rect, k: usize, values: &mut [f32
     let cap = (k as u16 + 1).min(255);
     // Columns the row search reads, padded by K on each side (outside the map counts as "none").
     let cx0 = out_rect.x0 as i64 - k as i64;
-    let cols = out_rect.width() + 2 * k;
+    // Outputs are computed in whole chunks of 32; the extra ones are ignored.
+    let ow = out_rect.width();
+    let ow32 = ow.div_ceil(32) * 32;
+    let cols = (ow32 + 2 * k).div_ceil(32) * 32;
     // Rows the column sweep needs: the output rows and K + 1 beyond.
     let ry0 = out_rect.y0.saturating_sub(k + 1);
     let ry1 = (out_rect.y1 + k + 1).min(h);
@@ -156,35 +334,59 @@ pub(crate) fn banded(wall: &WallMap, out_rect: Rect, k: usize, values: &mut [f32
     s.gf16.clear();
     s.gf16.resize(rows * cols, cap);
     let xa = cx0.max(0) as usize;
-    let xb = ((cx0 + cols as i64) as usize).min(w);
+    let xb = ((cx0 + (ow + 2 * k) as i64) as usize).min(w);
     let off = (xa as i64 - cx0) as usize;
-    banded_columns(wall, ry0, rows, xa, xb, off, cols, cap, &mut s.gw16, &mut s.gf16);
+    banded_columns(wall, ry0, rows, xa, xb, off, cols, cap, &mut s.gw16, &mut s.gf16, &mut s.cls);
     // Square, capped at (K+1)², so that dx² + G fits in u16.
     let capsq = (cap as u32 * cap as u32) as u16;
-    for g in s.gw16.iter_mut().chain(s.gf16.iter_mut()) {
-        *g = if *g >= cap { capsq } else { *g * *g };
+    for plane in [&mut s.gw16, &mut s.gf16] {
+        for g in plane.iter_mut() {
+            *g = if *g >= cap { capsq } else { *g * *g };
+        }
     }
-    let ow = out_rect.width();
-    s.dw.resize(ow, 0);
-    s.df.resize(ow, 0);
+    s.dw.resize(ow32, 0);
+    s.df.resize(ow32, 0);
     for y in out_rect.y0..out_rect.y1 {
         let gr = (y - ry0) * cols;
-        banded_row(&s.gw16[gr..gr + cols], &s.gf16[gr..gr + cols], k, capsq, &mut s.dw, &mut s.df);
-        let row = wall.row(y);
+        s.dw.fill(capsq);
+        s.df.fill(capsq);
+        let (gw, gf) = (&s.gw16[gr..gr + cols], &s.gf16[gr..gr + cols]);
+        let row = &wall.row(y)[out_rect.x0..out_rect.x1];
+        for x0 in (0..ow32).step_by(SEGMENT) {
+            let x1 = (x0 + SEGMENT).min(ow32);
+            let (dw, df) = (&mut s.dw[x0..x1], &mut s.df[x0..x1]);
+            let seg = &row[x0.min(ow)..x1.min(ow)];
+            // As in `envelope`: widen while the segment's bound says a closer pixel may exist,
+            // up to the band's reach (beyond it every value clamps anyway).
+            let mut done = FIRST_REACH.min(k);
+            search(gw, gf, k + x0, 0, done, dw, df);
+            while done < k {
+                let worst = worst_bound(seg, &dw[..seg.len()], &df[..seg.len()]);
+                let reach = if worst >= capsq { k } else { ((worst as f64).sqrt() as usize).min(k) };
+                if reach <= done {
+                    break;
+                }
+                let next = reach.min(2 * done);
+                search(gw, gf, k + x0, done + 1, next, dw, df);
+                done = next;
+            }
+        }
         let vrow = &mut values[y * w + out_rect.x0..y * w + out_rect.x1];
-        for (i, v) in vrow.iter_mut().enumerate() {
-            let is_wall = row[out_rect.x0 + i] != 0;
-            let d2 = if is_wall { s.df[i] } else { s.dw[i] };
+        for (((v, &c), &a), &b) in vrow.iter_mut().zip(row).zip(&s.dw[..ow]).zip(&s.df[..ow]) {
+            let d2 = if c != 0 { b } else { a };
+            // d2 < 2¹⁶: the f32 square root is exact-rounded, as `sqrt_d2` does.
             let d = if d2 >= capsq { f32::INFINITY } else { (d2 as f32).sqrt() };
-            *v = signed_value(is_wall, d, sat);
+            *v = signed_value(c != 0, d, sat);
         }
     }
 }
 
 /// Vertical distances (capped at `cap`) to the nearest wall and free pixel for map columns
-/// `xa..xb`, rows `ry0..ry0 + rows`, written at column offset `off` of rows `cols` wide.
+/// `xa..xb`, rows `ry0..ry0 + rows`, written at column offset `off` of rows `cols` wide (a
+/// multiple of 32; columns outside the map stay at `cap`, "no pixel"). Whole chunks of 32 columns
+/// at a time, so that even a narrow window is vectorised.
 #[allow(clippy::too_many_arguments)]
-#[multiversion(targets = "simd")]
+#[inline(always)]
 fn banded_columns(
     wall: &WallMap,
     ry0: usize,
@@ -196,55 +398,58 @@ fn banded_columns(
     cap: u16,
     gw: &mut [u16],
     gf: &mut [u16],
+    cls: &mut Vec<u8>,
 ) {
-    let n = xb - xa;
+    const C: usize = 32;
+    // Class plane: 0 free, 1 wall, 2 outside the map (a pixel of neither class).
+    cls.clear();
+    cls.resize(rows * cols, 2);
     for r in 0..rows {
         let src = &wall.row(ry0 + r)[xa..xb];
-        let (prev_w, cur_w) = gw.split_at_mut(r * cols);
-        let (prev_f, cur_f) = gf.split_at_mut(r * cols);
-        let cur_w = &mut cur_w[off..off + n];
-        let cur_f = &mut cur_f[off..off + n];
-        if r == 0 {
-            for ((a, b), &c) in cur_w.iter_mut().zip(cur_f.iter_mut()).zip(src) {
-                *a = if c != 0 { 0 } else { cap };
-                *b = if c != 0 { cap } else { 0 };
+        for (o, &c) in cls[r * cols + off..r * cols + off + src.len()].iter_mut().zip(src) {
+            *o = (c != 0) as u8;
+        }
+    }
+    let step = |c: u8, up_w: u16, up_f: u16| -> (u16, u16) {
+        let a = if c == 1 { 0 } else { (up_w + 1).min(cap) };
+        let b = if c == 0 { 0 } else { (up_f + 1).min(cap) };
+        (a, b)
+    };
+    for r in 0..rows {
+        for x0 in (0..cols).step_by(C) {
+            let i = r * cols + x0;
+            let c: [u8; C] = cls[i..i + C].try_into().unwrap_or([2; C]);
+            let (uw, uf): ([u16; C], [u16; C]) = if r == 0 {
+                ([cap; C], [cap; C])
+            } else {
+                (
+                    gw[i - cols..i - cols + C].try_into().unwrap_or([cap; C]),
+                    gf[i - cols..i - cols + C].try_into().unwrap_or([cap; C]),
+                )
+            };
+            let (mut a, mut b) = ([cap; C], [cap; C]);
+            for k in 0..C {
+                (a[k], b[k]) = step(c[k], uw[k], uf[k]);
             }
-        } else {
-            let pw = &prev_w[(r - 1) * cols + off..(r - 1) * cols + off + n];
-            let pf = &prev_f[(r - 1) * cols + off..(r - 1) * cols + off + n];
-            for ((((a, b), &c), &u), &v) in cur_w.iter_mut().zip(cur_f.iter_mut()).zip(src).zip(pw).zip(pf) {
-                *a = if c != 0 { 0 } else { (u + 1).min(cap) };
-                *b = if c != 0 { (v + 1).min(cap) } else { 0 };
-            }
+            gw[i..i + C].copy_from_slice(&a);
+            gf[i..i + C].copy_from_slice(&b);
         }
     }
     for r in (0..rows.saturating_sub(1)).rev() {
-        let (head_w, below_w) = gw.split_at_mut((r + 1) * cols);
-        let (head_f, below_f) = gf.split_at_mut((r + 1) * cols);
-        let cw = &mut head_w[r * cols + off..r * cols + off + n];
-        let cf = &mut head_f[r * cols + off..r * cols + off + n];
-        for (((a, b), &u), &v) in
-            cw.iter_mut().zip(cf.iter_mut()).zip(&below_w[off..off + n]).zip(&below_f[off..off + n])
-        {
-            *a = (*a).min((u + 1).min(cap));
-            *b = (*b).min((v + 1).min(cap));
-        }
-    }
-}
-
-/// `dw[x] = min over |dx| <= k of dx² + gw[x + k + dx]` (and the same for `df`): the exact search
-/// along the row, vectorised across x, one pass per offset.
-#[multiversion(targets = "simd")]
-fn banded_row(gw: &[u16], gf: &[u16], k: usize, capsq: u16, dw: &mut [u16], df: &mut [u16]) {
-    let n = dw.len();
-    dw.fill(capsq);
-    df.fill(capsq);
-    for j in 0..=2 * k {
-        let dx = j as i64 - k as i64;
-        let sq = (dx * dx) as u16;
-        for (((a, b), &u), &v) in dw.iter_mut().zip(df.iter_mut()).zip(&gw[j..j + n]).zip(&gf[j..j + n]) {
-            *a = (*a).min(u.saturating_add(sq));
-            *b = (*b).min(v.saturating_add(sq));
+        for x0 in (0..cols).step_by(C) {
+            let i = r * cols + x0;
+            let (bw, bf): ([u16; C], [u16; C]) = (
+                gw[i + cols..i + cols + C].try_into().unwrap_or([cap; C]),
+                gf[i + cols..i + cols + C].try_into().unwrap_or([cap; C]),
+            );
+            let (mut a, mut b): ([u16; C], [u16; C]) =
+                (gw[i..i + C].try_into().unwrap_or([cap; C]), gf[i..i + C].try_into().unwrap_or([cap; C]));
+            for k in 0..C {
+                a[k] = a[k].min((bw[k] + 1).min(cap));
+                b[k] = b[k].min((bf[k] + 1).min(cap));
+            }
+            gw[i..i + C].copy_from_slice(&a);
+            gf[i..i + C].copy_from_slice(&b);
         }
     }
 }

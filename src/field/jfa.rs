@@ -6,38 +6,27 @@
 //! does not depend on the thread count. [`JfaRun`] can stop between passes and go on later, as the
 //! talk split 8 passes over two frames.
 
+use multiversion::multiversion;
 use rayon::prelude::*;
 
 use super::{Algorithm, DistanceField, signed_value};
 use crate::terrain::WallMap;
 
-const NONE: u32 = u32::MAX;
+/// "No point yet": far enough that any real point is closer, near enough that squared distances
+/// stay inside i32 for maps up to `MAX_SIDE` (8192): (8191 + 16384)² · 2 < 2³¹.
+const NONE: i32 = -16384;
 
-/// A jump-flooding computation that can be run a few passes at a time.
+/// A jump-flooding computation that can be run a few passes at a time. Points are kept as two
+/// i32 planes (x and y), so that a pass is vectorised across each row.
 pub struct JfaRun {
     w: usize,
     h: usize,
     cls: Vec<u8>,
-    cur: Vec<u32>,
-    next: Vec<u32>,
+    cur: (Vec<i32>, Vec<i32>),
+    next: (Vec<i32>, Vec<i32>),
     steps: Vec<usize>,
     done: usize,
     saturation: f32,
-}
-
-#[inline(always)]
-fn pack(x: usize, y: usize) -> u32 {
-    ((y as u32) << 16) | x as u32
-}
-
-#[inline(always)]
-fn d2(x: usize, y: usize, p: u32) -> u64 {
-    if p == NONE {
-        return u64::MAX;
-    }
-    let dx = x as i64 - (p & 0xFFFF) as i64;
-    let dy = y as i64 - (p >> 16) as i64;
-    (dx * dx + dy * dy) as u64
 }
 
 impl JfaRun {
@@ -64,8 +53,8 @@ impl JfaRun {
             w,
             h,
             cls: wall.cells().iter().map(|&c| (c != 0) as u8).collect(),
-            cur: vec![NONE; w * h],
-            next: vec![NONE; w * h],
+            cur: (vec![NONE; w * h], vec![NONE; w * h]),
+            next: (vec![NONE; w * h], vec![NONE; w * h]),
             steps,
             done: 0,
             saturation: band.unwrap_or((w + h) as f32),
@@ -99,36 +88,12 @@ impl JfaRun {
 
     fn pass(&mut self, k: usize) {
         let (w, h) = (self.w, self.h);
-        let (cls, cur) = (&self.cls, &self.cur);
-        self.next.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
-            let offs = [-(k as i64), 0, k as i64];
-            for (x, o) in out.iter_mut().enumerate() {
-                let i = y * w + x;
-                let c = cls[i];
-                let mut best = cur[i];
-                let mut bd = d2(x, y, best);
-                for &dy in &offs {
-                    let ny = y as i64 + dy;
-                    if ny < 0 || ny >= h as i64 {
-                        continue;
-                    }
-                    for &dx in &offs {
-                        let nx = x as i64 + dx;
-                        if nx < 0 || nx >= w as i64 || (dx == 0 && dy == 0) {
-                            continue;
-                        }
-                        let n = ny as usize * w + nx as usize;
-                        let cand = if cls[n] != c { pack(nx as usize, ny as usize) } else { cur[n] };
-                        let cd = d2(x, y, cand);
-                        if cd < bd {
-                            bd = cd;
-                            best = cand;
-                        }
-                    }
-                }
-                *o = best;
-            }
-        });
+        let (cls, cx, cy) = (&self.cls, &self.cur.0, &self.cur.1);
+        let (nx, ny) = (&mut self.next.0, &mut self.next.1);
+        nx.par_chunks_mut(w)
+            .zip(ny.par_chunks_mut(w))
+            .enumerate()
+            .for_each_init(|| vec![0i32; w], |best, (y, (ox, oy))| pass_row(cls, cx, cy, w, h, y, k, ox, oy, best));
         std::mem::swap(&mut self.cur, &mut self.next);
     }
 
@@ -140,8 +105,13 @@ impl JfaRun {
         field.values_mut().par_chunks_mut(w).enumerate().for_each(|(y, row)| {
             for (x, v) in row.iter_mut().enumerate() {
                 let i = y * w + x;
-                let dd = d2(x, y, self.cur[i]);
-                let d = if dd == u64::MAX { f32::INFINITY } else { (dd as f64).sqrt() as f32 };
+                let (px, py) = (self.cur.0[i], self.cur.1[i]);
+                let d = if px == NONE {
+                    f32::INFINITY
+                } else {
+                    let (dx, dy) = ((px - x as i32) as i64, (py - y as i32) as i64);
+                    ((dx * dx + dy * dy) as f64).sqrt() as f32
+                };
                 *v = signed_value(self.cls[i] != 0, d, sat);
             }
         });
@@ -151,5 +121,70 @@ impl JfaRun {
         let mut f = DistanceField::filled(self.w, self.h, self.saturation, 0.0);
         self.finish_into(&mut f);
         f
+    }
+}
+
+/// One row of a pass with step `k`: start from the pixel's own point, then take each of the 8
+/// offers in a fixed order, keeping the first strictly closest. The offer of a neighbour of the
+/// other class is the neighbour itself; of one of the same class, its point.
+#[allow(clippy::too_many_arguments)]
+#[multiversion(targets = "simd")]
+fn pass_row(
+    cls: &[u8],
+    cx: &[i32],
+    cy: &[i32],
+    w: usize,
+    h: usize,
+    y: usize,
+    k: usize,
+    ox: &mut [i32],
+    oy: &mut [i32],
+    best: &mut [i32],
+) {
+    let row = y * w;
+    let yi = y as i32;
+    ox.copy_from_slice(&cx[row..row + w]);
+    oy.copy_from_slice(&cy[row..row + w]);
+    for ((b, &px), (x, &py)) in best.iter_mut().zip(ox.iter()).zip(oy.iter().enumerate()) {
+        let (dx, dy) = (px - x as i32, py - yi);
+        *b = dx * dx + dy * dy;
+    }
+    let own = &cls[row..row + w];
+    let k = k as i64;
+    for dyo in [-k, 0, k] {
+        let ny = y as i64 + dyo;
+        if ny < 0 || ny >= h as i64 {
+            continue;
+        }
+        let nrow = ny as usize * w;
+        for dxo in [-k, 0, k] {
+            if dxo == 0 && dyo == 0 {
+                continue;
+            }
+            // Pixels x whose neighbour x + dxo is inside the row.
+            let lo = (-dxo).clamp(0, w as i64) as usize;
+            let hi = (w as i64 - dxo).clamp(0, w as i64) as usize;
+            if lo >= hi {
+                continue;
+            }
+            let n0 = (lo as i64 + dxo) as usize + nrow;
+            let len = hi - lo;
+            let (ncls, nx, nyv) = (&cls[n0..n0 + len], &cx[n0..n0 + len], &cy[n0..n0 + len]);
+            let nyi = ny as i32;
+            let dxi = dxo as i32;
+            let (b, o_x, o_y, me) = (&mut best[lo..hi], &mut ox[lo..hi], &mut oy[lo..hi], &own[lo..hi]);
+            for i in 0..len {
+                let x = (lo + i) as i32;
+                let other = ncls[i] != me[i];
+                let qx = if other { x + dxi } else { nx[i] };
+                let qy = if other { nyi } else { nyv[i] };
+                let (ddx, ddy) = (qx - x, qy - yi);
+                let d2 = ddx * ddx + ddy * ddy;
+                let better = d2 < b[i];
+                b[i] = if better { d2 } else { b[i] };
+                o_x[i] = if better { qx } else { o_x[i] };
+                o_y[i] = if better { qy } else { o_y[i] };
+            }
+        }
     }
 }

@@ -127,14 +127,14 @@ fn chain_row(row: &mut [u16], h: u16, forward: bool, dir: &Dir) {
     // The cells outside whole blocks, sequentially, continuing from the carry.
     let mut c = _mm_extract_epi16::<0>(_mm512_castsi512_si128(carry)) as u16;
     if forward {
-        for x in blocks * L..n {
-            row[x] = row[x].min(c.saturating_add(h));
-            c = row[x];
+        for v in &mut row[blocks * L..n] {
+            *v = (*v).min(c.saturating_add(h));
+            c = *v;
         }
     } else {
-        for x in (0..head).rev() {
-            row[x] = row[x].min(c.saturating_add(h));
-            c = row[x];
+        for v in row[..head].iter_mut().rev() {
+            *v = (*v).min(c.saturating_add(h));
+            c = *v;
         }
     }
 }
@@ -172,7 +172,7 @@ pub unsafe fn chain_rows_u16(d: &mut [u16], first: usize, stride: usize, rows: u
     let b = prepare(h, false);
     let blocks = n / L;
     let mut r = 0;
-    if n % L == 0 && blocks > 0 {
+    if n.is_multiple_of(L) && blocks > 0 {
         assert!(first + (rows.max(1) - 1) * stride + n <= d.len(), "rows inside the buffer");
         let base = d.as_mut_ptr();
         while r + LANES_OF_ROWS <= rows {

@@ -144,7 +144,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if let Some(p) = &a.plot {
-        plot::accuracy_svg(p, &rows)?;
+        plot::accuracy_plot(p, &rows)?;
     }
     let report = json!({ "bench": "field", "machine": machine(), "threads": 1, "rows": rows });
     if a.json {

@@ -12,10 +12,34 @@ use caldera::atomic_file::{AtomicOptions, write_atomic};
 /// Errors below this are drawn on the floor line (exact is 0).
 const FLOOR_PX: f64 = 1e-3;
 
-pub fn accuracy_svg(path: &Path, rows: &[Value]) -> anyhow::Result<()> {
-    if path.extension().and_then(|e| e.to_str()) != Some("svg") {
-        anyhow::bail!("{}: the plot is written as SVG; give a file name ending in .svg", path.display());
-    }
+/// Writes the plot as `.svg`, or as `.png` (the same SVG rendered by resvg with the system fonts).
+pub fn accuracy_plot(path: &Path, rows: &[Value]) -> anyhow::Result<()> {
+    let svg = accuracy_svg(rows);
+    let bytes = match path.extension().and_then(|e| e.to_str()) {
+        Some("svg") => svg.into_bytes(),
+        Some("png") => render_png(&svg)?,
+        _ => anyhow::bail!(
+            "{}: the plot is written as .svg or .png; give a file name ending in one of them",
+            path.display()
+        ),
+    };
+    write_atomic(path, &bytes, AtomicOptions::default()).with_context(|| format!("writing {}", path.display()))
+}
+
+fn render_png(svg: &str) -> anyhow::Result<Vec<u8>> {
+    use resvg::{tiny_skia, usvg};
+    let mut opt = usvg::Options::default();
+    opt.fontdb_mut().load_system_fonts();
+    opt.fontdb_mut().set_sans_serif_family("DejaVu Sans");
+    let tree = usvg::Tree::from_str(svg, &opt)?;
+    let size = tree.size().to_int_size();
+    let mut pixmap =
+        tiny_skia::Pixmap::new(size.width(), size.height()).ok_or_else(|| anyhow::anyhow!("plot has no size"))?;
+    resvg::render(&tree, tiny_skia::Transform::identity(), &mut pixmap.as_mut());
+    Ok(pixmap.encode_png()?)
+}
+
+fn accuracy_svg(rows: &[Value]) -> String {
     let pts: Vec<(String, f64, f64, f64)> = rows
         .iter()
         .filter(|r| r["what"] == "full" && r["size_px"] == 256)
@@ -40,7 +64,7 @@ pub fn accuracy_svg(path: &Path, rows: &[Value]) -> anyhow::Result<()> {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="13">"##
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="DejaVu Sans, Arial, sans-serif" font-size="13">"##
     );
     let _ = writeln!(s, r##"<rect width="100%" height="100%" fill="white"/>"##);
     let _ = writeln!(
@@ -81,14 +105,16 @@ pub fn accuracy_svg(path: &Path, rows: &[Value]) -> anyhow::Result<()> {
         h / 2.0,
         h / 2.0
     );
-    for (name, us, max, band) in &pts {
+    for (k, (name, us, max, band)) in pts.iter().enumerate() {
         let (x, y, yb) = (px(*us), py(*max), py(*band));
         let _ = writeln!(s, r##"<line x1="{x}" y1="{y}" x2="{x}" y2="{yb}" stroke="#e08" stroke-dasharray="3,3"/>"##);
         let _ = writeln!(
             s,
             r##"<circle cx="{x}" cy="{y}" r="5" fill="#c03"/><circle cx="{x}" cy="{yb}" r="4" fill="none" stroke="#06c" stroke-width="2"/>"##
         );
-        let _ = writeln!(s, r##"<text x="{}" y="{}">{}</text>"##, x + 8.0, y - 6.0, escape(name));
+        // Staggered so that neighbouring labels do not print over each other.
+        let dy = -6.0 + 14.0 * (k % 3) as f64;
+        let _ = writeln!(s, r##"<text x="{}" y="{}">{}</text>"##, x + 8.0, y + dy, escape(name));
     }
     let _ = writeln!(
         s,
@@ -107,7 +133,7 @@ pub fn accuracy_svg(path: &Path, rows: &[Value]) -> anyhow::Result<()> {
         t + 34.0
     );
     s.push_str("</svg>\n");
-    write_atomic(path, s.as_bytes(), AtomicOptions::default()).with_context(|| format!("writing {}", path.display()))
+    s
 }
 
 fn fmt_pow(e: i32) -> String {
