@@ -7,4 +7,6 @@
 
 pub mod atomic_file;
 pub mod field;
+pub mod fluid;
+pub mod render;
 pub mod terrain;

@@ -99,3 +99,66 @@ fn bench_field_plot_is_an_svg_with_every_algorithm() {
         assert!(s.contains(&format!(">{name}<")), "{name} missing from the plot");
     }
 }
+
+#[test]
+fn run_hash_is_the_same_for_any_worker_count() {
+    let hash = |workers: &str| {
+        let o = caldera(&["run", "--scene", "pile-up", "--frames", "40", "--workers", workers, "--hash"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let out = stdout(&o);
+        assert!(out.starts_with("state-hash: ") && out.trim().len() == "state-hash: ".len() + 16, "{out}");
+        out
+    };
+    let one = hash("1");
+    assert_eq!(hash("3"), one);
+    assert_eq!(hash("8"), one);
+}
+
+#[test]
+fn run_json_reports_the_contract_fields_and_a_frame_png() {
+    let dir = temp_dir("cli-run");
+    let png = dir.join("last.png");
+    let frames = dir.join("frames");
+    let o = caldera(&[
+        "run",
+        "--scene",
+        "jet-thin-wall",
+        "--frames",
+        "30",
+        "--workers",
+        "2",
+        "--json",
+        "--png",
+        png.to_str().unwrap(),
+        "--frames-dir",
+        frames.to_str().unwrap(),
+        "--every",
+        "10",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    for key in ["frames", "particles", "nan_particles", "inside_walls", "max_speed", "kinetic_energy", "frame_ms_median", "frame_ms_p95", "jobs_ms", "events"] {
+        assert!(j.get(key).is_some(), "missing {key}: {j}");
+    }
+    assert_eq!(j["frames"], 30);
+    assert_eq!(j["nan_particles"], 0);
+    assert!(j["particles"].as_u64().unwrap() > 100, "the jet emitted");
+    for job in ["collide", "gather", "pressure", "update", "compact", "grid"] {
+        assert!(j["jobs_ms"][job].as_f64().is_some(), "no time for {job}");
+    }
+    assert!(!j["timeline"].as_array().unwrap().is_empty());
+    assert!(caldera::terrain::WallMap::load_png(&png).is_ok(), "the frame is a PNG");
+    assert_eq!(std::fs::read_dir(&frames).unwrap().count(), 3, "frames 0, 10, 20");
+}
+
+#[test]
+fn run_with_bad_input_exits_1() {
+    let o = caldera(&["run", "--scene", "no-such-scene"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("unknown scene 'no-such-scene'"), "{}", stderr(&o));
+    let o = caldera(&["run", "--scene", "pile-up", "--frames", "2", "--workers", "0"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("workers"), "{}", stderr(&o));
+    let o = caldera(&["run"]);
+    assert_eq!(o.status.code(), Some(1));
+}

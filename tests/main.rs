@@ -4,4 +4,5 @@ mod cli;
 mod common;
 mod field;
 mod field_incremental;
+mod fluid;
 mod terrain;

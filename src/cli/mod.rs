@@ -3,6 +3,7 @@
 
 mod bench;
 mod field;
+mod run;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -26,7 +27,7 @@ pub enum Command {
     /// Open the stage editor (no argument: the default stage).
     Edit { stage: Option<PathBuf> },
     /// Run the simulation headless.
-    Run(RunArgs),
+    Run(run::RunArgs),
     /// Compute the signed distance field of a wall bitmap.
     Field(field::FieldArgs),
     /// Rasterise SVG templates or stage scripts to wall bitmaps.
@@ -49,15 +50,6 @@ pub enum Command {
 }
 
 #[derive(clap::Args, Debug)]
-pub struct RunArgs {
-    /// A stage script.
-    pub stage: Option<PathBuf>,
-    /// A built-in scene instead of a stage.
-    #[arg(long)]
-    pub scene: Option<String>,
-}
-
-#[derive(clap::Args, Debug)]
 pub struct RasterArgs {
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
@@ -74,7 +66,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Field(a) => field::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Edit { .. } => not_built("edit"),
-        Command::Run(_) => not_built("run"),
+        Command::Run(a) => run::run(a),
         Command::Raster(_) => not_built("raster"),
         Command::Check { .. } => not_built("check"),
         Command::Fmt { .. } => not_built("fmt"),

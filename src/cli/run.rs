@@ -1,0 +1,166 @@
+//! `caldera run (STAGE.rhai | --scene NAME) …`: a headless simulation with timings, a state hash,
+//! JSON and frames on request.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use caldera::atomic_file::{AtomicOptions, write_atomic};
+use caldera::fluid::{Job, Sim, scenes};
+use caldera::render::dots;
+use serde_json::json;
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// A stage script.
+    pub stage: Option<PathBuf>,
+    /// A built-in scene instead of a stage: dam-break, deep-pool, jet-thin-wall, pile-up,
+    /// inside-walls, vessels.
+    #[arg(long, conflicts_with = "stage")]
+    pub scene: Option<String>,
+    /// Frames to run (1/60 s each).
+    #[arg(long, default_value_t = 600)]
+    pub frames: u64,
+    /// Worker threads ("SPUs"); default: the stage's setting.
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Substeps per frame; default: the stage's setting.
+    #[arg(long)]
+    pub substeps: Option<u32>,
+    /// Seed; default: the stage's setting.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Write the last frame as PNG.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Write every K-th frame into this directory (frame-000000.png, …).
+    #[arg(long)]
+    pub frames_dir: Option<PathBuf>,
+    #[arg(long, default_value_t = 10)]
+    pub every: u64,
+    /// Output scale of the frames, pixels per world pixel.
+    #[arg(long, default_value_t = 2)]
+    pub scale: usize,
+    /// Print `state-hash: <hex>` over the final particle state.
+    #[arg(long)]
+    pub hash: bool,
+    /// Print one JSON object at the end.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn median(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    let name;
+    let mut scene = match (&a.stage, &a.scene) {
+        (Some(stage), _) => {
+            anyhow::bail!("{}: stage scripts are not loaded yet (the stage issue); use --scene", stage.display())
+        }
+        (None, Some(s)) => {
+            name = s.clone();
+            scenes::by_name(s, a.seed.unwrap_or(1))?
+        }
+        (None, None) => anyhow::bail!("give a stage script or --scene NAME (one of {})", scenes::NAMES.join(", ")),
+    };
+    if let Some(w) = a.workers {
+        scene.settings.workers = w;
+    }
+    if let Some(s) = a.substeps {
+        scene.settings.substeps = s;
+    }
+    if let Some(s) = a.seed {
+        scene.settings.seed = s;
+    }
+    let mut sim: Sim = scene.into_sim()?;
+    if let Some(dir) = &a.frames_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let progress = (!a.json && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
+        let bar = indicatif::ProgressBar::new(a.frames);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames {per_sec} eta {eta}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar
+    });
+    let mut frame_ms = Vec::with_capacity(a.frames as usize);
+    let mut jobs: Vec<Vec<f64>> = vec![Vec::with_capacity(a.frames as usize); Job::ALL.len()];
+    let mut deleted = 0usize;
+    let mut spawned = 0usize;
+    for f in 0..a.frames {
+        let report = sim.step();
+        deleted += report.deleted;
+        spawned += report.spawned;
+        frame_ms.push(sim.timing().frame_ms);
+        for (k, j) in jobs.iter_mut().enumerate() {
+            j.push(sim.timing().job_ms[k]);
+        }
+        if let Some(dir) = a.frames_dir.as_ref().filter(|_| f % a.every.max(1) == 0) {
+            let path = dir.join(format!("frame-{f:06}.png"));
+            write_atomic(&path, &dots::draw(&sim, a.scale).encode_png(), AtomicOptions::default())
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        if let Some(b) = &progress {
+            b.inc(1);
+        }
+    }
+    if let Some(b) = progress {
+        b.finish_and_clear();
+    }
+    if let Some(png) = &a.png {
+        write_atomic(png, &dots::draw(&sim, a.scale).encode_png(), AtomicOptions::default())
+            .with_context(|| format!("writing {}", png.display()))?;
+    }
+    let stats = sim.stats();
+    let hash = sim.particles().state_hash();
+    if a.hash {
+        println!("state-hash: {hash:016x}");
+    }
+    if a.json {
+        let jobs_ms: serde_json::Map<String, serde_json::Value> =
+            Job::ALL.iter().zip(jobs.iter_mut()).map(|(j, v)| (j.name().to_string(), json!(median(v, 0.5)))).collect();
+        let timeline: Vec<_> = sim
+            .timing()
+            .packets
+            .iter()
+            .map(|r| json!({"job": r.job.name(), "worker": r.worker, "start_us": r.start_ns as f64 / 1e3, "end_us": r.end_ns as f64 / 1e3, "items": r.items}))
+            .collect();
+        let j = json!({
+            "scene": name,
+            "frames": a.frames,
+            "particles": stats.particles,
+            "nan_particles": stats.nan_particles,
+            "inside_walls": stats.inside_walls,
+            "max_speed": stats.max_speed,
+            "kinetic_energy": stats.kinetic_energy,
+            "frame_ms_median": median(&mut frame_ms.clone(), 0.5),
+            "frame_ms_p95": median(&mut frame_ms, 0.95),
+            "jobs_ms": jobs_ms,
+            "events": {"spawned": spawned, "deleted": deleted},
+            "workers": sim.settings().workers,
+            "substeps": sim.settings().substeps,
+            "seed": sim.settings().seed,
+            "state_hash": format!("{hash:016x}"),
+            "timeline": timeline,
+        });
+        println!("{j}");
+    } else if !a.hash {
+        println!(
+            "{name}: {} frames, {} particles, frame median {:.3} ms, {} non-finite, {} inside walls, max speed {:.2} px/frame",
+            a.frames,
+            stats.particles,
+            median(&mut frame_ms, 0.5),
+            stats.nan_particles,
+            stats.inside_walls,
+            stats.max_speed
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

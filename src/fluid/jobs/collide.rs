@@ -1,0 +1,230 @@
+//! Job ①, per cell: copy the cell's particles into the packet's local store (as the SPUs did by
+//! DMA), find every overlapping pair whose top-left-most shared cell this is, and write per entry
+//! the velocity impulse and the compression. Reads particles and grid; writes only its cells'
+//! entry outputs.
+
+use super::EntryOut;
+use crate::fluid::grid::{Grid, GridShape, Key};
+
+/// The per-pair constants of one frame.
+pub(crate) struct PairParams<'a> {
+    pub stiffness: f32,
+    pub damping: f32,
+    /// The hard core: natural overlap tolerated before positions are shifted apart, and the
+    /// fraction of the excess shifted per step.
+    pub soft: f32,
+    pub hard: f32,
+    /// Per material: natural radius and mass.
+    pub radius: &'a [f32],
+    pub mass: &'a [f32],
+    /// Repulsion multipliers, `n × n`.
+    pub repulsion: &'a [f32],
+    pub materials: usize,
+}
+
+/// Read-only particle data the job needs.
+pub(crate) struct Inputs<'a> {
+    pub x: &'a [f32],
+    pub y: &'a [f32],
+    pub px: &'a [f32],
+    pub py: &'a [f32],
+    pub bias: &'a [f32],
+    pub material: &'a [u8],
+    pub key: &'a [u32],
+    pub id: &'a [u32],
+}
+
+/// The local store: one cell's particles, contiguous, and their outputs (structure of arrays,
+/// so that the pair loop runs across lanes).
+#[derive(Default)]
+pub(crate) struct LocalStore {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    vx: Vec<f32>,
+    vy: Vec<f32>,
+    r: Vec<f32>,
+    b: Vec<f32>,
+    m: Vec<f32>,
+    mat: Vec<u32>,
+    cx0: Vec<u32>,
+    cy0: Vec<u32>,
+    id: Vec<u32>,
+    ofx: Vec<f32>,
+    ofy: Vec<f32>,
+    osx: Vec<f32>,
+    osy: Vec<f32>,
+    osq: Vec<f32>,
+}
+
+impl LocalStore {
+    fn load(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
+        let n = list.len();
+        for v in [&mut self.x, &mut self.y, &mut self.vx, &mut self.vy, &mut self.r, &mut self.b, &mut self.m] {
+            v.clear();
+        }
+        for v in [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id] {
+            v.clear();
+        }
+        for &i in list {
+            let i = i as usize;
+            let mat = inp.material[i];
+            let key = Key(inp.key[i]);
+            self.x.push(inp.x[i]);
+            self.y.push(inp.y[i]);
+            self.vx.push(inp.x[i] - inp.px[i]);
+            self.vy.push(inp.y[i] - inp.py[i]);
+            self.r.push(p.radius[mat as usize]);
+            self.b.push(inp.bias[i]);
+            self.m.push(p.mass[mat as usize]);
+            self.mat.push(mat as u32);
+            self.cx0.push(key.cx0() as u32);
+            self.cy0.push(key.cy0() as u32);
+            self.id.push(inp.id[i]);
+        }
+        for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+    }
+}
+
+/// A direction for a pair at exactly the same point (the pile-up trap): from a hash of the two
+/// ids, so it depends on nothing else, reversed when the pair is swapped.
+#[inline(never)]
+fn fallback_normal(ida: u32, idb: u32) -> (f32, f32) {
+    let (lo, hi) = if ida < idb { (ida, idb) } else { (idb, ida) };
+    let mut h = lo ^ hi.rotate_left(16) ^ 0x9e37_79b9;
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x7feb_352d);
+    h ^= h >> 15;
+    h = h.wrapping_mul(0x846c_a68b);
+    h ^= h >> 16;
+    let x = (h & 0xFFFF) as f32 - 32767.5;
+    let y = (h >> 16) as f32 - 32767.5;
+    let inv = 1.0 / (x * x + y * y).sqrt();
+    let sign = if ida < idb { inv } else { -inv };
+    (x * sign, y * sign)
+}
+
+/// Runs the job over cells `c0..` whose entries are `out` (starting at entry `e0`).
+#[multiversion::multiversion(targets = "simd")]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run(
+    grid: &Grid,
+    shape: &GridShape,
+    c0: usize,
+    e0: usize,
+    out: &mut [EntryOut],
+    inp: &Inputs,
+    p: &PairParams,
+    ls: &mut LocalStore,
+) -> u32 {
+    let mut c = c0;
+    let mut cells = 0;
+    let e1 = e0 + out.len();
+    while c < shape.cells() && (grid.start[c] as usize) < e1 {
+        let range = grid.cell(c);
+        if !range.is_empty() {
+            let (cx, cy) = (c % shape.gw, c / shape.gw);
+            ls.load(&grid.entries[range.clone()], inp, p);
+            cell_pairs(ls, cx as u32, cy as u32, p);
+            for (k, o) in out[range.start - e0..range.end - e0].iter_mut().enumerate() {
+                *o = EntryOut { fx: ls.ofx[k], fy: ls.ofy[k], sx: ls.osx[k], sy: ls.osy[k], squeeze: ls.osq[k] };
+            }
+        }
+        c += 1;
+        cells += 1;
+    }
+    cells
+}
+
+/// All pairs of one cell. A pair whose biased discs overlap (each radius inflated by the
+/// particle's bias) pushes apart along the line of centres: a velocity impulse of
+/// `stiffness × biased overlap`, less a dashpot on the normal relative velocity `vn` (negative
+/// when approaching), never pulling; and, where the natural overlap exceeds `soft`, a position
+/// shift of `hard ×` the excess that leaves the velocity alone, so no pile of particles is ever
+/// crushed into itself and correcting it adds no energy. Each particle reports its compression
+/// (natural overlap, summed), which feeds its bias back. Most pairs of a cell do not touch; the
+/// distance test comes first and is all they cost.
+#[inline(always)]
+fn cell_pairs(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairParams) {
+    let n = ls.x.len();
+    let nm = p.materials;
+    // Padding lanes sit far away: the distance test rejects them.
+    let padded = n.div_ceil(LANES) * LANES + LANES;
+    for v in [&mut ls.x, &mut ls.y] {
+        v.resize(padded, 1e9);
+    }
+    for v in [&mut ls.r, &mut ls.b] {
+        v.resize(padded, 0.0);
+    }
+    for v in [&mut ls.cx0, &mut ls.cy0] {
+        v.resize(padded, 0);
+    }
+    for a in 0..n {
+        let (xa, ya, ra, ba) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a]);
+        let (ca, da) = (ls.cx0[a], ls.cy0[a]);
+        let mut b0 = a + 1;
+        while b0 < n {
+            // The distance and cell tests of LANES pairs at once, as a bit mask.
+            let (xs, ys, rs, bs) =
+                (&ls.x[b0..b0 + LANES], &ls.y[b0..b0 + LANES], &ls.r[b0..b0 + LANES], &ls.b[b0..b0 + LANES]);
+            let (cxs, cys) = (&ls.cx0[b0..b0 + LANES], &ls.cy0[b0..b0 + LANES]);
+            let mut mask = 0u32;
+            for k in 0..LANES {
+                let dx = xs[k] - xa;
+                let dy = ys[k] - ya;
+                let reach = ra + rs[k] + ba + bs[k];
+                let near = dx * dx + dy * dy < reach * reach;
+                // Only in the top-left-most cell the two ranges share.
+                let mine = ca.max(cxs[k]) == cx && da.max(cys[k]) == cy;
+                mask |= ((near && mine) as u32) << k;
+            }
+            // Lanes past the cell's last particle are padding.
+            let live = n - b0;
+            if live < LANES {
+                mask &= (1u32 << live) - 1;
+            }
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                pair(ls, a, b0 + k, nm, p);
+            }
+            b0 += LANES;
+        }
+    }
+    ls.x.truncate(n);
+    ls.y.truncate(n);
+}
+
+/// Lanes of the pair test.
+const LANES: usize = 16;
+
+/// One touching pair: the impulse, the shift and the compression, to both particles.
+#[inline(always)]
+fn pair(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &PairParams) {
+    let dx = ls.x[b] - ls.x[a];
+    let dy = ls.y[b] - ls.y[a];
+    let d = (dx * dx + dy * dy).sqrt();
+    let rsum = ls.r[a] + ls.r[b];
+    let reach = rsum + ls.b[a] + ls.b[b];
+    let (nx, ny) = if d > 1e-6 { (dx / d, dy / d) } else { fallback_normal(ls.id[a], ls.id[b]) };
+    let overlap = (rsum - d).max(0.0);
+    let kk = p.repulsion[ls.mat[a] as usize * nm + ls.mat[b] as usize];
+    let vn = (ls.vx[b] - ls.vx[a]) * nx + (ls.vy[b] - ls.vy[a]) * ny;
+    let imp = (kk * p.stiffness * (reach - d) - p.damping * vn).max(0.0);
+    let shift = kk * p.hard * (overlap - p.soft).max(0.0);
+    let (ma, mb) = (ls.m[a], ls.m[b]);
+    let wa = mb / (ma + mb);
+    let wb = 1.0 - wa;
+    ls.ofx[a] -= nx * imp * wa;
+    ls.ofy[a] -= ny * imp * wa;
+    ls.osx[a] -= nx * shift * wa;
+    ls.osy[a] -= ny * shift * wa;
+    ls.osq[a] += overlap;
+    ls.ofx[b] += nx * imp * wb;
+    ls.ofy[b] += ny * imp * wb;
+    ls.osx[b] += nx * shift * wb;
+    ls.osy[b] += ny * shift * wb;
+    ls.osq[b] += overlap;
+}

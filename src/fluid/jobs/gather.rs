@@ -1,0 +1,122 @@
+//! Job ②, per particle-index range: sum, for each particle, what every cell it is listed in wrote
+//! for it (in the cells' row-major order, so the sum is the same whoever computes it), apply the
+//! impulse to its velocity and feed the compression back into its radius bias. Writes only its
+//! range of particles.
+
+use super::EntryOut;
+use glam::Vec2;
+
+use crate::field::DistanceField;
+use crate::fluid::grid::{Grid, GridShape, Key};
+use crate::fluid::settings::BiasSettings;
+use crate::fluid::terrain_contact;
+
+/// Per-worker cursors: where a packet's next particle sits in each cell's list. The lists are in
+/// particle order, so walking particles in order walks every list in order too.
+#[derive(Default)]
+pub(crate) struct Cursors {
+    next: Vec<u32>,
+    tag: Vec<u32>,
+    generation: u32,
+}
+
+impl Cursors {
+    fn begin(&mut self, cells: usize) {
+        if self.tag.len() != cells {
+            self.tag.clear();
+            self.tag.resize(cells, 0);
+            self.next.clear();
+            self.next.resize(cells, 0);
+            self.generation = 0;
+        }
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.tag.fill(0);
+            self.generation = 1;
+        }
+    }
+
+    #[inline]
+    fn entry(&mut self, grid: &Grid, c: usize, particle: u32) -> usize {
+        if self.tag[c] != self.generation {
+            let r = grid.cell(c);
+            let pos = grid.entries[r.clone()].partition_point(|&e| e < particle);
+            self.next[c] = (r.start + pos) as u32;
+            self.tag[c] = self.generation;
+        }
+        let e = self.next[c] as usize;
+        self.next[c] += 1;
+        e
+    }
+}
+
+/// The fields the job writes, for particles `i0..i0 + len`.
+pub(crate) struct Outputs<'a> {
+    pub x: &'a mut [f32],
+    pub y: &'a mut [f32],
+    pub px: &'a mut [f32],
+    pub py: &'a mut [f32],
+    pub bias: &'a mut [f32],
+}
+
+#[allow(clippy::too_many_arguments)]
+/// What the gather reads besides the grid and the collide outputs.
+pub(crate) struct Context<'a> {
+    pub field: &'a DistanceField,
+    pub material: &'a [u8],
+    pub radius: &'a [f32],
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run(
+    grid: &Grid,
+    shape: &GridShape,
+    out: &[EntryOut],
+    keys: &[u32],
+    i0: usize,
+    o: Outputs,
+    bias: &BiasSettings,
+    cx: &Context,
+    cur: &mut Cursors,
+) -> u32 {
+    let (field, material, radius) = (cx.field, cx.material, cx.radius);
+    cur.begin(shape.cells());
+    let n = o.px.len();
+    for k in 0..n {
+        let i = i0 + k;
+        let key = Key(keys[i]);
+        let mut sum = EntryOut::default();
+        for cy in key.cy0()..=key.cy1() {
+            for cx in key.cx0()..=key.cx1() {
+                let e = cur.entry(grid, cy * shape.gw + cx, i as u32);
+                debug_assert_eq!(grid.entries[e] as usize, i, "gather found another particle's entry");
+                let v = out[e];
+                sum.fx += v.fx;
+                sum.fy += v.fy;
+                sum.sx += v.sx;
+                sum.sy += v.sy;
+                sum.squeeze += v.squeeze;
+            }
+        }
+        // The impulse changes the velocity, which is (pos - prev): move prev the other way. The
+        // shift moves both, leaving the velocity as it is, and stops at walls like any move.
+        let p0 = Vec2::new(o.x[k], o.y[k]);
+        let p1 = if sum.sx != 0.0 || sum.sy != 0.0 {
+            terrain_contact::shift(field, p0, Vec2::new(sum.sx, sum.sy), radius[material[i] as usize])
+        } else {
+            p0
+        };
+        o.x[k] = p1.x;
+        o.y[k] = p1.y;
+        o.px[k] += p1.x - p0.x - sum.fx;
+        o.py[k] += p1.y - p0.y - sum.fy;
+
+        // Inflate in proportion to the compression, reached with a lag: growing slowly,
+        // shrinking fast.
+        let b = o.bias[k];
+        let target = bias.gain * sum.squeeze;
+        let nb = b + (target - b) * if target > b { bias.grow } else { bias.shrink };
+        o.bias[k] = nb.clamp(0.0, bias.max);
+    }
+    n as u32
+}

@@ -1,0 +1,143 @@
+//! Fluid materials: what a particle is made of (radius, mass, how gravity and drag act on it) and
+//! how strongly each pair of materials repels (the matrix that gives specific gravity). The table
+//! is plain data a stage can extend; the solver only reads it.
+
+use super::error::{FluidError, in_range};
+
+/// The three categories of the talk: each is rendered into its own buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Category {
+    Solid,
+    Liquid,
+    Gas,
+}
+
+/// One material.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    pub name: String,
+    pub category: Category,
+    /// Natural radius, px.
+    pub radius: f32,
+    /// Mass relative to water (1). Heavier particles move less in a collision.
+    pub mass: f32,
+    /// Multiplier of the stage's gravity (negative: rises, like gas).
+    pub gravity_scale: f32,
+    /// Extra fraction of velocity lost per frame (viscosity-like).
+    pub damping: f32,
+    /// Display colour, sRGB.
+    pub color: [u8; 3],
+}
+
+impl Material {
+    pub fn liquid(name: &str, radius: f32, mass: f32, color: [u8; 3]) -> Self {
+        Material {
+            name: name.to_string(),
+            category: Category::Liquid,
+            radius,
+            mass,
+            gravity_scale: 1.0,
+            damping: 0.0,
+            color,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), FluidError> {
+        in_range("material radius", self.radius, 0.05, 8.0)?;
+        in_range("material mass", self.mass, 1e-3, 1e3)?;
+        in_range("material gravity_scale", self.gravity_scale, -10.0, 10.0)?;
+        in_range("material damping", self.damping, 0.0, 1.0)?;
+        Ok(())
+    }
+}
+
+/// The id of the built-in water.
+pub const WATER: u8 = 0;
+
+/// The materials of a simulation, indexed by id, with the pair repulsion matrix.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialTable {
+    materials: Vec<Material>,
+    /// `repulsion[a * n + b]`: multiplier of the stiffness between materials a and b (symmetric).
+    repulsion: Vec<f32>,
+}
+
+impl Default for MaterialTable {
+    fn default() -> Self {
+        Self::water_only()
+    }
+}
+
+impl MaterialTable {
+    /// Just water (id 0).
+    pub fn water_only() -> Self {
+        let mut t = MaterialTable { materials: Vec::new(), repulsion: Vec::new() };
+        t.add(Material::liquid("water", 0.5, 1.0, [40, 110, 230])).expect("water is valid");
+        t
+    }
+
+    /// Adds a material (repulsion 1 with every other); returns its id.
+    pub fn add(&mut self, m: Material) -> Result<u8, FluidError> {
+        m.validate()?;
+        if self.materials.len() >= 64 {
+            return Err(FluidError::BadSetting { what: "materials", why: "at most 64 materials".into() });
+        }
+        if self.materials.iter().any(|o| o.name == m.name) {
+            return Err(FluidError::BadSetting { what: "materials", why: format!("'{}' defined twice", m.name) });
+        }
+        let n = self.materials.len();
+        let mut rep = vec![1.0; (n + 1) * (n + 1)];
+        for a in 0..n {
+            for b in 0..n {
+                rep[a * (n + 1) + b] = self.repulsion[a * n + b];
+            }
+        }
+        self.materials.push(m);
+        self.repulsion = rep;
+        Ok(n as u8)
+    }
+
+    /// Sets the repulsion multiplier of a pair (both orders).
+    pub fn set_repulsion(&mut self, a: u8, b: u8, value: f32) -> Result<(), FluidError> {
+        let n = self.materials.len();
+        for id in [a, b] {
+            if id as usize >= n {
+                return Err(FluidError::UnknownMaterial(id));
+            }
+        }
+        in_range("repulsion", value, 0.0, 16.0)?;
+        self.repulsion[a as usize * n + b as usize] = value;
+        self.repulsion[b as usize * n + a as usize] = value;
+        Ok(())
+    }
+
+    pub fn len(&self) -> usize {
+        self.materials.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.materials.is_empty()
+    }
+
+    pub fn get(&self, id: u8) -> Option<&Material> {
+        self.materials.get(id as usize)
+    }
+
+    pub fn by_name(&self, name: &str) -> Option<u8> {
+        self.materials.iter().position(|m| m.name == name).map(|i| i as u8)
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = (u8, &Material)> {
+        self.materials.iter().enumerate().map(|(i, m)| (i as u8, m))
+    }
+
+    #[inline]
+    pub fn repulsion(&self, a: u8, b: u8) -> f32 {
+        self.repulsion[a as usize * self.materials.len() + b as usize]
+    }
+
+    /// The largest natural radius of any material.
+    pub fn max_radius(&self) -> f32 {
+        self.materials.iter().map(|m| m.radius).fold(0.0, f32::max)
+    }
+}

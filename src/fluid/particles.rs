@@ -1,0 +1,267 @@
+//! Particle storage, structure of arrays: one array per field, so that every job streams exactly
+//! the fields it needs and its inner loops vectorise. Owns the stable ids the game holds (a slot
+//! table with generations, so a freed id never aliases a new particle). Knows nothing of jobs.
+
+use glam::Vec2;
+
+use super::error::{FluidError, finite};
+
+/// Flag: the particle leaves at the next compact.
+pub const FLAG_DELETE: u8 = 1;
+
+/// A particle handle the game keeps: stays valid while the particle lives, whatever compaction
+/// does to indices. Low 24 bits: slot; high 8 bits: generation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ParticleId(pub u32);
+
+impl ParticleId {
+    fn slot(self) -> usize {
+        (self.0 & 0x00FF_FFFF) as usize
+    }
+    fn generation(self) -> u8 {
+        (self.0 >> 24) as u8
+    }
+}
+
+/// A particle to create.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewParticle {
+    /// Position, px.
+    pub pos: Vec2,
+    /// Velocity, px per frame.
+    pub vel: Vec2,
+    pub material: u8,
+}
+
+impl NewParticle {
+    pub fn at(pos: Vec2, material: u8) -> Self {
+        NewParticle { pos, vel: Vec2::ZERO, material }
+    }
+}
+
+const NO_INDEX: u32 = u32::MAX;
+
+/// The particles, one array per field.
+#[derive(Clone, Debug, Default)]
+pub struct Particles {
+    pub(crate) x: Vec<f32>,
+    pub(crate) y: Vec<f32>,
+    /// Previous position (Verlet): velocity is `pos - prev`, px per step.
+    pub(crate) px: Vec<f32>,
+    pub(crate) py: Vec<f32>,
+    /// Radius bias, px (see `BiasSettings`).
+    pub(crate) bias: Vec<f32>,
+    pub(crate) material: Vec<u8>,
+    pub(crate) flags: Vec<u8>,
+    pub(crate) id: Vec<u32>,
+    /// The grid cells the particle's contact disc covers (see `grid::Key`).
+    pub(crate) key: Vec<u32>,
+    /// Owner of attached particles (interactor groups); empty until the first is attached, so a
+    /// stage without interactors pays nothing for it.
+    pub(crate) owner: Vec<u32>,
+    slot_index: Vec<u32>,
+    slot_gen: Vec<u8>,
+    free_slots: Vec<u32>,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    pub fn x(&self) -> &[f32] {
+        &self.x
+    }
+    pub fn y(&self) -> &[f32] {
+        &self.y
+    }
+    pub fn prev_x(&self) -> &[f32] {
+        &self.px
+    }
+    pub fn prev_y(&self) -> &[f32] {
+        &self.py
+    }
+    pub fn bias(&self) -> &[f32] {
+        &self.bias
+    }
+    pub fn material(&self) -> &[u8] {
+        &self.material
+    }
+
+    /// Position of particle `i`.
+    pub fn pos(&self, i: usize) -> Vec2 {
+        Vec2::new(self.x[i], self.y[i])
+    }
+
+    /// Velocity of particle `i`, px per step.
+    pub fn vel(&self, i: usize) -> Vec2 {
+        Vec2::new(self.x[i] - self.px[i], self.y[i] - self.py[i])
+    }
+
+    pub fn id(&self, i: usize) -> ParticleId {
+        ParticleId(self.id[i])
+    }
+
+    /// The current index of a live particle.
+    pub fn index_of(&self, id: ParticleId) -> Option<usize> {
+        let s = id.slot();
+        if s >= self.slot_index.len() || self.slot_gen[s] != id.generation() {
+            return None;
+        }
+        let i = self.slot_index[s];
+        (i != NO_INDEX).then_some(i as usize)
+    }
+
+    /// Bytes of storage per particle (the arrays above and the id table), for the benchmark.
+    pub fn bytes_per_particle() -> usize {
+        4 * 5 + 1 + 1 + 4 + 4 + 4 + 1
+    }
+
+    /// Appends a particle (validated: finite position and velocity). `cap` is the particle limit.
+    pub(crate) fn push(&mut self, p: NewParticle, cap: usize) -> Result<ParticleId, FluidError> {
+        finite("particle x", p.pos.x)?;
+        finite("particle y", p.pos.y)?;
+        finite("particle velocity x", p.vel.x)?;
+        finite("particle velocity y", p.vel.y)?;
+        if self.len() >= cap {
+            return Err(FluidError::Full { cap });
+        }
+        let slot = match self.free_slots.pop() {
+            Some(s) => s,
+            None => {
+                if self.slot_index.len() >= 0x00FF_FFFF {
+                    return Err(FluidError::Full { cap: 0x00FF_FFFF });
+                }
+                self.slot_index.push(NO_INDEX);
+                self.slot_gen.push(0);
+                (self.slot_index.len() - 1) as u32
+            }
+        };
+        let index = self.len();
+        self.slot_index[slot as usize] = index as u32;
+        let id = ((self.slot_gen[slot as usize] as u32) << 24) | slot;
+        self.x.push(p.pos.x);
+        self.y.push(p.pos.y);
+        self.px.push(p.pos.x - p.vel.x);
+        self.py.push(p.pos.y - p.vel.y);
+        self.bias.push(0.0);
+        self.material.push(p.material);
+        self.flags.push(0);
+        self.id.push(id);
+        self.key.push(0);
+        if !self.owner.is_empty() {
+            self.owner.push(0);
+        }
+        Ok(ParticleId(id))
+    }
+
+    /// Marks a particle for deletion at the next compact.
+    pub(crate) fn mark_delete(&mut self, i: usize) {
+        self.flags[i] |= FLAG_DELETE;
+    }
+
+    /// Removes the flagged particles, keeping the order of the others (so that the result does
+    /// not depend on anything but the flags), and keeps every surviving id valid. Returns the
+    /// number removed.
+    pub(crate) fn compact(&mut self) -> usize {
+        let n = self.len();
+        let mut w = 0;
+        for r in 0..n {
+            if self.flags[r] & FLAG_DELETE != 0 {
+                let slot = (self.id[r] & 0x00FF_FFFF) as usize;
+                self.slot_index[slot] = NO_INDEX;
+                self.slot_gen[slot] = self.slot_gen[slot].wrapping_add(1);
+                self.free_slots.push(slot as u32);
+                continue;
+            }
+            if w != r {
+                self.x[w] = self.x[r];
+                self.y[w] = self.y[r];
+                self.px[w] = self.px[r];
+                self.py[w] = self.py[r];
+                self.bias[w] = self.bias[r];
+                self.material[w] = self.material[r];
+                self.flags[w] = self.flags[r];
+                self.id[w] = self.id[r];
+                self.key[w] = self.key[r];
+                if !self.owner.is_empty() {
+                    self.owner[w] = self.owner[r];
+                }
+                self.slot_index[(self.id[w] & 0x00FF_FFFF) as usize] = w as u32;
+            }
+            w += 1;
+        }
+        for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
+            v.truncate(w);
+        }
+        self.material.truncate(w);
+        self.flags.truncate(w);
+        self.id.truncate(w);
+        self.key.truncate(w);
+        if !self.owner.is_empty() {
+            self.owner.truncate(w);
+        }
+        // Freed slots are reused lowest first, so ids do not depend on deletion order.
+        if n != w {
+            self.free_slots.sort_unstable_by(|a, b| b.cmp(a));
+        }
+        n - w
+    }
+
+    /// FNV-1a over every field's exact bits, in index order: the contract's `state-hash`.
+    pub fn state_hash(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |bytes: &[u8]| {
+            for &b in bytes {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        eat(&(self.len() as u64).to_le_bytes());
+        for i in 0..self.len() {
+            for v in [self.x[i], self.y[i], self.px[i], self.py[i], self.bias[i]] {
+                eat(&v.to_bits().to_le_bytes());
+            }
+            eat(&[self.material[i], self.flags[i]]);
+            eat(&self.id[i].to_le_bytes());
+            if !self.owner.is_empty() {
+                eat(&self.owner[i].to_le_bytes());
+            }
+        }
+        h
+    }
+
+    /// Attaches particle `i` to `owner` (0 detaches).
+    pub(crate) fn set_owner(&mut self, i: usize, owner: u32) {
+        if self.owner.is_empty() {
+            if owner == 0 {
+                return;
+            }
+            self.owner.resize(self.len(), 0);
+        }
+        self.owner[i] = owner;
+    }
+
+    /// The owner of particle `i` (0: none).
+    pub fn owner(&self, i: usize) -> u32 {
+        self.owner.get(i).copied().unwrap_or(0)
+    }
+
+    /// Sets the velocity (px per step) of particle `i`.
+    pub(crate) fn set_vel(&mut self, i: usize, v: Vec2) {
+        self.px[i] = self.x[i] - v.x;
+        self.py[i] = self.y[i] - v.y;
+    }
+
+    /// Moves particle `i`, keeping its velocity.
+    pub(crate) fn set_pos(&mut self, i: usize, p: Vec2) {
+        let v = self.vel(i);
+        self.x[i] = p.x;
+        self.y[i] = p.y;
+        self.set_vel(i, v);
+    }
+}

@@ -1,0 +1,64 @@
+//! Cutting a job's outputs into disjoint packets and running the packets in parallel without
+//! allocating: a recursive split along the packet bounds with `rayon::join`. Every packet writes
+//! only its own slice, so the result cannot depend on which worker ran what.
+
+/// Something that can be cut in two at an element index (a slice, or several slices cut alike).
+pub(crate) trait Split: Sized + Send {
+    fn split_at(self, mid: usize) -> (Self, Self);
+}
+
+impl<T: Send> Split for &mut [T] {
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        self.split_at_mut(mid)
+    }
+}
+
+impl<A: Split, B: Split> Split for (A, B) {
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (a0, a1) = self.0.split_at(mid);
+        let (b0, b1) = self.1.split_at(mid);
+        ((a0, b0), (a1, b1))
+    }
+}
+
+impl<A: Split, B: Split, C: Split> Split for (A, B, C) {
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (a0, a1) = self.0.split_at(mid);
+        let (b0, b1) = self.1.split_at(mid);
+        let (c0, c1) = self.2.split_at(mid);
+        ((a0, b0, c0), (a1, b1, c1))
+    }
+}
+
+impl<A: Split, B: Split, C: Split, D: Split> Split for (A, B, C, D) {
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (a0, a1) = self.0.split_at(mid);
+        let (b0, b1) = self.1.split_at(mid);
+        let (c0, c1) = self.2.split_at(mid);
+        let (d0, d1) = self.3.split_at(mid);
+        ((a0, b0, c0, d0), (a1, b1, c1, d1))
+    }
+}
+
+/// Runs `f(packet, first_element, data_of_packet)` for every packet, in parallel. `bounds` are the
+/// element indices where packets start and end (`bounds[0]` is the first element of `data`,
+/// `bounds.last()` one past its end); packet k covers `bounds[k]..bounds[k + 1]`.
+pub(crate) fn run_packets<D: Split, F>(data: D, bounds: &[usize], packet0: usize, f: &F)
+where
+    F: Fn(usize, usize, D) + Sync,
+{
+    let n = bounds.len().saturating_sub(1);
+    if n == 0 {
+        return;
+    }
+    if n == 1 {
+        f(packet0, bounds[0], data);
+        return;
+    }
+    let mid = n / 2;
+    let (left, right) = data.split_at(bounds[mid] - bounds[0]);
+    rayon::join(
+        || run_packets(left, &bounds[..=mid], packet0, f),
+        || run_packets(right, &bounds[mid..], packet0 + mid, f),
+    );
+}
