@@ -137,7 +137,18 @@ fn run_json_reports_the_contract_fields_and_a_frame_png() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
-    for key in ["frames", "particles", "nan_particles", "inside_walls", "max_speed", "kinetic_energy", "frame_ms_median", "frame_ms_p95", "jobs_ms", "events"] {
+    for key in [
+        "frames",
+        "particles",
+        "nan_particles",
+        "inside_walls",
+        "max_speed",
+        "kinetic_energy",
+        "frame_ms_median",
+        "frame_ms_p95",
+        "jobs_ms",
+        "events",
+    ] {
         assert!(j.get(key).is_some(), "missing {key}: {j}");
     }
     assert_eq!(j["frames"], 30);

@@ -316,7 +316,7 @@ fn bad_input_is_refused_and_changes_nothing() {
         SimSettings { workers: 0, ..settings.clone() },
         SimSettings { gravity: Vec2::new(0.0, f32::INFINITY), ..settings.clone() },
         SimSettings { stiffness: 2.0, ..settings.clone() },
-        SimSettings { cell_size: 1.0, ..settings.clone() },
+        SimSettings { cell_size: 0.9, ..settings.clone() }, // below the 1-px contact diameter
     ] {
         assert!(Sim::new(wall.clone(), MaterialTable::water_only(), bad).is_err());
     }

@@ -82,7 +82,7 @@ impl DistanceField {
     /// Bilinear sample at a world position (pixel `(i, j)` has its centre at `(i + 0.5, j + 0.5)`).
     /// Outside the map the border values extend; a non-finite position samples pixel (0, 0) rather
     /// than panicking (callers validate positions; this keeps a bad one from poisoning memory).
-    #[inline]
+    #[inline(always)]
     pub fn sample(&self, p: Vec2) -> f32 {
         let max_x = (self.width - 1) as f32;
         let max_y = (self.height - 1) as f32;

@@ -12,6 +12,13 @@ pub enum Category {
     Gas,
 }
 
+/// A phase change: past `temperature` (degrees), the particle becomes material `into`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transition {
+    pub temperature: f32,
+    pub into: u8,
+}
+
 /// One material.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {
@@ -19,7 +26,8 @@ pub struct Material {
     pub category: Category,
     /// Natural radius, px.
     pub radius: f32,
-    /// Mass relative to water (1). Heavier particles move less in a collision.
+    /// Mass relative to water (1). Heavier particles move less in a collision and are lifted less
+    /// by the pressure, so they sink (specific gravity).
     pub mass: f32,
     /// Multiplier of the stage's gravity (negative: rises, like gas).
     pub gravity_scale: f32,
@@ -27,9 +35,27 @@ pub struct Material {
     pub damping: f32,
     /// Display colour, sRGB.
     pub color: [u8; 3],
+    /// Heat capacity per unit mass: a particle holds `mass × heat_capacity × temperature` of heat.
+    pub heat_capacity: f32,
+    /// How readily heat crosses a contact, per frame (0: an insulator). A pair conducts with the
+    /// harmonic mean of its two conductivities, so an insulator on either side stops the flow.
+    pub conductivity: f32,
+    /// The temperature a particle of this material is born with, degrees.
+    pub temperature: f32,
+    /// Above this temperature the particle turns into another material (ice melts, water boils).
+    pub above: Option<Transition>,
+    /// Below this temperature the particle turns into another material (magma sets, steam condenses).
+    pub below: Option<Transition>,
+    /// Mean lifetime in frames (gas fades): every frame a particle goes with probability
+    /// 1 / lifetime, decided by a hash of its id and the frame, so no age needs storing.
+    pub lifetime: Option<f32>,
+    /// Contacts of particles of this material are reported to the game (interactors: solid
+    /// particles attached to a game object and moved by its commands).
+    pub reports_contacts: bool,
 }
 
 impl Material {
+    /// A liquid with water's thermal behaviour and no phase changes.
     pub fn liquid(name: &str, radius: f32, mass: f32, color: [u8; 3]) -> Self {
         Material {
             name: name.to_string(),
@@ -39,7 +65,41 @@ impl Material {
             gravity_scale: 1.0,
             damping: 0.0,
             color,
+            heat_capacity: 1.0,
+            conductivity: 0.0,
+            temperature: 20.0,
+            above: None,
+            below: None,
+            lifetime: None,
+            reports_contacts: false,
         }
+    }
+
+    /// A solid: it stays where it is (infinite mass in collisions), an obstacle for the fluid.
+    pub fn solid(name: &str, radius: f32, color: [u8; 3]) -> Self {
+        Material { category: Category::Solid, ..Self::liquid(name, radius, 3.0, color) }
+    }
+
+    /// A gas: light, rising, fading.
+    pub fn gas(name: &str, radius: f32, color: [u8; 3]) -> Self {
+        Material {
+            category: Category::Gas,
+            mass: 0.1,
+            gravity_scale: -0.3,
+            damping: 0.04,
+            lifetime: Some(300.0),
+            ..Self::liquid(name, radius, 0.1, color)
+        }
+    }
+
+    /// Solids (interactors among them) do not move by themselves.
+    pub fn is_mobile(&self) -> bool {
+        self.category != Category::Solid
+    }
+
+    /// Whether anything about this material depends on or changes temperature.
+    pub fn is_thermal(&self) -> bool {
+        self.conductivity > 0.0 || self.above.is_some() || self.below.is_some()
     }
 
     pub fn validate(&self) -> Result<(), FluidError> {
@@ -47,6 +107,29 @@ impl Material {
         in_range("material mass", self.mass, 1e-3, 1e3)?;
         in_range("material gravity_scale", self.gravity_scale, -10.0, 10.0)?;
         in_range("material damping", self.damping, 0.0, 1.0)?;
+        in_range("material heat_capacity", self.heat_capacity, 1e-3, 1e3)?;
+        in_range("material conductivity", self.conductivity, 0.0, 1.0)?;
+        in_range("material temperature", self.temperature, -1e6, 1e6)?;
+        for t in [self.above, self.below].into_iter().flatten() {
+            in_range("material transition temperature", t.temperature, -1e6, 1e6)?;
+        }
+        if let (Some(a), Some(b)) = (self.above, self.below)
+            && a.temperature <= b.temperature
+        {
+            return Err(FluidError::BadSetting {
+                what: "material transition",
+                why: format!(
+                    "'{}': 'above' ({}) must be higher than 'below' ({})",
+                    self.name, a.temperature, b.temperature
+                ),
+            });
+        }
+        if let Some(l) = self.lifetime {
+            in_range("material lifetime", l, 1.0, 1e9)?;
+        }
+        if self.name.is_empty() || self.name.len() > 64 {
+            return Err(FluidError::BadSetting { what: "material name", why: "1 to 64 bytes".into() });
+        }
         Ok(())
     }
 }

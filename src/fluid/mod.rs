@@ -17,6 +17,7 @@ pub mod scenes;
 mod settings;
 mod sim;
 mod split;
+mod spu_pool;
 mod terrain_contact;
 mod timeline;
 

@@ -116,9 +116,9 @@ impl Particles {
         (i != NO_INDEX).then_some(i as usize)
     }
 
-    /// Bytes of storage per particle (the arrays above and the id table), for the benchmark.
-    pub fn bytes_per_particle() -> usize {
-        4 * 5 + 1 + 1 + 4 + 4 + 4 + 1
+    /// Bytes held by the id table.
+    pub(crate) fn slot_bytes(&self) -> usize {
+        self.slot_index.capacity() * 4 + self.slot_gen.capacity() + self.free_slots.capacity() * 4
     }
 
     /// Appends a particle (validated: finite position and velocity). `cap` is the particle limit.

@@ -68,6 +68,23 @@ pub fn block_from_bottom(
         .collect()
 }
 
+/// A dam break of `n` particles at the standard scene's density: a closed square box whose side
+/// grows with √n (256 px for 32,768), the block on its left. For the scaling benchmark.
+pub fn dam_break(n: usize, seed: u64) -> Scene {
+    let side = ((256.0 * (n as f64 / 32_768.0).sqrt()).ceil() as usize).clamp(32, 8192);
+    let per_row = (134.0 * side as f64 / 256.0).round().max(1.0) as usize;
+    let lo = BORDER as f32 + 0.5;
+    let floor = side as f32 - BORDER as f32 - 0.5;
+    Scene {
+        name: format!("dam-break-{n}"),
+        wall: closed_box(side, side),
+        materials: MaterialTable::water_only(),
+        particles: block_from_bottom(n, per_row, lo, floor, 1.0, WATER),
+        emitters: vec![],
+        settings: SimSettings { seed, ..SimSettings::default() },
+    }
+}
+
 /// A scene by name.
 pub fn by_name(name: &str, seed: u64) -> Result<Scene, FluidError> {
     let settings = SimSettings { seed, ..SimSettings::default() };

@@ -36,11 +36,17 @@ pub struct BiasSettings {
 
 impl Default for BiasSettings {
     fn default() -> Self {
-        BiasSettings { gain: 0.05, grow: 0.003, shrink: 0.2, max: 0.3 }
+        Self::default_on()
     }
 }
 
 impl BiasSettings {
+    /// The talk's radius bias, switched on (the defaults are off: the pressure projection holds
+    /// pools by itself).
+    pub fn default_on() -> Self {
+        BiasSettings { gain: 0.05, grow: 0.003, shrink: 0.2, max: 0.3 }
+    }
+
     /// No bias at all: the naive model the talk started from.
     pub fn off() -> Self {
         BiasSettings { gain: 0.0, ..Self::default() }
@@ -189,9 +195,9 @@ impl SimSettings {
     }
 
     /// The reach beyond the natural radius that the grid must cover: the bias can inflate a
-    /// particle that far.
+    /// particle that far (nothing when the bias is off, which keeps straddling entries few).
     pub fn effective_margin(&self) -> f32 {
-        self.bias.max
+        if self.bias.gain > 0.0 { self.bias.max } else { 0.0 }
     }
 
     /// The step of one substep, s.

@@ -3,7 +3,7 @@
 //! fit the local-store budget. The game side talks to it through direct calls between frames and
 //! through the command queue. Knows nothing of rendering or the editor.
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use glam::Vec2;
@@ -17,6 +17,7 @@ use super::materials::MaterialTable;
 use super::particles::{NewParticle, ParticleId, Particles};
 use super::settings::{FRAME_DT, SimSettings};
 use super::split::run_packets;
+use super::spu_pool::SpuPool;
 use super::timeline::{FrameTiming, Job, PacketRecord};
 use crate::field::{DistanceField, FieldEngine};
 use crate::terrain::{Rect, TerrainError, WallMap};
@@ -94,7 +95,7 @@ pub struct Sim {
     pressure: jobs::pressure::PressureGrid,
     rest_weight: f32,
     grid_dirty: bool,
-    pool: rayon::ThreadPool,
+    spu: Arc<SpuPool>,
     scratch: Vec<Mutex<WorkerScratch>>,
     bounds: Bounds,
     commands: CommandQueue,
@@ -130,10 +131,7 @@ impl Sim {
             .map_err(|e| FluidError::BadSetting { what: "field", why: e.to_string() })?;
         let field = field_engine.compute(&wall);
         let shape = GridShape::new(wall.width(), wall.height(), settings.cell_size);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(settings.workers)
-            .thread_name(|i| format!("caldera-spu-{i}"))
-            .build()
+        let spu = SpuPool::new(settings.workers)
             .map_err(|e| FluidError::BadSetting { what: "workers", why: e.to_string() })?;
         let mut sim = Sim {
             scratch: (0..settings.workers).map(|_| Mutex::new(WorkerScratch::default())).collect(),
@@ -154,7 +152,7 @@ impl Sim {
             pressure: Default::default(),
             rest_weight: 0.0,
             grid_dirty: true,
-            pool,
+            spu: Arc::new(spu),
             bounds: Bounds::default(),
             commands: CommandQueue::default(),
             pending: Vec::new(),
@@ -294,13 +292,19 @@ impl Sim {
         self.timing.job_ms = [0.0; 6];
         let mut report = self.apply_commands();
         let sub = dt / self.settings.substeps as f32;
-        for s in 0..self.settings.substeps {
-            let last = s + 1 == self.settings.substeps;
-            if last {
-                self.records.lock().unwrap_or_else(|e| e.into_inner()).clear();
+        // The whole chain runs inside the pool (see `spu_pool`).
+        let spu = self.spu.clone();
+        report.deleted += spu.run(|| {
+            let mut deleted = 0;
+            for s in 0..self.settings.substeps {
+                let last = s + 1 == self.settings.substeps;
+                if last {
+                    self.records.lock().unwrap_or_else(|e| e.into_inner()).clear();
+                }
+                deleted += self.substep(sub);
             }
-            report.deleted += self.substep(sub);
-        }
+            deleted
+        });
         self.frame += 1;
         self.timing.frame_ms = self.frame_start.elapsed().as_secs_f64() * 1e3;
         let mut recs = self.records.lock().unwrap_or_else(|e| e.into_inner());
@@ -459,7 +463,7 @@ impl Sim {
             materials: self.mat_radius.len(),
         };
         let (grid, shape, cells, bounds) = (&self.grid, &self.shape, &self.bounds.collide_cells, &self.bounds.collide);
-        let (pool, scratch, records, frame_start) = (&self.pool, &self.scratch, &self.records, self.frame_start);
+        let (pool, scratch, records, frame_start) = (self.spu.rayon(), &self.scratch, &self.records, self.frame_start);
         let out = &mut self.out[..];
         pool.install(|| {
             run_packets(out, bounds, 0, &|k, e0, out: &mut [EntryOut]| {
@@ -484,7 +488,7 @@ impl Sim {
         let ctx = jobs::gather::Context { field: &self.field, material, radius: &self.mat_radius };
         let (grid, shape, out, bias) = (&self.grid, &self.shape, &self.out, &self.settings.bias);
         let bounds = &self.bounds.gather;
-        let (pool, scratch, records, frame_start) = (&self.pool, &self.scratch, &self.records, self.frame_start);
+        let (pool, scratch, records, frame_start) = (self.spu.rayon(), &self.scratch, &self.records, self.frame_start);
         pool.install(|| {
             run_packets(data, bounds, 0, &|_k, i0, ((x, y), (px, py), b): Gathered| {
                 let start = Instant::now();
@@ -522,7 +526,7 @@ impl Sim {
             &self.field,
             self.rest_weight,
             &self.settings.pressure,
-            &self.pool,
+            self.spu.rayon(),
         );
         push_record(&self.records, self.frame_start, Job::Pressure, t, self.pressure.cells() as u32);
         self.timing.job_ms[Job::Pressure.index()] += t.elapsed().as_secs_f64() * 1e3;
@@ -556,7 +560,7 @@ impl Sim {
         let pressure = self.settings.pressure.enabled.then_some(&self.pressure);
         let mass = &self.mat_mass;
         let bounds = &self.bounds.update;
-        let (pool, records, frame_start) = (&self.pool, &self.records, self.frame_start);
+        let (pool, records, frame_start) = (self.spu.rayon(), &self.records, self.frame_start);
         pool.install(|| {
             run_packets(data, bounds, 0, &|_k, i0, (x, y, (px, py), (key, flags))| {
                 let start = Instant::now();
@@ -608,7 +612,7 @@ impl Sim {
         // Phase 1: counts per cell, into start[1..].
         let keys = &self.particles.key;
         let shape = &self.shape;
-        let (pool, records, frame_start) = (&self.pool, &self.records, self.frame_start);
+        let (pool, records, frame_start) = (self.spu.rayon(), &self.records, self.frame_start);
         let rows = &self.bounds.region_rows;
         let cells = &self.bounds.region_cells;
         let counts = &mut self.grid.start[1..];
@@ -653,6 +657,31 @@ impl Sim {
         });
         self.grid_dirty = false;
         self.timing.job_ms[Job::Grid.index()] += t.elapsed().as_secs_f64() * 1e3;
+    }
+
+    /// Bytes held by the simulation's per-particle and per-entry storage (capacities), without the
+    /// terrain, its field and the fixed-size pressure grid.
+    pub fn particle_bytes(&self) -> usize {
+        let p = &self.particles;
+        let f = |v: &Vec<f32>| v.capacity() * 4;
+        f(&p.x)
+            + f(&p.y)
+            + f(&p.px)
+            + f(&p.py)
+            + f(&p.bias)
+            + p.material.capacity()
+            + p.flags.capacity()
+            + p.id.capacity() * 4
+            + p.key.capacity() * 4
+            + p.owner.capacity() * 4
+            + p.slot_bytes()
+            + self.grid.entries.capacity() * 4
+            + self.out.capacity() * std::mem::size_of::<EntryOut>()
+    }
+
+    /// Bytes of the fixed-size grids (cell starts and the pressure grid).
+    pub fn grid_bytes(&self) -> usize {
+        self.grid.start.capacity() * 4 + self.pressure.bytes()
     }
 
     /// The pressure of the projection at a point (0 where there is no fluid), for overlays.

@@ -19,14 +19,20 @@ const MAX_STEPS: usize = 32;
 /// bilinear interpolation and the half-pixel convention can promise a little more than there is),
 /// or [`SAFE_STEP`] near walls; after each, a touching particle is pushed out along the normal and
 /// the wall-ward part of its velocity and of the rest of the move is taken away, so it slides.
-#[inline]
+#[inline(always)]
 pub(crate) fn resolve(field: &DistanceField, p0: Vec2, v: Vec2, r: f32, wall: &WallSettings) -> (Vec2, Vec2) {
-    let len = v.length();
     let free0 = -field.sample(p0) - r;
-    if len < free0 * 0.7 {
-        // Far enough from every wall: nothing to do (the common case, one sample).
+    if v.length_squared() < free0 * free0 * 0.49 && free0 > 0.0 {
+        // Far enough from every wall: nothing to do (the common case, one sample, inlined into
+        // the vectorised update loop).
         return (p0 + v, v);
     }
+    traced(field, p0, v, r, wall, free0)
+}
+
+/// The traced move of [`resolve`], for particles near a wall.
+#[inline(never)]
+fn traced(field: &DistanceField, p0: Vec2, v: Vec2, r: f32, wall: &WallSettings, free0: f32) -> (Vec2, Vec2) {
     let mut pos = p0;
     let mut vel = v;
     let mut rest = v;

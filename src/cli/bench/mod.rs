@@ -3,6 +3,7 @@
 //! `timing.rs`; each target in its own file.
 
 mod field;
+mod fluid;
 mod plot;
 mod timing;
 
@@ -37,6 +38,7 @@ pub enum Target {
 pub fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
     match a.target {
         Target::Field => field::run(&a),
+        Target::Fluid => fluid::run(&a),
         other => anyhow::bail!("`caldera bench {other:?}` is not built yet (see the open issues)"),
     }
 }

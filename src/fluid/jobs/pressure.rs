@@ -483,7 +483,7 @@ impl PressureGrid {
     /// The new velocity of a particle at (x, y) moving at `v` (px per step): its own velocity
     /// plus the projection's change on the grid around it (FLIP), blended by `pic` towards the
     /// grid's new velocity there (PIC), which damps the particle noise FLIP keeps.
-    #[inline]
+    #[inline(always)]
     pub fn kick(&self, x: f32, y: f32, v: Vec2, pic: f32) -> Vec2 {
         let (gw, gh) = (self.gw, self.gh);
         if gw == 0 {
@@ -502,6 +502,16 @@ impl PressureGrid {
 
     pub fn cells(&self) -> usize {
         self.gw * self.gh
+    }
+
+    /// Bytes held (capacities).
+    pub fn bytes(&self) -> usize {
+        let f = |v: &Vec<f32>| v.capacity() * 4;
+        let mut b = f(&self.u) + f(&self.uw) + f(&self.v) + f(&self.vw) + f(&self.mass) + f(&self.div) + f(&self.p);
+        b += f(&self.du) + f(&self.dv) + f(&self.pad) + self.kind.capacity();
+        b += [&self.sl, &self.sr, &self.su, &self.sd, &self.so, &self.rhs].iter().map(|v| f(v)).sum::<usize>();
+        b += self.partial.iter().map(|s| f(&s.u) + f(&s.uw) + f(&s.v) + f(&s.vw) + f(&s.mass)).sum::<usize>();
+        b
     }
 
     /// The pressure at (x, y) (bilinear over cell centres): the overlays show it.

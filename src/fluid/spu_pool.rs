@@ -1,0 +1,147 @@
+//! The SPU pool: N rayon workers, one of which stays parked as the frame's *driver*. A frame is
+//! handed to the driver through a mutex and a condition variable and runs entirely inside the
+//! pool, so every `join` of its jobs goes to a worker's own deque. Entering a rayon pool from
+//! outside (`install`) pushes onto the pool's global injector, which allocates a fresh block every
+//! 63 entries; with the driver, a warmed-up frame allocates nothing at all. Owns only the threads
+//! and the hand-off; knows nothing of particles or jobs.
+
+use std::any::Any;
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+
+/// A task borrowed for the length of one [`SpuPool::run`] call, its lifetime erased.
+struct TaskPtr(*mut (dyn FnMut() + Send + 'static));
+
+// SAFETY: the pointee is `Send`; `run` keeps it alive and untouched until the driver is done.
+unsafe impl Send for TaskPtr {}
+
+#[derive(Default)]
+struct Slot {
+    task: Option<TaskPtr>,
+    finished: bool,
+    panic: Option<Box<dyn Any + Send>>,
+    quit: bool,
+}
+
+#[derive(Default)]
+struct Shared {
+    slot: Mutex<Slot>,
+    go: Condvar,
+    done: Condvar,
+}
+
+impl Shared {
+    fn lock(&self) -> MutexGuard<'_, Slot> {
+        // No code runs user work while holding the lock, so a poisoned lock holds a valid slot.
+        self.slot.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+pub(crate) struct SpuPool {
+    pool: rayon::ThreadPool,
+    shared: Arc<Shared>,
+}
+
+impl SpuPool {
+    pub(crate) fn new(workers: usize) -> Result<SpuPool, rayon::ThreadPoolBuildError> {
+        let pool =
+            rayon::ThreadPoolBuilder::new().num_threads(workers).thread_name(|i| format!("caldera-spu-{i}")).build()?;
+        let shared = Arc::new(Shared::default());
+        let s = shared.clone();
+        pool.spawn(move || drive(&s));
+        Ok(SpuPool { pool, shared })
+    }
+
+    /// The rayon pool, for jobs that split themselves with `join` (inside [`SpuPool::run`] they
+    /// run on the calling worker without entering the pool from outside).
+    pub(crate) fn rayon(&self) -> &rayon::ThreadPool {
+        &self.pool
+    }
+
+    /// Runs `f` on the driver worker and returns its result; a panic in `f` is re-raised here.
+    pub(crate) fn run<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        let mut f = Some(f);
+        let mut out: Option<R> = None;
+        let mut call = || {
+            if let Some(f) = f.take() {
+                out = Some(f());
+            }
+        };
+        let short: &mut (dyn FnMut() + Send + '_) = &mut call;
+        // SAFETY: only the lifetime is changed. The driver calls the task and reports back before
+        // this function returns, and nothing else touches `call` meanwhile, so the borrow never
+        // outlives its referent.
+        let task: *mut (dyn FnMut() + Send + 'static) = unsafe { std::mem::transmute(short) };
+        let mut slot = self.shared.lock();
+        slot.task = Some(TaskPtr(task));
+        slot.finished = false;
+        self.shared.go.notify_one();
+        while !slot.finished {
+            slot = self.shared.done.wait(slot).unwrap_or_else(|e| e.into_inner());
+        }
+        let panic = slot.panic.take();
+        drop(slot);
+        if let Some(p) = panic {
+            resume_unwind(p);
+        }
+        out.expect("the driver ran the task")
+    }
+}
+
+impl Drop for SpuPool {
+    fn drop(&mut self) {
+        self.shared.lock().quit = true;
+        self.shared.go.notify_one();
+    }
+}
+
+/// The driver's loop: wait for a task, run it, report, until told to quit.
+fn drive(shared: &Shared) {
+    loop {
+        let mut slot = shared.lock();
+        while slot.task.is_none() && !slot.quit {
+            slot = shared.go.wait(slot).unwrap_or_else(|e| e.into_inner());
+        }
+        if slot.quit {
+            return;
+        }
+        let Some(TaskPtr(task)) = slot.task.take() else { continue };
+        drop(slot);
+        // SAFETY: `run` is blocked until `finished` is set below, keeping the task alive.
+        let result = catch_unwind(AssertUnwindSafe(|| unsafe { (*task)() }));
+        let mut slot = shared.lock();
+        slot.panic = result.err();
+        slot.finished = true;
+        shared.done.notify_one();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_tasks_in_the_pool_and_returns_their_results() {
+        let pool = SpuPool::new(3).unwrap();
+        for k in 0..100u64 {
+            let mut v = vec![0u64; 1000];
+            let sum = pool.run(|| {
+                assert!(rayon::current_thread_index().is_some(), "the task runs on a worker");
+                let (a, b) = v.split_at_mut(500);
+                pool.rayon().install(|| {
+                    rayon::join(|| a.iter_mut().for_each(|x| *x = k), || b.iter_mut().for_each(|x| *x = 2 * k))
+                });
+                v.iter().sum::<u64>()
+            });
+            assert_eq!(sum, 500 * k + 1000 * k);
+        }
+    }
+
+    #[test]
+    fn a_panic_in_a_task_reaches_the_caller_and_the_pool_still_works() {
+        let pool = SpuPool::new(2).unwrap();
+        let r = catch_unwind(AssertUnwindSafe(|| pool.run(|| panic!("boom"))));
+        assert!(r.is_err());
+        assert_eq!(pool.run(|| 7), 7);
+    }
+}
