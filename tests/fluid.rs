@@ -40,7 +40,9 @@ fn timeline_records_every_job_and_worker() {
     let sim = run(scene("dam-break"), 3, 2, 64 << 10);
     let t = sim.timing();
     for job in caldera::fluid::Job::ALL {
-        assert!(t.packets.iter().any(|p| p.job == job), "{job:?} has no packet");
+        // A water-only stage has no effects pass (see the materials tests for one that does).
+        let expected = job != caldera::fluid::Job::Effects;
+        assert_eq!(t.packets.iter().any(|p| p.job == job), expected, "{job:?}");
     }
     assert!(
         t.packets.iter().filter(|p| p.job == caldera::fluid::Job::Collide).count() > 1,
@@ -237,9 +239,19 @@ fn a_dense_cell_with_jittered_steps_does_not_gain_energy() {
 
 #[test]
 fn every_scene_runs_ten_thousand_frames_cleanly() {
-    // 10,000 frames (almost three minutes of game time) of each scene: no non-finite value, no
-    // particle inside a wall, at the end and at every 500th frame on the way.
-    for name in scenes::NAMES {
+    // 10,000 frames (almost three minutes of game time) of each scene of the core: no non-finite
+    // value, no particle inside a wall, at every 500th frame.
+    ten_thousand_frames(&scenes::NAMES[..6]);
+}
+
+#[test]
+fn every_effect_scene_runs_ten_thousand_frames_cleanly() {
+    // The same for the scenes of the materials issue (a separate test, so the two run in parallel).
+    ten_thousand_frames(&scenes::NAMES[6..]);
+}
+
+fn ten_thousand_frames(names: &[&str]) {
+    for &name in names {
         let mut s = scene(name);
         s.settings.workers = 2;
         let mut sim = s.into_sim().unwrap();

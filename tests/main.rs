@@ -2,6 +2,7 @@
 
 mod cli;
 mod common;
+mod effects;
 mod field;
 mod field_incremental;
 mod fluid;

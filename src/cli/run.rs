@@ -124,6 +124,14 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         println!("state-hash: {hash:016x}");
     }
     if a.json {
+        let ev = sim.event_counts();
+        let materials: serde_json::Map<String, serde_json::Value> = sim
+            .materials()
+            .iter()
+            .zip(sim.material_counts())
+            .filter(|(_, n)| **n > 0)
+            .map(|((_, m), n)| (m.name.clone(), json!(n)))
+            .collect();
         let jobs_ms: serde_json::Map<String, serde_json::Value> =
             Job::ALL.iter().zip(jobs.iter_mut()).map(|(j, v)| (j.name().to_string(), json!(median(v, 0.5)))).collect();
         let timeline: Vec<_> = sim
@@ -143,7 +151,16 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             "frame_ms_median": median(&mut frame_ms.clone(), 0.5),
             "frame_ms_p95": median(&mut frame_ms, 0.95),
             "jobs_ms": jobs_ms,
-            "events": {"spawned": spawned, "deleted": deleted},
+            "events": {
+                "motion": ev.motion,
+                "contact_begin": ev.contact_begin,
+                "contact_end": ev.contact_end,
+                "spawned": spawned,
+                "deleted": deleted,
+            },
+            "effects": sim.plan().names(),
+            "materials": materials,
+            "terrain_edits": sim.terrain_edits(),
             "workers": sim.settings().workers,
             "substeps": sim.settings().substeps,
             "seed": sim.settings().seed,

@@ -19,6 +19,8 @@ pub struct Emitter {
     pub spread: f32,
     /// Frames left to run; `None` runs for ever.
     pub frames: Option<u32>,
+    /// Temperature of what it emits (`None`: the material's own).
+    pub temperature: Option<f32>,
     pub(crate) acc: f32,
     pub(crate) emitted: u32,
 }
@@ -29,7 +31,7 @@ impl Emitter {
         finite("emitter y", pos.y)?;
         in_range("emitter speed", vel.length(), 0.0, 64.0)?;
         in_range("emitter rate", rate, 0.0, 4096.0)?;
-        Ok(Emitter { pos, vel, rate, material, spread: 1.0, frames: None, acc: 0.0, emitted: 0 })
+        Ok(Emitter { pos, vel, rate, material, spread: 1.0, frames: None, temperature: None, acc: 0.0, emitted: 0 })
     }
 
     /// The particles to spawn this frame.
@@ -50,6 +52,7 @@ impl Emitter {
                 pos: self.pos + across * (u * self.spread),
                 vel: self.vel,
                 material: self.material,
+                temperature: self.temperature,
             });
             self.emitted = self.emitted.wrapping_add(1);
         }

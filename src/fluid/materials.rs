@@ -134,8 +134,17 @@ impl Material {
     }
 }
 
-/// The id of the built-in water.
+/// The id of the built-in water (in every shipped table).
 pub const WATER: u8 = 0;
+/// Ids of the other materials of [`MaterialTable::standard`].
+pub const OIL: u8 = 1;
+pub const MAGMA: u8 = 2;
+pub const ROCK: u8 = 3;
+pub const ICE: u8 = 4;
+pub const STEAM: u8 = 5;
+pub const METAL: u8 = 6;
+pub const TOXIC_GAS: u8 = 7;
+pub const INTERACTOR: u8 = 8;
 
 /// The materials of a simulation, indexed by id, with the pair repulsion matrix.
 #[derive(Clone, Debug, PartialEq)]
@@ -157,6 +166,121 @@ impl MaterialTable {
         let mut t = MaterialTable { materials: Vec::new(), repulsion: Vec::new() };
         t.add(Material::liquid("water", 0.5, 1.0, [40, 110, 230])).expect("water is valid");
         t
+    }
+
+    /// The shipped materials, ids as the constants of this module: water, oil, magma, rock (solid),
+    /// ice (solid), steam, liquid metal, toxic gas and the interactor. Temperatures are degrees
+    /// Celsius in spirit; heat capacities and conductivities are tuned for play, not physics.
+    pub fn standard() -> Self {
+        let mut t = Self::water_only();
+        let water = &mut t.materials[0];
+        water.heat_capacity = 4.0;
+        water.conductivity = 0.3;
+        water.above = Some(Transition { temperature: 100.0, into: STEAM });
+        water.below = Some(Transition { temperature: -5.0, into: ICE });
+        let add = |t: &mut Self, m: Material, id: u8| {
+            let got = t.add(m).expect("the shipped materials are valid");
+            debug_assert_eq!(got, id);
+        };
+        add(
+            &mut t,
+            Material {
+                damping: 0.01,
+                heat_capacity: 2.0,
+                conductivity: 0.1,
+                ..Material::liquid("oil", 0.5, 0.7, [200, 150, 40])
+            },
+            OIL,
+        );
+        add(
+            &mut t,
+            Material {
+                damping: 0.08,
+                heat_capacity: 1.0,
+                conductivity: 0.5,
+                temperature: 1200.0,
+                below: Some(Transition { temperature: 600.0, into: ROCK }),
+                ..Material::liquid("magma", 0.5, 2.0, [255, 90, 20])
+            },
+            MAGMA,
+        );
+        add(
+            &mut t,
+            Material {
+                heat_capacity: 0.8,
+                conductivity: 0.4,
+                above: Some(Transition { temperature: 1100.0, into: MAGMA }),
+                ..Material::solid("rock", 0.5, [110, 90, 80])
+            },
+            ROCK,
+        );
+        add(
+            &mut t,
+            Material {
+                mass: 0.9,
+                heat_capacity: 2.0,
+                conductivity: 0.5,
+                temperature: -10.0,
+                above: Some(Transition { temperature: 0.0, into: WATER }),
+                ..Material::solid("ice", 0.5, [190, 230, 255])
+            },
+            ICE,
+        );
+        add(
+            &mut t,
+            Material {
+                heat_capacity: 2.0,
+                conductivity: 0.05,
+                temperature: 110.0,
+                lifetime: Some(240.0),
+                ..Material::gas("steam", 0.5, [230, 230, 240])
+            },
+            STEAM,
+        );
+        add(
+            &mut t,
+            Material { heat_capacity: 0.5, conductivity: 0.8, ..Material::liquid("metal", 0.5, 6.0, [190, 195, 205]) },
+            METAL,
+        );
+        add(
+            &mut t,
+            Material { gravity_scale: -0.2, lifetime: Some(400.0), ..Material::gas("toxic-gas", 0.5, [120, 220, 60]) },
+            TOXIC_GAS,
+        );
+        add(
+            &mut t,
+            Material { reports_contacts: true, ..Material::solid("interactor", 0.5, [255, 0, 200]) },
+            INTERACTOR,
+        );
+        // Oil and water keep apart; everything else repels alike.
+        t.set_repulsion(WATER, OIL, 1.5).expect("valid pair");
+        t
+    }
+
+    /// Checks what single materials cannot: every transition names a material of the table.
+    pub fn validate_links(&self) -> Result<(), FluidError> {
+        for m in &self.materials {
+            for t in [m.above, m.below].into_iter().flatten() {
+                if t.into as usize >= self.materials.len() {
+                    return Err(FluidError::BadSetting {
+                        what: "material transition",
+                        why: format!("'{}' turns into unknown material id {}", m.name, t.into),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Replaces a material (same id), validated.
+    pub fn set(&mut self, id: u8, m: Material) -> Result<(), FluidError> {
+        m.validate()?;
+        if self.materials.iter().enumerate().any(|(i, o)| o.name == m.name && i != id as usize) {
+            return Err(FluidError::BadSetting { what: "materials", why: format!("'{}' defined twice", m.name) });
+        }
+        let slot = self.materials.get_mut(id as usize).ok_or(FluidError::UnknownMaterial(id))?;
+        *slot = m;
+        Ok(())
     }
 
     /// Adds a material (repulsion 1 with every other); returns its id.

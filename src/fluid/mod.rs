@@ -7,10 +7,13 @@
 //! nothing of rendering, stages or the editor.
 
 mod commands;
+pub mod effects;
 mod emitters;
 mod error;
+pub mod events;
 mod grid;
 mod jobs;
+mod material_arrays;
 pub mod materials;
 mod particles;
 pub mod scenes;
@@ -22,10 +25,13 @@ mod terrain_contact;
 mod timeline;
 
 pub use commands::{Command, CommandQueue};
+pub use effects::EffectsPlan;
+pub use effects::reactions::{Reactions, Rule, TerrainRule};
 pub use emitters::Emitter;
 pub use error::FluidError;
-pub use materials::{Category, Material, MaterialTable};
+pub use events::{EventCounts, FluidEvent, MotionEventSettings};
+pub use materials::{Category, Material, MaterialTable, Transition};
 pub use particles::{NewParticle, ParticleId, Particles};
 pub use settings::{BiasSettings, FRAME_DT, PressureSettings, SimSettings, WallSettings};
-pub use sim::{Sim, Stats, StepReport};
+pub use sim::{GroupMotion, Sim, Stats, StepReport};
 pub use timeline::{FrameTiming, Job, PacketRecord};

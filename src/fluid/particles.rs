@@ -4,10 +4,14 @@
 
 use glam::Vec2;
 
-use super::error::{FluidError, finite};
+use super::error::{FluidError, finite, in_range};
 
 /// Flag: the particle leaves at the next compact.
 pub const FLAG_DELETE: u8 = 1;
+/// Flag: a reaction of this particle spawns a new particle (see `Sim::spawn_rule`).
+pub const FLAG_SPAWN: u8 = 2;
+/// Flag: the particle's motion changed suddenly this frame (a motion event candidate).
+pub const FLAG_EVENT: u8 = 4;
 
 /// A particle handle the game keeps: stays valid while the particle lives, whatever compaction
 /// does to indices. Low 24 bits: slot; high 8 bits: generation.
@@ -31,11 +35,18 @@ pub struct NewParticle {
     /// Velocity, px per frame.
     pub vel: Vec2,
     pub material: u8,
+    /// Degrees; `None`: the material's own temperature.
+    pub temperature: Option<f32>,
 }
 
 impl NewParticle {
     pub fn at(pos: Vec2, material: u8) -> Self {
-        NewParticle { pos, vel: Vec2::ZERO, material }
+        NewParticle { pos, vel: Vec2::ZERO, material, temperature: None }
+    }
+
+    /// The same particle at another temperature.
+    pub fn hot(self, temperature: f32) -> Self {
+        NewParticle { temperature: Some(temperature), ..self }
     }
 }
 
@@ -59,6 +70,10 @@ pub struct Particles {
     /// Owner of attached particles (interactor groups); empty until the first is attached, so a
     /// stage without interactors pays nothing for it.
     pub(crate) owner: Vec<u32>,
+    /// Temperature, degrees; empty until the stage's effects first need temperatures (a
+    /// water-only stage never does), then kept for good.
+    pub(crate) temp: Vec<f32>,
+    temp_on: bool,
     slot_index: Vec<u32>,
     slot_gen: Vec<u8>,
     free_slots: Vec<u32>,
@@ -91,6 +106,25 @@ impl Particles {
     pub fn material(&self) -> &[u8] {
         &self.material
     }
+    /// Temperatures, or an empty slice while the stage needs none (every particle is then at its
+    /// material's temperature).
+    pub fn temperatures(&self) -> &[f32] {
+        &self.temp
+    }
+
+    /// Starts keeping temperatures, each particle at its material's (`defaults[material]`).
+    pub(crate) fn keep_temperatures(&mut self, defaults: &[f32]) {
+        if !self.temp_on {
+            self.temp_on = true;
+            self.temp.clear();
+            self.temp.extend(self.material.iter().map(|&m| defaults[m as usize]));
+        }
+    }
+
+    /// Whether temperatures are kept.
+    pub fn has_temperatures(&self) -> bool {
+        self.temp_on
+    }
 
     /// Position of particle `i`.
     pub fn pos(&self, i: usize) -> Vec2 {
@@ -122,11 +156,14 @@ impl Particles {
     }
 
     /// Appends a particle (validated: finite position and velocity). `cap` is the particle limit.
-    pub(crate) fn push(&mut self, p: NewParticle, cap: usize) -> Result<ParticleId, FluidError> {
+    pub(crate) fn push(&mut self, p: NewParticle, cap: usize, default_temp: f32) -> Result<ParticleId, FluidError> {
         finite("particle x", p.pos.x)?;
         finite("particle y", p.pos.y)?;
         finite("particle velocity x", p.vel.x)?;
         finite("particle velocity y", p.vel.y)?;
+        if let Some(t) = p.temperature {
+            in_range("particle temperature", t, -1e6, 1e6)?;
+        }
         if self.len() >= cap {
             return Err(FluidError::Full { cap });
         }
@@ -156,6 +193,9 @@ impl Particles {
         if !self.owner.is_empty() {
             self.owner.push(0);
         }
+        if self.temp_on {
+            self.temp.push(p.temperature.unwrap_or(default_temp));
+        }
         Ok(ParticleId(id))
     }
 
@@ -167,11 +207,14 @@ impl Particles {
     /// Removes the flagged particles, keeping the order of the others (so that the result does
     /// not depend on anything but the flags), and keeps every surviving id valid. Returns the
     /// number removed.
-    pub(crate) fn compact(&mut self) -> usize {
+    pub(crate) fn compact(&mut self, counts: &mut [u32]) -> usize {
         let n = self.len();
         let mut w = 0;
         for r in 0..n {
             if self.flags[r] & FLAG_DELETE != 0 {
+                if let Some(c) = counts.get_mut(self.material[r] as usize) {
+                    *c = c.saturating_sub(1);
+                }
                 let slot = (self.id[r] & 0x00FF_FFFF) as usize;
                 self.slot_index[slot] = NO_INDEX;
                 self.slot_gen[slot] = self.slot_gen[slot].wrapping_add(1);
@@ -191,6 +234,9 @@ impl Particles {
                 if !self.owner.is_empty() {
                     self.owner[w] = self.owner[r];
                 }
+                if self.temp_on {
+                    self.temp[w] = self.temp[r];
+                }
                 self.slot_index[(self.id[w] & 0x00FF_FFFF) as usize] = w as u32;
             }
             w += 1;
@@ -204,6 +250,9 @@ impl Particles {
         self.key.truncate(w);
         if !self.owner.is_empty() {
             self.owner.truncate(w);
+        }
+        if self.temp_on {
+            self.temp.truncate(w);
         }
         // Freed slots are reused lowest first, so ids do not depend on deletion order.
         if n != w {
@@ -230,6 +279,9 @@ impl Particles {
             eat(&self.id[i].to_le_bytes());
             if !self.owner.is_empty() {
                 eat(&self.owner[i].to_le_bytes());
+            }
+            if self.temp_on {
+                eat(&self.temp[i].to_bits().to_le_bytes());
             }
         }
         h

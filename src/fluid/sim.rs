@@ -9,12 +9,18 @@ use std::time::Instant;
 use glam::Vec2;
 
 use super::commands::{Command, CommandQueue};
+use super::effects::contacts::ContactTracker;
+use super::effects::motion::MotionLimiter;
+use super::effects::reactions::Reactions;
+use super::effects::{self, EffectsPlan};
 use super::emitters::Emitter;
 use super::error::{FluidError, in_range};
+use super::events::{EventCounts, FluidEvent, MotionEventSettings};
 use super::grid::{Grid, GridShape};
-use super::jobs::{self, EntryOut};
+use super::jobs::{self, EntryFx, EntryOut};
+use super::material_arrays::MaterialArrays;
 use super::materials::MaterialTable;
-use super::particles::{NewParticle, ParticleId, Particles};
+use super::particles::{FLAG_SPAWN, NewParticle, ParticleId, Particles};
 use super::settings::{FRAME_DT, SimSettings};
 use super::split::run_packets;
 use super::spu_pool::SpuPool;
@@ -52,7 +58,36 @@ struct Bounds {
 }
 
 /// The particle fields the gather job writes, cut alike into packets.
-type Gathered<'a> = ((&'a mut [f32], &'a mut [f32]), (&'a mut [f32], &'a mut [f32]), &'a mut [f32]);
+type Gathered<'a> = (
+    (&'a mut [f32], &'a mut [f32]),
+    (&'a mut [f32], &'a mut [f32]),
+    (&'a mut [f32], (Option<&'a mut [f32]>, Option<&'a mut [u64]>)),
+);
+
+/// A game object moving at a constant velocity, or patrolling: with a period, the velocity
+/// reverses every `period` frames.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroupMotion {
+    pub owner: u32,
+    /// px per frame.
+    pub velocity: Vec2,
+    pub period: Option<u32>,
+    /// The frame the motion started (set by the simulation).
+    pub start: u64,
+}
+
+impl GroupMotion {
+    pub fn new(owner: u32, velocity: Vec2, period: Option<u32>) -> Self {
+        GroupMotion { owner, velocity, period, start: 0 }
+    }
+
+    fn velocity_at(&self, frame: u64) -> Vec2 {
+        match self.period {
+            Some(p) if ((frame - self.start) / p as u64) % 2 == 1 => -self.velocity,
+            _ => self.velocity,
+        }
+    }
+}
 
 /// What a frame did, for the game.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -69,7 +104,8 @@ pub struct Stats {
     pub particles: usize,
     /// Particles with any non-finite field.
     pub nan_particles: usize,
-    /// Particles whose centre is deeper than 0.5 px inside a wall.
+    /// Particles whose centre is deeper than 0.5 px inside a wall (not counting particles attached
+    /// to game objects).
     pub inside_walls: usize,
     /// px per frame.
     pub max_speed: f32,
@@ -80,11 +116,26 @@ pub struct Stats {
 pub struct Sim {
     settings: SimSettings,
     materials: MaterialTable,
-    mat_radius: Vec<f32>,
-    mat_mass: Vec<f32>,
-    mat_gravity: Vec<f32>,
-    mat_damping: Vec<f32>,
-    repulsion: Vec<f32>,
+    mat: MaterialArrays,
+    reactions: Reactions,
+    plan: EffectsPlan,
+    /// The content changed since the plan was built.
+    plan_dirty: bool,
+    /// Particles per material.
+    counts: Vec<u32>,
+    /// Terrain materials present in the wall bitmap, as bits.
+    terrain_bits: u64,
+    listen_motion: bool,
+    motion_settings: MotionEventSettings,
+    out_fx: Vec<EntryFx>,
+    touched: Vec<u64>,
+    strength: Vec<f32>,
+    spawn_rule: Vec<u8>,
+    fx_spawns: Vec<NewParticle>,
+    events: Vec<FluidEvent>,
+    event_counts: EventCounts,
+    contacts: ContactTracker,
+    motion: MotionLimiter,
     wall: WallMap,
     field: DistanceField,
     field_engine: FieldEngine,
@@ -107,6 +158,12 @@ pub struct Sim {
     timing: FrameTiming,
     records: Mutex<Vec<PacketRecord>>,
     frame_start: Instant,
+    /// Terrain changes made by the effects (melting, baking) so far.
+    terrain_edits: u64,
+    /// Game objects on the move.
+    group_motion: Vec<GroupMotion>,
+    /// Particles the effects created this frame.
+    effect_spawned: usize,
 }
 
 impl Sim {
@@ -116,6 +173,7 @@ impl Sim {
         if materials.is_empty() {
             return Err(FluidError::BadSetting { what: "materials", why: "no materials".into() });
         }
+        materials.validate_links()?;
         let reach = materials.max_radius() + settings.effective_margin();
         if settings.cell_size < 2.0 * reach {
             return Err(FluidError::BadSetting {
@@ -131,16 +189,29 @@ impl Sim {
             .map_err(|e| FluidError::BadSetting { what: "field", why: e.to_string() })?;
         let field = field_engine.compute(&wall);
         let shape = GridShape::new(wall.width(), wall.height(), settings.cell_size);
+        let substeps = settings.substeps;
         let spu = SpuPool::new(settings.workers)
             .map_err(|e| FluidError::BadSetting { what: "workers", why: e.to_string() })?;
         let mut sim = Sim {
             scratch: (0..settings.workers).map(|_| Mutex::new(WorkerScratch::default())).collect(),
             settings,
-            mat_radius: Vec::new(),
-            mat_mass: Vec::new(),
-            mat_gravity: Vec::new(),
-            mat_damping: Vec::new(),
-            repulsion: Vec::new(),
+            mat: MaterialArrays::new(&materials, substeps),
+            counts: vec![0; materials.len()],
+            reactions: Reactions::none(),
+            plan: EffectsPlan::default(),
+            plan_dirty: true,
+            terrain_bits: terrain_bits(&wall),
+            listen_motion: false,
+            motion_settings: MotionEventSettings::default(),
+            out_fx: Vec::new(),
+            touched: Vec::new(),
+            strength: Vec::new(),
+            spawn_rule: Vec::new(),
+            fx_spawns: Vec::new(),
+            events: Vec::new(),
+            event_counts: EventCounts::default(),
+            contacts: ContactTracker::default(),
+            motion: MotionLimiter::default(),
             materials,
             wall,
             field,
@@ -163,26 +234,116 @@ impl Sim {
             timing: FrameTiming::default(),
             records: Mutex::new(Vec::with_capacity(256)),
             frame_start: Instant::now(),
+            terrain_edits: 0,
+            group_motion: Vec::new(),
+            effect_spawned: 0,
         };
-        sim.refresh_material_arrays();
         let pc = sim.settings.pressure.cell;
         let (pgw, pgh) =
             ((sim.wall.width() as f32 / pc).ceil() as usize, (sim.wall.height() as f32 / pc).ceil() as usize);
         sim.pressure.resize(pgw.max(1), pgh.max(1), pc);
         // Particles per pressure cell at rest, scaled to the first material's radius.
-        let r = sim.mat_radius[0];
+        let r = sim.mat.radius[0];
         sim.rest_weight = pc * pc * sim.settings.pressure.rest_density * (0.5 / r) * (0.5 / r);
         Ok(sim)
     }
 
-    fn refresh_material_arrays(&mut self) {
-        let m = &self.materials;
-        self.mat_radius = m.iter().map(|(_, x)| x.radius).collect();
-        self.mat_mass = m.iter().map(|(_, x)| x.mass).collect();
-        self.mat_gravity = m.iter().map(|(_, x)| x.gravity_scale).collect();
-        self.mat_damping = m.iter().map(|(_, x)| x.damping).collect();
-        let n = m.len();
-        self.repulsion = (0..n * n).map(|k| m.repulsion((k / n) as u8, (k % n) as u8)).collect();
+    /// Sets the stage's reaction rules (validated against the materials).
+    pub fn set_reactions(&mut self, r: Reactions) -> Result<(), FluidError> {
+        r.validate(&self.materials)?;
+        self.reactions = r;
+        self.plan_dirty = true;
+        Ok(())
+    }
+
+    pub fn reactions(&self) -> &Reactions {
+        &self.reactions
+    }
+
+    /// The effects the last frame ran.
+    pub fn plan(&self) -> &EffectsPlan {
+        &self.plan
+    }
+
+    /// Turns motion events on or off (they cost a little per liquid particle, so they run only
+    /// while someone listens).
+    pub fn listen_motion_events(&mut self, on: bool, settings: MotionEventSettings) -> Result<(), FluidError> {
+        in_range("motion event threshold", settings.threshold, 0.0, 1e3)?;
+        in_range("motion event region", settings.region, 1.0, 4096.0)?;
+        self.listen_motion = on;
+        self.motion_settings = settings;
+        self.plan_dirty = true;
+        Ok(())
+    }
+
+    /// The events of the last frame.
+    pub fn events(&self) -> &[FluidEvent] {
+        &self.events
+    }
+
+    /// Events since the start, by kind.
+    pub fn event_counts(&self) -> EventCounts {
+        self.event_counts
+    }
+
+    /// How many times the effects changed the terrain (melting, baking) so far.
+    pub fn terrain_edits(&self) -> u64 {
+        self.terrain_edits
+    }
+
+    /// Particles per material id.
+    pub fn material_counts(&self) -> &[u32] {
+        &self.counts
+    }
+
+    /// Total heat, Σ mass × heat capacity × temperature (0 while no temperatures are kept).
+    pub fn total_heat(&self) -> f64 {
+        let p = &self.particles;
+        p.temp.iter().zip(&p.material).map(|(&t, &m)| self.mat.heat_cap[m as usize] as f64 * t as f64).sum()
+    }
+
+    /// Rebuilds the frame plan from the content.
+    fn rebuild_plan(&mut self) {
+        let p = &self.particles;
+        let (mut lo, mut hi, mut clo, mut chi) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
+        if p.has_temperatures() {
+            for (&t, &m) in p.temp.iter().zip(&p.material) {
+                lo = lo.min(t);
+                hi = hi.max(t);
+                if self.mat.conductivity[m as usize] > 0.0 {
+                    clo = clo.min(t);
+                    chi = chi.max(t);
+                }
+            }
+        } else {
+            for (m, &n) in self.counts.iter().enumerate() {
+                if n > 0 {
+                    let t = self.mat.temperature[m];
+                    lo = lo.min(t);
+                    hi = hi.max(t);
+                    if self.mat.conductivity[m] > 0.0 {
+                        clo = clo.min(t);
+                        chi = chi.max(t);
+                    }
+                }
+            }
+        }
+        let c = effects::Content {
+            materials: &self.materials,
+            reactions: &self.reactions,
+            counts: &self.counts,
+            temp_range: (lo, hi),
+            conducting_range: if clo <= chi { (clo, chi) } else { (0.0, 0.0) },
+            terrain_bits: self.terrain_bits,
+            owners: !self.particles.owner.is_empty(),
+            listen_motion: self.listen_motion,
+        };
+        self.plan = effects::build(&c);
+        if self.plan.temperatures {
+            self.particles.keep_temperatures(&self.mat.temperature);
+        }
+        // Content that the effects change every frame keeps the plan under review.
+        self.plan_dirty = self.plan.particle_effects() || self.plan.heat || self.plan.melt || self.plan.bake;
     }
 
     pub fn settings(&self) -> &SimSettings {
@@ -218,11 +379,16 @@ impl Sim {
         if self.materials.get(p.material).is_none() {
             return Err(FluidError::UnknownMaterial(p.material));
         }
-        let id = self.particles.push(p, self.settings.max_particles)?;
+        if p.temperature.is_some_and(|t| t != self.mat.temperature[p.material as usize]) {
+            self.particles.keep_temperatures(&self.mat.temperature);
+        }
+        let id = self.particles.push(p, self.settings.max_particles, self.mat.temperature[p.material as usize])?;
         let i = self.particles.len() - 1;
-        let r = self.mat_radius[p.material as usize] + self.settings.effective_margin();
+        let r = self.mat.radius[p.material as usize] + self.settings.effective_margin();
         self.particles.key[i] = self.shape.key(p.pos.x, p.pos.y, r).0;
+        self.counts[p.material as usize] += 1;
         self.grid_dirty = true;
+        self.plan_dirty = true;
         Ok(id)
     }
 
@@ -251,6 +417,7 @@ impl Sim {
     pub fn attach(&mut self, id: ParticleId, owner: u32) -> Result<(), FluidError> {
         let i = self.particles.index_of(id).ok_or(FluidError::NoSuchParticle(id.0))?;
         self.particles.set_owner(i, owner);
+        self.plan_dirty = true;
         Ok(())
     }
 
@@ -270,6 +437,8 @@ impl Sim {
         edit: impl FnOnce(&mut WallMap) -> Result<Rect, TerrainError>,
     ) -> Result<Rect, FluidError> {
         let dirty = edit(&mut self.wall).map_err(|e| FluidError::Terrain(e.to_string()))?;
+        self.terrain_bits = terrain_bits(&self.wall);
+        self.plan_dirty = true;
         self.field_engine
             .update_region(&self.wall, dirty, &mut self.field)
             .map_err(|e| FluidError::Terrain(e.to_string()))
@@ -289,8 +458,13 @@ impl Sim {
 
     fn advance(&mut self, dt: f32) -> StepReport {
         self.frame_start = Instant::now();
-        self.timing.job_ms = [0.0; 6];
+        self.timing.job_ms = [0.0; 7];
+        self.events.clear();
+        self.effect_spawned = 0;
         let mut report = self.apply_commands();
+        if self.plan_dirty {
+            self.rebuild_plan();
+        }
         let sub = dt / self.settings.substeps as f32;
         // The whole chain runs inside the pool (see `spu_pool`).
         let spu = self.spu.clone();
@@ -301,10 +475,11 @@ impl Sim {
                 if last {
                     self.records.lock().unwrap_or_else(|e| e.into_inner()).clear();
                 }
-                deleted += self.substep(sub);
+                deleted += self.substep(sub, last);
             }
             deleted
         });
+        report.spawned += self.effect_spawned;
         self.frame += 1;
         self.timing.frame_ms = self.frame_start.elapsed().as_secs_f64() * 1e3;
         let mut recs = self.records.lock().unwrap_or_else(|e| e.into_inner());
@@ -314,8 +489,54 @@ impl Sim {
         report
     }
 
+    /// Moves every particle of `owner` by `delta`. For solid particles (interactors) the move is
+    /// also their velocity, so the fluid they push gets the object's momentum; others keep theirs.
+    fn move_group(&mut self, owner: u32, delta: Vec2) {
+        if owner == 0 || self.particles.owner.is_empty() {
+            return;
+        }
+        let p = &mut self.particles;
+        for i in 0..p.len() {
+            if p.owner[i] == owner {
+                if self.mat.mobile[p.material[i] as usize] {
+                    p.px[i] += delta.x;
+                    p.py[i] += delta.y;
+                } else {
+                    p.px[i] = p.x[i];
+                    p.py[i] = p.y[i];
+                }
+                p.x[i] += delta.x;
+                p.y[i] += delta.y;
+            }
+        }
+        self.grid_dirty = true;
+    }
+
+    /// Moves the particles of a game object every frame from now on (a zero velocity stops
+    /// them): characters and moving objects that carry interactors.
+    pub fn set_group_motion(&mut self, m: GroupMotion) -> Result<(), FluidError> {
+        super::error::finite("group velocity x", m.velocity.x)?;
+        super::error::finite("group velocity y", m.velocity.y)?;
+        if m.owner == 0 {
+            return Err(FluidError::BadSetting { what: "owner", why: "0 means no owner".into() });
+        }
+        if m.period == Some(0) {
+            return Err(FluidError::BadSetting { what: "group motion period", why: "must be at least 1 frame".into() });
+        }
+        self.group_motion.retain(|g| g.owner != m.owner);
+        if m.velocity != Vec2::ZERO {
+            self.group_motion.push(GroupMotion { start: self.frame, ..m });
+            self.group_motion.sort_by_key(|g| g.owner);
+        }
+        Ok(())
+    }
+
     fn apply_commands(&mut self) -> StepReport {
         let mut report = StepReport::default();
+        for k in 0..self.group_motion.len() {
+            let g = self.group_motion[k];
+            self.move_group(g.owner, g.velocity_at(self.frame));
+        }
         let mut pending = std::mem::take(&mut self.pending);
         self.commands.drain_into(&mut pending);
         for c in pending.drain(..) {
@@ -350,9 +571,10 @@ impl Sim {
             Command::Delete(id) => {
                 let i = self.particles.index_of(*id).ok_or(FluidError::NoSuchParticle(id.0))?;
                 self.particles.mark_delete(i);
-                self.particles.compact();
+                self.particles.compact(&mut self.counts);
                 report.deleted += 1;
                 self.grid_dirty = true;
+                self.plan_dirty = true;
             }
             Command::SetVelocity(id, v) => {
                 let i = self.particles.index_of(*id).ok_or(FluidError::NoSuchParticle(id.0))?;
@@ -371,29 +593,26 @@ impl Sim {
             Command::MoveGroup { owner, delta } => {
                 super::error::finite("delta x", delta.x)?;
                 super::error::finite("delta y", delta.y)?;
-                for i in 0..self.particles.len() {
-                    if self.particles.owner(i) == *owner && *owner != 0 {
-                        let p = self.particles.pos(i) + *delta;
-                        self.particles.set_pos(i, p);
-                    }
-                }
-                self.grid_dirty = true;
+                self.move_group(*owner, *delta);
             }
         }
         Ok(())
     }
 
     /// Runs one substep; returns how many particles were deleted.
-    fn substep(&mut self, dt: f32) -> usize {
+    fn substep(&mut self, dt: f32, last: bool) -> usize {
         if self.grid_dirty {
             self.all_keys();
             self.build_grid();
         }
-        self.collide();
+        self.size_effect_buffers();
+        self.collide(dt);
         self.gather();
         self.pressure();
         self.update(dt);
+        self.effects(last);
         let deleted = self.compact();
+        self.push_effect_spawns();
         self.build_grid();
         self.dt_prev = dt;
         deleted
@@ -402,7 +621,7 @@ impl Sim {
     fn all_keys(&mut self) {
         let p = &mut self.particles;
         for i in 0..p.len() {
-            let r = self.mat_radius[p.material[i] as usize] + self.settings.effective_margin();
+            let r = self.mat.radius[p.material[i] as usize] + self.settings.effective_margin();
             p.key[i] = self.shape.key(p.x[i], p.y[i], r).0;
         }
     }
@@ -419,7 +638,30 @@ impl Sim {
         }
     }
 
-    fn collide(&mut self) {
+    /// Sizes the per-frame effect outputs the plan needs (they keep their capacity).
+    fn size_effect_buffers(&mut self) {
+        let n = self.particles.len();
+        let plan = self.plan;
+        self.out_fx.clear();
+        if plan.pair_effects() {
+            self.out_fx.resize(self.grid.entries.len(), EntryFx::default());
+        }
+        self.touched.clear();
+        if plan.contacts {
+            self.touched.resize(n, 0);
+        }
+        let on = plan.motion_events;
+        self.strength.clear();
+        if on {
+            self.strength.resize(n, 0.0);
+        }
+        self.spawn_rule.clear();
+        if plan.spawns {
+            self.spawn_rule.resize(n, 0);
+        }
+    }
+
+    fn collide(&mut self, dt: f32) {
         let t = Instant::now();
         let n_entries = self.grid.entries.len();
         self.out.resize(n_entries, EntryOut::default());
@@ -451,26 +693,31 @@ impl Sim {
             material: &p.material,
             key: &p.key,
             id: &p.id,
+            temp: if self.plan.heat { &p.temp } else { &[] },
         };
         let params = jobs::collide::PairParams {
             stiffness: self.settings.stiffness,
             damping: self.settings.pair_damping,
             soft: self.settings.soft_overlap,
             hard: self.settings.hard_core,
-            radius: &self.mat_radius,
-            mass: &self.mat_mass,
-            repulsion: &self.repulsion,
-            materials: self.mat_radius.len(),
+            radius: &self.mat.radius,
+            inv_mass: &self.mat.inv_mass,
+            heat_cap: &self.mat.heat_cap,
+            conductivity: &self.mat.conductivity,
+            heat_scale: dt / FRAME_DT,
+            repulsion: &self.mat.repulsion,
+            materials: self.mat.len(),
         };
         let (grid, shape, cells, bounds) = (&self.grid, &self.shape, &self.bounds.collide_cells, &self.bounds.collide);
         let (pool, scratch, records, frame_start) = (self.spu.rayon(), &self.scratch, &self.records, self.frame_start);
-        let out = &mut self.out[..];
+        let fx = (!self.out_fx.is_empty()).then_some(&mut self.out_fx[..]);
+        let out = (&mut self.out[..], fx);
         pool.install(|| {
-            run_packets(out, bounds, 0, &|k, e0, out: &mut [EntryOut]| {
+            run_packets(out, bounds, 0, &|k, e0, (out, fx): (&mut [EntryOut], Option<&mut [EntryFx]>)| {
                 let start = Instant::now();
                 let w = rayon::current_thread_index().unwrap_or(0) % scratch.len();
                 let mut s = scratch[w].lock().unwrap_or_else(|e| e.into_inner());
-                let n = jobs::collide::run(grid, shape, cells[k], e0, out, &inputs, &params, &mut s.ls);
+                let n = jobs::collide::run(grid, shape, cells[k], e0, out, fx, &inputs, &params, &mut s.ls);
                 drop(s);
                 push_record(records, frame_start, Job::Collide, start, n);
             });
@@ -483,14 +730,22 @@ impl Sim {
         let n = self.particles.len();
         Self::index_bounds(&mut self.bounds.gather, n, GATHER_BYTES, self.settings.packet_budget);
         let p = &mut self.particles;
-        let data = ((&mut p.x[..], &mut p.y[..]), (&mut p.px[..], &mut p.py[..]), &mut p.bias[..]);
+        let temp = (self.plan.heat && !p.temp.is_empty()).then_some(&mut p.temp[..]);
+        let touched = (!self.touched.is_empty()).then_some(&mut self.touched[..]);
+        let data = ((&mut p.x[..], &mut p.y[..]), (&mut p.px[..], &mut p.py[..]), (&mut p.bias[..], (temp, touched)));
         let (keys, material) = (&p.key, &p.material);
-        let ctx = jobs::gather::Context { field: &self.field, material, radius: &self.mat_radius };
+        let ctx = jobs::gather::Context {
+            field: &self.field,
+            material,
+            radius: &self.mat.radius,
+            fx: &self.out_fx,
+            heat_cap: &self.mat.heat_cap,
+        };
         let (grid, shape, out, bias) = (&self.grid, &self.shape, &self.out, &self.settings.bias);
         let bounds = &self.bounds.gather;
         let (pool, scratch, records, frame_start) = (self.spu.rayon(), &self.scratch, &self.records, self.frame_start);
         pool.install(|| {
-            run_packets(data, bounds, 0, &|_k, i0, ((x, y), (px, py), b): Gathered| {
+            run_packets(data, bounds, 0, &|_k, i0, ((x, y), (px, py), (b, (temp, touched))): Gathered| {
                 let start = Instant::now();
                 let w = rayon::current_thread_index().unwrap_or(0) % scratch.len();
                 let mut s = scratch[w].lock().unwrap_or_else(|e| e.into_inner());
@@ -500,7 +755,7 @@ impl Sim {
                     out,
                     keys,
                     i0,
-                    jobs::gather::Outputs { x, y, px, py, bias: b },
+                    jobs::gather::Outputs { x, y, px, py, bias: b, temp, touched },
                     bias,
                     &ctx,
                     &mut s.cursors,
@@ -527,6 +782,7 @@ impl Sim {
             self.rest_weight,
             &self.settings.pressure,
             self.spu.rayon(),
+            self.plan.non_liquids.then_some((&p.material[..], &self.mat.liquid[..])),
         );
         push_record(&self.records, self.frame_start, Job::Pressure, t, self.pressure.cells() as u32);
         self.timing.job_ms[Job::Pressure.index()] += t.elapsed().as_secs_f64() * 1e3;
@@ -545,44 +801,184 @@ impl Sim {
             drag: 1.0 - (1.0 - self.settings.drag).powf(frames_per_step),
             max_speed: self.settings.max_speed * frames_per_step,
             wall: self.settings.wall,
-            radius: &self.mat_radius,
-            gravity_scale: &self.mat_gravity,
-            damping: &self.mat_damping,
+            radius: &self.mat.radius,
+            gravity_scale: &self.mat.gravity,
+            damping: &self.mat.damping,
             margin: self.settings.effective_margin(),
             pic: self.settings.pressure.pic,
             width: self.wall.width() as f32,
             height: self.wall.height() as f32,
         };
+        let plan = self.plan;
+        let effect_params = jobs::update::EffectParams {
+            rules: &self.reactions.rules,
+            active_rules: plan.rules,
+            transitions: &self.mat.transitions,
+            mobile: &self.mat.mobile,
+            liquid: &self.mat.liquid,
+            fade: &self.mat.fade,
+            frame: self.frame,
+            motion_threshold: plan.motion_events.then_some(self.motion_settings.threshold * frames_per_step),
+            reactions: plan.rules != 0 || plan.transitions,
+        };
         let p = &mut self.particles;
-        let material = &p.material;
-        let data = (&mut p.x[..], &mut p.y[..], (&mut p.px[..], &mut p.py[..]), (&mut p.key[..], &mut p.flags[..]));
+        let has_temp = p.has_temperatures();
+        let data = (
+            (&mut p.x[..], &mut p.y[..]),
+            (&mut p.px[..], &mut p.py[..]),
+            (&mut p.key[..], &mut p.flags[..]),
+            &mut p.material[..],
+        );
+        let temp = has_temp.then_some(&mut p.temp[..]);
+        let strength = (!self.strength.is_empty()).then_some(&mut self.strength[..]);
+        let spawn_rule = (!self.spawn_rule.is_empty()).then_some(&mut self.spawn_rule[..]);
+        let fx_data = (temp, (strength, spawn_rule));
+        let (ids, touched) = (&p.id, &self.touched);
         let (field, shape) = (&self.field, &self.shape);
         let pressure = self.settings.pressure.enabled.then_some(&self.pressure);
-        let mass = &self.mat_mass;
+        let mass = &self.mat.mass;
         let bounds = &self.bounds.update;
         let (pool, records, frame_start) = (self.spu.rayon(), &self.records, self.frame_start);
+        let effects = plan.particle_effects();
         pool.install(|| {
-            run_packets(data, bounds, 0, &|_k, i0, (x, y, (px, py), (key, flags))| {
+            run_packets((data, fx_data), bounds, 0, &|_k,
+                                                      i0,
+                                                      (
+                ((x, y), (px, py), (key, flags), material),
+                (temp, (strength, spawn_rule)),
+            )| {
                 let start = Instant::now();
-                let m = &material[i0..i0 + x.len()];
-                let items = jobs::update::run(
-                    field,
-                    shape,
-                    pressure,
-                    m,
-                    mass,
-                    jobs::update::Outputs { x, y, px, py, key, flags },
-                    &params,
-                );
+                let o = jobs::update::Outputs { x, y, px, py, key, flags, material };
+                let items = if effects {
+                    let len = o.x.len();
+                    let fx = jobs::update::Effects {
+                        temp,
+                        touched: (!touched.is_empty()).then(|| &touched[i0..i0 + len]),
+                        strength,
+                        spawn_rule: spawn_rule.unwrap_or(&mut []),
+                        id: &ids[i0..i0 + len],
+                    };
+                    jobs::update::run_effects(field, shape, pressure, mass, o, fx, &params, &effect_params)
+                } else {
+                    jobs::update::run(field, shape, pressure, mass, o, &params)
+                };
                 push_record(records, frame_start, Job::Update, start, items);
             });
         });
         self.timing.job_ms[Job::Update.index()] += t.elapsed().as_secs_f64() * 1e3;
     }
 
+    /// The serial effects pass between update and compact: interactor contacts, motion events,
+    /// the spawns reactions asked for, terrain reactions (with the field updated where the
+    /// terrain changed). Runs only when the plan has one of them.
+    fn effects(&mut self, last_substep: bool) {
+        let plan = self.plan;
+        if !(plan.interactors || plan.motion_events || plan.spawns || plan.melt || plan.bake) {
+            return;
+        }
+        let t = Instant::now();
+        let p = &mut self.particles;
+        if plan.interactors && last_substep {
+            let (owner, material, touched, reports) = (&p.owner, &p.material, &self.touched, &self.mat.reports);
+            self.contacts.update(owner, material, touched, reports, self.frame, &mut self.events);
+        }
+        if plan.motion_events {
+            self.motion.collect(
+                (self.wall.width(), self.wall.height()),
+                &self.motion_settings,
+                self.frame,
+                (&p.x, &p.y, &p.material),
+                &mut p.flags,
+                &self.strength,
+                &mut self.events,
+            );
+        }
+        self.fx_spawns.clear();
+        let room = self.settings.max_particles.saturating_sub(p.len());
+        if plan.spawns && !self.spawn_rule.is_empty() {
+            for i in 0..p.len() {
+                if p.flags[i] & FLAG_SPAWN == 0 {
+                    continue;
+                }
+                p.flags[i] &= !FLAG_SPAWN;
+                let Some(m) = self.reactions.rules.get(self.spawn_rule[i] as usize).and_then(|r| r.spawn) else {
+                    continue;
+                };
+                if self.fx_spawns.len() >= room {
+                    continue;
+                }
+                // Beside the parent, touching it, in a direction fixed by its id and the frame.
+                let a = effects::reactions::chance_draw(p.id[i], self.frame, 0x5BA7) * std::f32::consts::TAU;
+                let d = self.mat.radius[p.material[i] as usize] + self.mat.radius[m as usize];
+                let pos = Vec2::new(p.x[i] + a.cos() * d, p.y[i] + a.sin() * d);
+                self.fx_spawns.push(NewParticle { pos, vel: p.vel(i), material: m, temperature: None });
+            }
+        }
+        if plan.melt || plan.bake {
+            let temp_empty: &mut [f32] = &mut [];
+            let temp = if p.has_temperatures() { &mut p.temp[..] } else { temp_empty };
+            let fields = effects::terrain::Fields {
+                x: &p.x,
+                y: &p.y,
+                material: &p.material,
+                id: &p.id,
+                temp,
+                flags: &mut p.flags,
+            };
+            let dirty = effects::terrain::run(
+                &self.reactions.terrain,
+                &self.mat.radius,
+                self.frame,
+                &mut self.wall,
+                &self.field,
+                fields,
+                &mut self.fx_spawns,
+                room,
+            );
+            if !dirty.is_empty() {
+                self.terrain_bits = terrain_bits(&self.wall);
+                // The collision field is banded and incremental by validation; a failure here
+                // would be a bug in the field, and the old field stays usable.
+                let _ = self.field_engine.update_region(&self.wall, dirty, &mut self.field);
+                self.terrain_edits += 1;
+            }
+        }
+        for e in &self.events {
+            self.event_counts.add(e);
+        }
+        push_record(&self.records, self.frame_start, Job::Effects, t, p.len() as u32);
+        self.timing.job_ms[Job::Effects.index()] += t.elapsed().as_secs_f64() * 1e3;
+    }
+
+    /// Adds the particles the effects pass created (after compaction, before the grid).
+    fn push_effect_spawns(&mut self) {
+        if self.fx_spawns.is_empty() {
+            return;
+        }
+        let spawns = std::mem::take(&mut self.fx_spawns);
+        for q in &spawns {
+            if self.spawn(*q).is_err() {
+                break;
+            }
+            self.effect_spawned += 1;
+        }
+        self.fx_spawns = spawns;
+        self.fx_spawns.clear();
+    }
+
     fn compact(&mut self) -> usize {
         let t = Instant::now();
-        let removed = jobs::compact::run(&mut self.particles);
+        let removed = jobs::compact::run(&mut self.particles, &mut self.counts);
+        if removed > 0 {
+            self.plan_dirty = true;
+        }
+        if self.plan.rules != 0 || self.plan.transitions {
+            // Reactions changed materials: count again.
+            self.counts.fill(0);
+            for &m in &self.particles.material {
+                self.counts[m as usize] += 1;
+            }
+        }
         push_record(&self.records, self.frame_start, Job::Compact, t, removed);
         self.timing.job_ms[Job::Compact.index()] += t.elapsed().as_secs_f64() * 1e3;
         removed as usize
@@ -700,15 +1096,25 @@ impl Sim {
                 s.nan_particles += 1;
                 continue;
             }
-            if self.field.sample(Vec2::new(p.x[i], p.y[i])) > 0.5 {
+            // Particles attached to game objects go where the game moves them, walls or not.
+            if p.owner(i) == 0 && self.field.sample(Vec2::new(p.x[i], p.y[i])) > 0.5 {
                 s.inside_walls += 1;
             }
             let v = p.vel(i) * per_frame;
             s.max_speed = s.max_speed.max(v.length());
-            s.kinetic_energy += 0.5 * self.mat_mass[p.material[i] as usize] as f64 * v.length_squared() as f64;
+            s.kinetic_energy += 0.5 * self.mat.mass[p.material[i] as usize] as f64 * v.length_squared() as f64;
         }
         s
     }
+}
+
+/// The terrain materials present in a wall bitmap, as bits.
+fn terrain_bits(wall: &WallMap) -> u64 {
+    let mut seen = [false; 256];
+    for &c in wall.cells() {
+        seen[c as usize] = true;
+    }
+    seen.iter().enumerate().filter(|(i, s)| **s && *i < 64).fold(0, |acc, (i, _)| acc | (1u64 << i))
 }
 
 fn push_record(records: &Mutex<Vec<PacketRecord>>, frame_start: Instant, job: Job, start: Instant, items: u32) {
@@ -754,7 +1160,7 @@ mod tests {
         sim.build_grid();
         let before: Vec<(f32, f32)> =
             (0..sim.particles.len()).map(|i| (sim.particles.x[i], sim.particles.y[i])).collect();
-        sim.collide();
+        sim.collide(FRAME_DT);
         sim.gather();
         let p = &sim.particles;
         let st = &sim.settings;

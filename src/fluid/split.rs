@@ -13,6 +13,19 @@ impl<T: Send> Split for &mut [T] {
     }
 }
 
+/// An optional output (an effect the plan leaves out) splits into two `None`s.
+impl<S: Split> Split for Option<S> {
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        match self {
+            Some(s) => {
+                let (a, b) = s.split_at(mid);
+                (Some(a), Some(b))
+            }
+            None => (None, None),
+        }
+    }
+}
+
 impl<A: Split, B: Split> Split for (A, B) {
     fn split_at(self, mid: usize) -> (Self, Self) {
         let (a0, a1) = self.0.split_at(mid);

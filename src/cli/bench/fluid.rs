@@ -11,10 +11,10 @@ use serde_json::{Value, json};
 use super::BenchArgs;
 use super::timing::{machine, percentile};
 
-/// Runs `warm` frames, then times `frames` more; returns (frame ms sorted, per-job median ms).
 /// A change applied to a scene before one benchmark variant runs.
 type SceneTweak = Box<dyn Fn(&mut Scene)>;
 
+/// Runs `warm` frames, then times `frames` more; returns (frame ms sorted, per-job median ms).
 fn time(sim: &mut Sim, warm: u64, frames: u64) -> (Vec<f64>, Vec<f64>) {
     for _ in 0..warm {
         sim.step();
@@ -144,6 +144,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             "nan_particles": sim.stats().nan_particles,
         }));
     }
+    effect_rows(a, &mut rows)?;
     let report = json!({ "bench": "fluid", "machine": machine(), "rows": rows });
     if a.json {
         println!("{report}");
@@ -151,6 +152,98 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         print_tables(&report);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The cost of each effect on its own over the bare core, and of the mixed scene: every variant
+/// is a 32,768-particle stage on 2 workers, stepped in turn (one frame each, round after round)
+/// so that the machine's drift hits all alike, and compared by median frame time.
+fn effect_rows(a: &BenchArgs, rows: &mut Vec<Value>) -> anyhow::Result<()> {
+    use caldera::fluid::materials::{Material, MaterialTable, WATER};
+    use caldera::fluid::{GroupMotion, MotionEventSettings, Reactions, Rule};
+    let base = || scenes::by_name("dam-break", 1);
+    let mut variants: Vec<(&str, Sim)> = Vec::new();
+    variants.push(("bare core (water-only table)", sim_of(base()?, 2)?));
+    let mut s = base()?;
+    s.materials = MaterialTable::standard();
+    s.reactions = Reactions::standard();
+    variants.push(("water, shipped materials and rules", sim_of(s, 2)?));
+    // Heat alone: water that conducts, half of it hot.
+    let mut s = base()?;
+    let mut water = s.materials.get(WATER).cloned().expect("water");
+    water.conductivity = 0.3;
+    s.materials.set(WATER, water)?;
+    for p in s.particles.iter_mut().filter(|p| p.pos.x < 70.0) {
+        p.temperature = Some(80.0);
+    }
+    variants.push(("heat", sim_of(s, 2)?));
+    // Touch masks and a rule that is checked everywhere and never fires.
+    let mut s = base()?;
+    let tint = s.materials.add(Material::liquid("tinted water", 0.5, 1.0, [60, 130, 240]))?;
+    for p in s.particles.iter_mut().step_by(4) {
+        p.material = tint;
+    }
+    s.reactions =
+        Reactions { rules: vec![Rule { a_into: Some(WATER), ..Rule::contact(tint, WATER, 0.0) }], terrain: vec![] };
+    variants.push(("touch masks + reactions", sim_of(s, 2)?));
+    // Motion events.
+    let mut sim = sim_of(base()?, 2)?;
+    sim.listen_motion_events(true, MotionEventSettings::default())?;
+    variants.push(("motion events", sim));
+    // Interactors: 100 of the particles are a character walking through the water.
+    let mut s = base()?;
+    let inter =
+        s.materials.add(Material { reports_contacts: true, ..Material::solid("interactor", 0.5, [255, 0, 200]) })?;
+    let n = s.particles.len();
+    for p in &mut s.particles[n - 100..] {
+        p.material = inter;
+    }
+    s.attached = (n - 100..n).map(|i| (i, 1)).collect();
+    s.group_motion = vec![GroupMotion::new(1, glam::Vec2::new(0.3, 0.0), Some(400))];
+    variants.push(("interactors", sim_of(s, 2)?));
+    // Solids and a fading gas.
+    let mut s = base()?;
+    let stone = s.materials.add(Material::solid("stone", 0.5, [120, 120, 120]))?;
+    let smoke = s.materials.add(Material::gas("smoke", 0.5, [200, 200, 200]))?;
+    for (k, p) in s.particles.iter_mut().enumerate() {
+        if k % 16 == 0 {
+            p.material = stone;
+        } else if k % 16 == 1 {
+            p.material = smoke;
+        }
+    }
+    variants.push(("solids + fading gas", sim_of(s, 2)?));
+    variants.push(("mixed scene (every effect)", sim_of(scenes::by_name("mixed", 1)?, 2)?));
+    let (warm, rounds) = if a.quick { (10, 15) } else { (60, 150) };
+    for _ in 0..warm {
+        for (_, sim) in variants.iter_mut() {
+            sim.step();
+        }
+    }
+    let mut times: Vec<Vec<f64>> = vec![Vec::with_capacity(rounds); variants.len()];
+    for _ in 0..rounds {
+        for (k, (_, sim)) in variants.iter_mut().enumerate() {
+            sim.step();
+            times[k].push(sim.timing().frame_ms);
+        }
+    }
+    let medians: Vec<f64> = times
+        .iter_mut()
+        .map(|v| {
+            v.sort_by(|a, b| a.total_cmp(b));
+            percentile(v, 0.5)
+        })
+        .collect();
+    for (k, (label, sim)) in variants.iter().enumerate() {
+        rows.push(json!({
+            "what": "effects",
+            "variant": label,
+            "particles": sim.particles().len(),
+            "frame_median_ms": medians[k],
+            "over_bare_pct": (medians[k] / medians[0] - 1.0) * 100.0,
+            "effects": sim.plan().names().join(" "),
+        }));
+    }
+    Ok(())
 }
 
 fn f(v: &Value, k: &str) -> String {
@@ -209,6 +302,18 @@ fn print_tables(r: &Value) {
             f(x, "bottom_over_top_density"),
             f(x, "height_px"),
             x["nan_particles"]
+        );
+    }
+    println!("\nwhat effects cost (32,768 particles, 2 workers, stepped in turn; medians)");
+    println!("{:<36} {:>10} {:>10} {:>12}  effects", "stage", "particles", "median_ms", "over_bare_%");
+    for x in rows.iter().filter(|x| x["what"] == "effects") {
+        println!(
+            "{:<36} {:>10} {:>10} {:>12}  {}",
+            x["variant"].as_str().unwrap_or(""),
+            x["particles"],
+            f(x, "frame_median_ms"),
+            f(x, "over_bare_pct"),
+            x["effects"].as_str().unwrap_or("")
         );
     }
 }

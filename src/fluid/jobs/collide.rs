@@ -3,7 +3,8 @@
 //! the velocity impulse and the compression. Reads particles and grid; writes only its cells'
 //! entry outputs.
 
-use super::EntryOut;
+use super::{EntryFx, EntryOut};
+use crate::fluid::effects::heat;
 use crate::fluid::grid::{Grid, GridShape, Key};
 
 /// The per-pair constants of one frame.
@@ -14,9 +15,14 @@ pub(crate) struct PairParams<'a> {
     /// fraction of the excess shifted per step.
     pub soft: f32,
     pub hard: f32,
-    /// Per material: natural radius and mass.
+    /// Per material: natural radius and inverse mass (0 for solids, which do not give way).
     pub radius: &'a [f32],
-    pub mass: &'a [f32],
+    pub inv_mass: &'a [f32],
+    /// Per material, for heat: heat capacity of one particle (mass × specific heat) and
+    /// conductivity; and the step's share of a frame.
+    pub heat_cap: &'a [f32],
+    pub conductivity: &'a [f32],
+    pub heat_scale: f32,
     /// Repulsion multipliers, `n × n`.
     pub repulsion: &'a [f32],
     pub materials: usize,
@@ -32,6 +38,8 @@ pub(crate) struct Inputs<'a> {
     pub material: &'a [u8],
     pub key: &'a [u32],
     pub id: &'a [u32],
+    /// Temperatures (empty while the stage keeps none).
+    pub temp: &'a [f32],
 }
 
 /// The local store: one cell's particles, contiguous, and their outputs (structure of arrays,
@@ -54,10 +62,16 @@ pub(crate) struct LocalStore {
     osx: Vec<f32>,
     osy: Vec<f32>,
     osq: Vec<f32>,
+    // Effects: temperature, heat capacity, conductivity; heat and touch outputs.
+    t: Vec<f32>,
+    hc: Vec<f32>,
+    k: Vec<f32>,
+    oh: Vec<f32>,
+    ot: Vec<u64>,
 }
 
 impl LocalStore {
-    fn load(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
+    fn load<const FX: bool>(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
         let n = list.len();
         for v in [&mut self.x, &mut self.y, &mut self.vx, &mut self.vy, &mut self.r, &mut self.b, &mut self.m] {
             v.clear();
@@ -75,7 +89,7 @@ impl LocalStore {
             self.vy.push(inp.y[i] - inp.py[i]);
             self.r.push(p.radius[mat as usize]);
             self.b.push(inp.bias[i]);
-            self.m.push(p.mass[mat as usize]);
+            self.m.push(p.inv_mass[mat as usize]);
             self.mat.push(mat as u32);
             self.cx0.push(key.cx0() as u32);
             self.cy0.push(key.cy0() as u32);
@@ -84,6 +98,21 @@ impl LocalStore {
         for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq] {
             v.clear();
             v.resize(n, 0.0);
+        }
+        if FX {
+            for v in [&mut self.t, &mut self.hc, &mut self.k] {
+                v.clear();
+            }
+            for &i in list {
+                let mat = inp.material[i as usize] as usize;
+                self.t.push(inp.temp.get(i as usize).copied().unwrap_or(0.0));
+                self.hc.push(p.heat_cap[mat]);
+                self.k.push(p.conductivity[mat]);
+            }
+            self.oh.clear();
+            self.oh.resize(n, 0.0);
+            self.ot.clear();
+            self.ot.resize(n, 0);
         }
     }
 }
@@ -106,8 +135,8 @@ fn fallback_normal(ida: u32, idb: u32) -> (f32, f32) {
     (x * sign, y * sign)
 }
 
-/// Runs the job over cells `c0..` whose entries are `out` (starting at entry `e0`).
-#[multiversion::multiversion(targets = "simd")]
+/// Runs the job over cells `c0..` whose entries are `out` (starting at entry `e0`), and, when
+/// the plan asks for effects, their heat and touch outputs `fx`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run(
     grid: &Grid,
@@ -115,6 +144,57 @@ pub(crate) fn run(
     c0: usize,
     e0: usize,
     out: &mut [EntryOut],
+    fx: Option<&mut [EntryFx]>,
+    inp: &Inputs,
+    p: &PairParams,
+    ls: &mut LocalStore,
+) -> u32 {
+    match fx {
+        None => run_bare(grid, shape, c0, e0, out, inp, p, ls),
+        Some(fx) => run_fx(grid, shape, c0, e0, out, fx, inp, p, ls),
+    }
+}
+
+#[multiversion::multiversion(targets = "simd")]
+#[allow(clippy::too_many_arguments)]
+fn run_bare(
+    grid: &Grid,
+    shape: &GridShape,
+    c0: usize,
+    e0: usize,
+    out: &mut [EntryOut],
+    inp: &Inputs,
+    p: &PairParams,
+    ls: &mut LocalStore,
+) -> u32 {
+    cells::<false>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
+}
+
+#[multiversion::multiversion(targets = "simd")]
+#[allow(clippy::too_many_arguments)]
+fn run_fx(
+    grid: &Grid,
+    shape: &GridShape,
+    c0: usize,
+    e0: usize,
+    out: &mut [EntryOut],
+    fx: &mut [EntryFx],
+    inp: &Inputs,
+    p: &PairParams,
+    ls: &mut LocalStore,
+) -> u32 {
+    cells::<true>(grid, shape, c0, e0, out, fx, inp, p, ls)
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn cells<const FX: bool>(
+    grid: &Grid,
+    shape: &GridShape,
+    c0: usize,
+    e0: usize,
+    out: &mut [EntryOut],
+    fx: &mut [EntryFx],
     inp: &Inputs,
     p: &PairParams,
     ls: &mut LocalStore,
@@ -126,10 +206,16 @@ pub(crate) fn run(
         let range = grid.cell(c);
         if !range.is_empty() {
             let (cx, cy) = (c % shape.gw, c / shape.gw);
-            ls.load(&grid.entries[range.clone()], inp, p);
-            cell_pairs(ls, cx as u32, cy as u32, p);
-            for (k, o) in out[range.start - e0..range.end - e0].iter_mut().enumerate() {
+            ls.load::<FX>(&grid.entries[range.clone()], inp, p);
+            cell_pairs::<FX>(ls, cx as u32, cy as u32, p);
+            let (a, b) = (range.start - e0, range.end - e0);
+            for (k, o) in out[a..b].iter_mut().enumerate() {
                 *o = EntryOut { fx: ls.ofx[k], fy: ls.ofy[k], sx: ls.osx[k], sy: ls.osy[k], squeeze: ls.osq[k] };
+            }
+            if FX {
+                for (k, o) in fx[a..b].iter_mut().enumerate() {
+                    *o = EntryFx { heat: ls.oh[k], touch: ls.ot[k] };
+                }
             }
         }
         c += 1;
@@ -147,7 +233,7 @@ pub(crate) fn run(
 /// (natural overlap, summed), which feeds its bias back. Most pairs of a cell do not touch; the
 /// distance test comes first and is all they cost.
 #[inline(always)]
-fn cell_pairs(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairParams) {
+fn cell_pairs<const FX: bool>(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairParams) {
     let n = ls.x.len();
     let nm = p.materials;
     // Padding lanes sit far away: the distance test rejects them.
@@ -188,7 +274,7 @@ fn cell_pairs(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairParams) {
             while mask != 0 {
                 let k = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                pair(ls, a, b0 + k, nm, p);
+                pair::<FX>(ls, a, b0 + k, nm, p);
             }
             b0 += LANES;
         }
@@ -202,7 +288,7 @@ const LANES: usize = 16;
 
 /// One touching pair: the impulse, the shift and the compression, to both particles.
 #[inline(always)]
-fn pair(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &PairParams) {
+fn pair<const FX: bool>(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &PairParams) {
     let dx = ls.x[b] - ls.x[a];
     let dy = ls.y[b] - ls.y[a];
     let d = (dx * dx + dy * dy).sqrt();
@@ -214,9 +300,10 @@ fn pair(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &PairParams) {
     let vn = (ls.vx[b] - ls.vx[a]) * nx + (ls.vy[b] - ls.vy[a]) * ny;
     let imp = (kk * p.stiffness * (reach - d) - p.damping * vn).max(0.0);
     let shift = kk * p.hard * (overlap - p.soft).max(0.0);
-    let (ma, mb) = (ls.m[a], ls.m[b]);
-    let wa = mb / (ma + mb);
-    let wb = 1.0 - wa;
+    // Each side gives way in proportion to its inverse mass; two solids give nothing.
+    let (ia, ib) = (ls.m[a], ls.m[b]);
+    let s = ia + ib;
+    let (wa, wb) = if s > 0.0 { (ia / s, ib / s) } else { (0.0, 0.0) };
     ls.ofx[a] -= nx * imp * wa;
     ls.ofy[a] -= ny * imp * wa;
     ls.osx[a] -= nx * shift * wa;
@@ -227,4 +314,11 @@ fn pair(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &PairParams) {
     ls.osx[b] += nx * shift * wb;
     ls.osy[b] += ny * shift * wb;
     ls.osq[b] += overlap;
+    if FX {
+        ls.ot[a] |= 1u64 << ls.mat[b];
+        ls.ot[b] |= 1u64 << ls.mat[a];
+        let q = heat::pair_flow(ls.t[a], ls.t[b], ls.k[a], ls.k[b], ls.hc[a], ls.hc[b], p.heat_scale);
+        ls.oh[a] -= q;
+        ls.oh[b] += q;
+    }
 }

@@ -2,10 +2,10 @@
 
 use crate::fluid::particles::{FLAG_DELETE, Particles};
 
-/// Removes flagged particles; returns how many.
-pub(crate) fn run(p: &mut Particles) -> u32 {
+/// Removes flagged particles, taking them off the per-material `counts`; returns how many.
+pub(crate) fn run(p: &mut Particles, counts: &mut [u32]) -> u32 {
     if !p.flags.iter().any(|f| f & FLAG_DELETE != 0) {
         return 0;
     }
-    p.compact() as u32
+    p.compact(counts) as u32
 }

@@ -3,7 +3,7 @@
 //! impulse to its velocity and feed the compression back into its radius bias. Writes only its
 //! range of particles.
 
-use super::EntryOut;
+use super::{EntryFx, EntryOut};
 use glam::Vec2;
 
 use crate::field::DistanceField;
@@ -57,6 +57,9 @@ pub(crate) struct Outputs<'a> {
     pub px: &'a mut [f32],
     pub py: &'a mut [f32],
     pub bias: &'a mut [f32],
+    /// Effects, when the plan runs them: temperatures (heat) and touch masks (contacts).
+    pub temp: Option<&'a mut [f32]>,
+    pub touched: Option<&'a mut [u64]>,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -65,6 +68,10 @@ pub(crate) struct Context<'a> {
     pub field: &'a DistanceField,
     pub material: &'a [u8],
     pub radius: &'a [f32],
+    /// The collide job's effects outputs (empty when the plan runs none) and, per material, the
+    /// heat capacity of one particle.
+    pub fx: &'a [EntryFx],
+    pub heat_cap: &'a [f32],
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -118,5 +125,43 @@ pub(crate) fn run(
         let nb = b + (target - b) * if target > b { bias.grow } else { bias.shrink };
         o.bias[k] = nb.clamp(0.0, bias.max);
     }
+    if !cx.fx.is_empty() {
+        effects(grid, shape, keys, i0, o.temp, o.touched, cx, cur);
+    }
     n as u32
+}
+
+/// The effects half of the gather: sums the heat each particle received over its cells into its
+/// temperature and ORs its touch masks, in the same cell order as the forces.
+#[allow(clippy::too_many_arguments)]
+fn effects(
+    grid: &Grid,
+    shape: &GridShape,
+    keys: &[u32],
+    i0: usize,
+    mut temp: Option<&mut [f32]>,
+    mut touched: Option<&mut [u64]>,
+    cx: &Context,
+    cur: &mut Cursors,
+) {
+    cur.begin(shape.cells());
+    let n = temp.as_ref().map(|t| t.len()).or(touched.as_ref().map(|t| t.len())).unwrap_or(0);
+    for k in 0..n {
+        let i = i0 + k;
+        let key = Key(keys[i]);
+        let (mut heat, mut touch) = (0.0f32, 0u64);
+        for cy in key.cy0()..=key.cy1() {
+            for gx in key.cx0()..=key.cx1() {
+                let e = cur.entry(grid, cy * shape.gw + gx, i as u32);
+                heat += cx.fx[e].heat;
+                touch |= cx.fx[e].touch;
+            }
+        }
+        if let Some(t) = temp.as_deref_mut() {
+            t[k] += heat / cx.heat_cap[cx.material[i] as usize];
+        }
+        if let Some(t) = touched.as_deref_mut() {
+            t[k] = touch;
+        }
+    }
 }

@@ -21,3 +21,12 @@ pub(crate) struct EntryOut {
     pub sy: f32,
     pub squeeze: f32,
 }
+
+/// One entry's effects output of the collide job, when the frame plan asks for them: the heat the
+/// cell's contacts brought the particle (in heat units; negative when it lost heat) and the
+/// materials it touched there, as bits.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct EntryFx {
+    pub heat: f32,
+    pub touch: u64,
+}

@@ -103,7 +103,16 @@ struct Splat {
 }
 
 impl Splat {
-    fn run(&mut self, (gw, gh, h): (usize, usize, f32), x: &[f32], y: &[f32], px: &[f32], py: &[f32]) {
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &mut self,
+        (gw, gh, h): (usize, usize, f32),
+        x: &[f32],
+        y: &[f32],
+        px: &[f32],
+        py: &[f32],
+        only: Option<(&[u8], &[bool])>,
+    ) {
         for (v, n) in [
             (&mut self.u, (gw + 1) * gh),
             (&mut self.uw, (gw + 1) * gh),
@@ -116,6 +125,11 @@ impl Splat {
         }
         let inv = 1.0 / h;
         for i in 0..x.len() {
+            if let Some((material, liquid)) = only
+                && !liquid[material[i] as usize]
+            {
+                continue;
+            }
             let (gx, gy) = (x[i] * inv, y[i] * inv);
             let (vx, vy) = (x[i] - px[i], y[i] - py[i]);
             // u-faces sit at (i, j + 0.5), v-faces at (i + 0.5, j), cells at (i + 0.5, j + 0.5).
@@ -314,7 +328,8 @@ impl PressureGrid {
 
     /// Splats, classifies, solves. Velocities are px per step; `rest` is the particle weight a
     /// cell holds at rest density. The splat runs in [`CHUNKS`] fixed slices of the particles on
-    /// `pool`, merged in slice order, so its sums do not depend on the worker count.
+    /// `pool`, merged in slice order, so its sums do not depend on the worker count. With `only`
+    /// (materials, and per material whether the pressure holds it), other particles are left out.
     #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &mut self,
@@ -326,6 +341,7 @@ impl PressureGrid {
         rest: f32,
         s: &PressureSettings,
         pool: &rayon::ThreadPool,
+        only: Option<(&[u8], &[bool])>,
     ) {
         let (gw, gh, h) = (self.gw, self.gh, self.h);
         let n = x.len();
@@ -336,7 +352,8 @@ impl PressureGrid {
             use rayon::prelude::*;
             self.partial.par_iter_mut().enumerate().for_each(|(k, part)| {
                 let (a, b) = ((k * per).min(n), ((k + 1) * per).min(n));
-                part.run(shape, &x[a..b], &y[a..b], &px[a..b], &py[a..b]);
+                let only = only.map(|(m, l)| (&m[a..b], l));
+                part.run(shape, &x[a..b], &y[a..b], &px[a..b], &py[a..b], only);
             });
         });
         for v in [&mut self.u, &mut self.uw, &mut self.v, &mut self.vw, &mut self.mass] {

@@ -6,9 +6,11 @@
 use glam::Vec2;
 
 use crate::field::DistanceField;
+use crate::fluid::effects::reactions::{self, Rule, chance_draw};
 use crate::fluid::grid::GridShape;
 use crate::fluid::jobs::pressure::PressureGrid;
-use crate::fluid::particles::FLAG_DELETE;
+use crate::fluid::materials::Transition;
+use crate::fluid::particles::{FLAG_DELETE, FLAG_EVENT, FLAG_SPAWN};
 use crate::fluid::settings::WallSettings;
 use crate::fluid::terrain_contact;
 
@@ -41,6 +43,66 @@ pub(crate) struct Outputs<'a> {
     pub py: &'a mut [f32],
     pub key: &'a mut [u32],
     pub flags: &'a mut [u8],
+    pub material: &'a mut [u8],
+}
+
+/// The effects side of the update, when the frame plan runs particle effects.
+pub(crate) struct Effects<'a> {
+    /// Temperatures, when kept (phase changes and temperature rules read them).
+    pub temp: Option<&'a mut [f32]>,
+    /// What each particle touched this frame (contact rules read it).
+    pub touched: Option<&'a [u64]>,
+    /// Motion-event strength, written for flagged particles.
+    pub strength: Option<&'a mut [f32]>,
+    /// The rule whose spawn a flagged particle makes.
+    pub spawn_rule: &'a mut [u8],
+    pub id: &'a [u32],
+}
+
+/// Per-frame constants of the effects path.
+pub(crate) struct EffectParams<'a> {
+    pub rules: &'a [Rule],
+    pub active_rules: u64,
+    pub transitions: &'a [(Option<Transition>, Option<Transition>)],
+    /// Per material: whether it moves by itself, whether the pressure holds it (liquids), the
+    /// chance per step that it fades, whether it gives motion events (liquids).
+    pub mobile: &'a [bool],
+    pub liquid: &'a [bool],
+    pub fade: &'a [f32],
+    pub frame: u64,
+    /// Motion events: threshold in px per step, or `None` when nobody listens.
+    pub motion_threshold: Option<f32>,
+    pub reactions: bool,
+}
+
+/// The motion of one mobile particle: pressure kick, drag, gravity, speed limit, terrain contact.
+/// `None` when the result is unusable (the particle is deleted).
+#[inline(always)]
+fn step(
+    field: &DistanceField,
+    pressure: Option<&PressureGrid>,
+    pos: Vec2,
+    mut v: Vec2,
+    mat: usize,
+    mass: &[f32],
+    p: &StepParams,
+) -> Option<(Vec2, Vec2)> {
+    if let Some(g) = pressure {
+        // The projection's velocity change; lighter materials are moved more (buoyancy).
+        let kicked = g.kick(pos.x, pos.y, v, p.pic);
+        v += (kicked - v) / mass[mat];
+    }
+    v *= p.time_ratio;
+    v *= 1.0 - p.drag - p.damping[mat];
+    v += p.gravity * p.gravity_scale[mat];
+    let speed = v.length();
+    if speed > p.max_speed {
+        v *= p.max_speed / speed;
+    }
+    let (np, nv) = terrain_contact::resolve(field, pos, v, p.radius[mat], &p.wall);
+    let ok = np.is_finite() && nv.is_finite();
+    let outside = np.x < -1.0 || np.y < -1.0 || np.x > p.width + 1.0 || np.y > p.height + 1.0;
+    (ok && !outside).then_some((np, nv))
 }
 
 #[multiversion::multiversion(targets = "simd")]
@@ -49,44 +111,95 @@ pub(crate) fn run(
     field: &DistanceField,
     shape: &GridShape,
     pressure: Option<&PressureGrid>,
-    material: &[u8],
     mass: &[f32],
     o: Outputs,
     p: &StepParams,
 ) -> u32 {
     let n = o.x.len();
     for k in 0..n {
-        let mat = material[k] as usize;
+        let mat = o.material[k] as usize;
         let pos = Vec2::new(o.x[k], o.y[k]);
-        let mut v = pos - Vec2::new(o.px[k], o.py[k]);
-        if let Some(g) = pressure {
-            // The projection's velocity change; lighter materials are moved more (buoyancy).
-            let kicked = g.kick(pos.x, pos.y, v, p.pic);
-            v += (kicked - v) / mass[mat];
-        }
-        v *= p.time_ratio;
-        v *= 1.0 - p.drag - p.damping[mat];
-        v += p.gravity * p.gravity_scale[mat];
-        let speed = v.length();
-        if speed > p.max_speed {
-            v *= p.max_speed / speed;
-        }
-        let r = p.radius[mat];
-        let (np, nv) = terrain_contact::resolve(field, pos, v, r, &p.wall);
-        let ok = np.is_finite() && nv.is_finite();
-        let outside = np.x < -1.0 || np.y < -1.0 || np.x > p.width + 1.0 || np.y > p.height + 1.0;
-        if !ok || outside {
+        let v = pos - Vec2::new(o.px[k], o.py[k]);
+        let Some((np, nv)) = step(field, pressure, pos, v, mat, mass, p) else {
             o.flags[k] |= FLAG_DELETE;
             // Keep the stored state finite even for a particle about to go.
             o.px[k] = o.x[k];
             o.py[k] = o.y[k];
             continue;
+        };
+        o.x[k] = np.x;
+        o.y[k] = np.y;
+        o.px[k] = np.x - nv.x;
+        o.py[k] = np.y - nv.y;
+        o.key[k] = shape.key(np.x, np.y, p.radius[mat] + p.margin).0;
+    }
+    n as u32
+}
+
+/// The update with the plan's particle effects: solids stay put, only liquids take the pressure
+/// kick, gases fade, reactions and phase changes convert particles (and flag spawns), and sudden
+/// changes of a liquid's motion are flagged as events.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+pub(crate) fn run_effects(
+    field: &DistanceField,
+    shape: &GridShape,
+    pressure: Option<&PressureGrid>,
+    mass: &[f32],
+    o: Outputs,
+    mut fx: Effects,
+    p: &StepParams,
+    e: &EffectParams,
+) -> u32 {
+    let n = o.x.len();
+    for k in 0..n {
+        let mut mat = o.material[k] as usize;
+        let pos = Vec2::new(o.x[k], o.y[k]);
+        let id = fx.id[k];
+        if e.fade[mat] > 0.0 && chance_draw(id, e.frame, 0xFADE) < e.fade[mat] {
+            o.flags[k] |= FLAG_DELETE;
+            continue;
+        }
+        let (np, nv) = if e.mobile[mat] {
+            let v = pos - Vec2::new(o.px[k], o.py[k]);
+            let kick = if e.liquid[mat] { pressure } else { None };
+            let Some((np, nv)) = step(field, kick, pos, v, mat, mass, p) else {
+                o.flags[k] |= FLAG_DELETE;
+                o.px[k] = o.x[k];
+                o.py[k] = o.y[k];
+                continue;
+            };
+            if let (Some(th), Some(strength)) = (e.motion_threshold, fx.strength.as_deref_mut())
+                && e.liquid[mat]
+            {
+                // The change beyond gravity's steady pull: impacts, pressure shocks, splashes.
+                let change = (nv - v - p.gravity * p.gravity_scale[mat]).length();
+                if change > th {
+                    o.flags[k] |= FLAG_EVENT;
+                    strength[k] = change;
+                }
+            }
+            (np, nv)
+        } else {
+            (pos, Vec2::ZERO)
+        };
+        if e.reactions {
+            let temp = fx.temp.as_deref().map_or(0.0, |t| t[k]);
+            let touched = fx.touched.map_or(0, |t| t[k]);
+            let d = reactions::decide(e.rules, e.active_rules, e.transitions, mat as u8, temp, touched, id, e.frame);
+            if let Some(into) = d.into {
+                mat = into as usize;
+                o.material[k] = into;
+            }
+            if let Some(r) = d.spawn_rule {
+                o.flags[k] |= FLAG_SPAWN;
+                fx.spawn_rule[k] = r;
+            }
         }
         o.x[k] = np.x;
         o.y[k] = np.y;
         o.px[k] = np.x - nv.x;
         o.py[k] = np.y - nv.y;
-        o.key[k] = shape.key(np.x, np.y, r + p.margin).0;
+        o.key[k] = shape.key(np.x, np.y, p.radius[mat] + p.margin).0;
     }
     n as u32
 }

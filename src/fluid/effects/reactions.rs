@@ -1,0 +1,235 @@
+//! Reaction rules: what happens when materials meet or pass a temperature. Plain data a stage can
+//! extend, validated against the material table, and the per-particle decision the update job
+//! takes with them. Owns no particle state; the update job applies what [`decide`] says.
+
+use crate::fluid::error::{FluidError, in_range};
+use crate::fluid::materials::{self, MaterialTable};
+use crate::terrain;
+
+/// "A (touching B) (above/below T) → A becomes X, B becomes Y, spawn Z", tried once per frame per
+/// particle with probability `chance`.
+///
+/// Each particle decides for itself, from what it touched this frame: a particle of `a` that
+/// meets the conditions becomes `a_into` (and may spawn); a particle of `touching` that touched an
+/// `a` becomes `b_into`. The temperature conditions are `a`'s own. A particle changes at most once
+/// per frame: the first rule that fires, in table order, wins — so two neighbours reacting with
+/// the same particle in one frame convert it once.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rule {
+    pub a: u8,
+    pub touching: Option<u8>,
+    pub above: Option<f32>,
+    pub below: Option<f32>,
+    pub a_into: Option<u8>,
+    pub b_into: Option<u8>,
+    /// A new particle of this material next to the reacting `a`.
+    pub spawn: Option<u8>,
+    /// Probability per frame, 0..=1 (decided by a hash of the particle's id, the frame and the
+    /// rule, so it is the same on any number of workers).
+    pub chance: f32,
+}
+
+impl Rule {
+    /// A contact rule with every optional part unset.
+    pub fn contact(a: u8, touching: u8, chance: f32) -> Rule {
+        Rule { a, touching: Some(touching), above: None, below: None, a_into: None, b_into: None, spawn: None, chance }
+    }
+}
+
+/// Reactions between particles and the terrain.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TerrainRule {
+    /// Terrain pixels of `terrain` within reach of a particle hotter than `above` melt: each
+    /// becomes a particle of `into`, and the hot particle loses `cost` degrees per pixel.
+    Melt { terrain: u8, above: f32, into: u8, cost: f32 },
+    /// A particle of `material` touching the terrain becomes a terrain pixel of `terrain`
+    /// (probability `chance` per frame): settled rock joins the wall.
+    Bake { material: u8, terrain: u8, chance: f32 },
+}
+
+/// The rules of a stage.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Reactions {
+    pub rules: Vec<Rule>,
+    pub terrain: Vec<TerrainRule>,
+}
+
+/// Most particle rules (a rule index fits the spawn bookkeeping).
+pub const MAX_RULES: usize = 64;
+
+impl Reactions {
+    /// No reactions at all.
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// The talk's reactions over [`MaterialTable::standard`]: magma cooled by water becomes rock
+    /// (and the water boils off), magma melts ice (particles and ice terrain), liquid metal
+    /// touching water releases toxic gas, and rock resting on the terrain bakes into it. Heat does
+    /// the rest through the materials' transitions (water boils, magma sets, steam fades).
+    pub fn standard() -> Self {
+        use materials::{ICE, MAGMA, METAL, ROCK, STEAM, TOXIC_GAS, WATER};
+        Reactions {
+            rules: vec![
+                Rule { a_into: Some(ROCK), b_into: Some(STEAM), ..Rule::contact(MAGMA, WATER, 0.15) },
+                Rule { a_into: Some(WATER), ..Rule::contact(ICE, MAGMA, 0.3) },
+                Rule { spawn: Some(TOXIC_GAS), ..Rule::contact(METAL, WATER, 0.02) },
+            ],
+            terrain: vec![
+                TerrainRule::Melt { terrain: terrain::material::ICE, above: 300.0, into: WATER, cost: 120.0 },
+                TerrainRule::Bake { material: ROCK, terrain: terrain::material::ROCK, chance: 0.01 },
+            ],
+        }
+    }
+
+    /// Every id known, every number in range.
+    pub fn validate(&self, m: &MaterialTable) -> Result<(), FluidError> {
+        let known = |id: u8| if m.get(id).is_some() { Ok(()) } else { Err(FluidError::UnknownMaterial(id)) };
+        if self.rules.len() > MAX_RULES {
+            return Err(FluidError::BadSetting { what: "reactions", why: format!("at most {MAX_RULES} rules") });
+        }
+        for r in &self.rules {
+            known(r.a)?;
+            for id in [r.touching, r.a_into, r.b_into, r.spawn].into_iter().flatten() {
+                known(id)?;
+            }
+            in_range("reaction chance", r.chance, 0.0, 1.0)?;
+            for t in [r.above, r.below].into_iter().flatten() {
+                in_range("reaction temperature", t, -1e6, 1e6)?;
+            }
+            if r.b_into.is_some() && r.touching.is_none() {
+                return Err(FluidError::BadSetting {
+                    what: "reaction",
+                    why: "'b_into' needs a 'touching' material".into(),
+                });
+            }
+            if r.a_into.is_none() && r.b_into.is_none() && r.spawn.is_none() {
+                return Err(FluidError::BadSetting { what: "reaction", why: "a rule that changes nothing".into() });
+            }
+        }
+        for t in &self.terrain {
+            match *t {
+                TerrainRule::Melt { terrain, above, into, cost } => {
+                    terrain_known(terrain)?;
+                    known(into)?;
+                    in_range("melt temperature", above, -1e6, 1e6)?;
+                    in_range("melt cost", cost, 0.0, 1e6)?;
+                }
+                TerrainRule::Bake { material, terrain, chance } => {
+                    known(material)?;
+                    terrain_known(terrain)?;
+                    in_range("bake chance", chance, 0.0, 1.0)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn terrain_known(id: u8) -> Result<(), FluidError> {
+    if id != terrain::material::FREE && terrain::material::name(id).is_some() {
+        Ok(())
+    } else {
+        Err(FluidError::BadSetting { what: "terrain rule", why: format!("unknown terrain material id {id}") })
+    }
+}
+
+/// A uniform draw in 0..1 from a particle id, a frame and a salt: the same whoever computes it.
+#[inline]
+pub(crate) fn chance_draw(id: u32, frame: u64, salt: u32) -> f32 {
+    let mut h = (id as u64) ^ frame.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ((salt as u64) << 40);
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
+    h ^= h >> 33;
+    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+/// What a particle does this frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Decision {
+    /// Its new material, if it changes.
+    pub into: Option<u8>,
+    /// The index of the rule whose spawn it makes.
+    pub spawn_rule: Option<u8>,
+}
+
+/// The rules (and then the material's own transitions) for one particle of material `mat` at
+/// `temp` that touched the materials of mask `touched` this frame.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn decide(
+    rules: &[Rule],
+    active: u64,
+    transitions: &[(Option<materials::Transition>, Option<materials::Transition>)],
+    mat: u8,
+    temp: f32,
+    touched: u64,
+    id: u32,
+    frame: u64,
+) -> Decision {
+    let mut bits = active;
+    while bits != 0 {
+        let ri = bits.trailing_zeros();
+        bits &= bits - 1;
+        let r = &rules[ri as usize];
+        if r.a == mat {
+            let touch_ok = r.touching.is_none_or(|b| touched & (1u64 << b) != 0);
+            let temp_ok = r.above.is_none_or(|t| temp > t) && r.below.is_none_or(|t| temp < t);
+            if touch_ok && temp_ok && chance_draw(id, frame, ri) < r.chance {
+                return Decision { into: r.a_into, spawn_rule: r.spawn.map(|_| ri as u8) };
+            }
+        }
+        if let (Some(b), Some(y)) = (r.touching, r.b_into)
+            && b == mat
+            && touched & (1u64 << r.a) != 0
+            && chance_draw(id, frame, ri + 64) < r.chance
+        {
+            return Decision { into: Some(y), spawn_rule: None };
+        }
+    }
+    let (above, below) = transitions[mat as usize];
+    if let Some(t) = above
+        && temp > t.temperature
+    {
+        return Decision { into: Some(t.into), spawn_rule: None };
+    }
+    if let Some(t) = below
+        && temp < t.temperature
+    {
+        return Decision { into: Some(t.into), spawn_rule: None };
+    }
+    Decision::default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn draws_are_uniform_enough_and_reproducible() {
+        let n = 100_000;
+        let mean: f32 = (0..n).map(|i| chance_draw(i, 7, 3)).sum::<f32>() / n as f32;
+        // The mean of n uniform draws has a standard deviation of 0.29 / sqrt(n) ≈ 0.001.
+        assert!((mean - 0.5).abs() < 0.005, "mean {mean}");
+        assert_eq!(chance_draw(42, 9, 1), chance_draw(42, 9, 1));
+        assert_ne!(chance_draw(42, 9, 1), chance_draw(42, 10, 1));
+    }
+
+    #[test]
+    fn the_first_rule_that_fires_wins() {
+        let rules = vec![
+            Rule { a_into: Some(3), ..Rule::contact(0, 1, 1.0) },
+            Rule { a_into: Some(4), ..Rule::contact(0, 2, 1.0) },
+        ];
+        let tr = vec![(None, None); 5];
+        // Touching both 1 and 2: rule 0 wins.
+        let d = decide(&rules, 0b11, &tr, 0, 20.0, 0b110, 5, 1);
+        assert_eq!(d.into, Some(3));
+        // Only 2: rule 1.
+        assert_eq!(decide(&rules, 0b11, &tr, 0, 20.0, 0b100, 5, 1).into, Some(4));
+        // Rule 0 inactive in the plan: rule 1 even when touching 1 and 2.
+        assert_eq!(decide(&rules, 0b10, &tr, 0, 20.0, 0b110, 5, 1).into, Some(4));
+    }
+}
