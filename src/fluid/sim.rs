@@ -465,6 +465,7 @@ impl Sim {
         if self.plan_dirty {
             self.rebuild_plan();
         }
+        self.share_scratch();
         let sub = dt / self.settings.substeps as f32;
         // The whole chain runs inside the pool (see `spu_pool`).
         let spu = self.spu.clone();
@@ -1053,6 +1054,26 @@ impl Sim {
         });
         self.grid_dirty = false;
         self.timing.job_ms[Job::Grid.index()] += t.elapsed().as_secs_f64() * 1e3;
+    }
+
+    /// Gives every worker's scratch the largest capacity any of them has grown to. Packets go to
+    /// whichever worker is free, so without this a worker that first meets a long cell list
+    /// after warm-up would allocate, and whether a frame allocates would depend on scheduling.
+    fn share_scratch(&mut self) {
+        let cells = self.shape.cells();
+        let (mut ls, mut fill) = (0, 0);
+        for s in &mut self.scratch {
+            let s = s.get_mut().unwrap_or_else(|e| e.into_inner());
+            ls = ls.max(s.ls.capacity());
+            fill = fill.max(s.fill_starts.capacity()).max(s.fill_cursor.capacity());
+        }
+        for s in &mut self.scratch {
+            let s = s.get_mut().unwrap_or_else(|e| e.into_inner());
+            s.ls.reserve(ls);
+            s.cursors.size_for(cells);
+            s.fill_starts.reserve(fill.saturating_sub(s.fill_starts.len()));
+            s.fill_cursor.reserve(fill.saturating_sub(s.fill_cursor.len()));
+        }
     }
 
     /// Bytes held by the simulation's per-particle and per-entry storage (capacities), without the

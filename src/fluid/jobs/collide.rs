@@ -71,6 +71,40 @@ pub(crate) struct LocalStore {
 }
 
 impl LocalStore {
+    /// The longest cell list this store holds without growing.
+    pub(crate) fn capacity(&self) -> usize {
+        self.x.capacity()
+    }
+
+    /// Grows every buffer to hold a list of `n` at once, so that which worker meets the longest
+    /// list first (a scheduling accident) never decides whether a frame allocates.
+    pub(crate) fn reserve(&mut self, n: usize) {
+        for v in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.vx,
+            &mut self.vy,
+            &mut self.r,
+            &mut self.b,
+            &mut self.m,
+            &mut self.ofx,
+            &mut self.ofy,
+            &mut self.osx,
+            &mut self.osy,
+            &mut self.osq,
+            &mut self.t,
+            &mut self.hc,
+            &mut self.k,
+            &mut self.oh,
+        ] {
+            v.reserve(n.saturating_sub(v.len()));
+        }
+        for v in [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id] {
+            v.reserve(n.saturating_sub(v.len()));
+        }
+        self.ot.reserve(n.saturating_sub(self.ot.len()));
+    }
+
     fn load<const FX: bool>(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
         let n = list.len();
         for v in [&mut self.x, &mut self.y, &mut self.vx, &mut self.vy, &mut self.r, &mut self.b, &mut self.m] {

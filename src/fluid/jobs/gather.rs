@@ -21,6 +21,17 @@ pub(crate) struct Cursors {
 }
 
 impl Cursors {
+    /// Sizes the cursors for a grid of `cells` ahead of the job, on the calling thread.
+    pub(crate) fn size_for(&mut self, cells: usize) {
+        if self.tag.len() != cells {
+            self.tag.clear();
+            self.tag.resize(cells, 0);
+            self.next.clear();
+            self.next.resize(cells, 0);
+            self.generation = 0;
+        }
+    }
+
     fn begin(&mut self, cells: usize) {
         if self.tag.len() != cells {
             self.tag.clear();
