@@ -1,12 +1,17 @@
 //! caldera: a stage editor with an embedded SPU-style particle-fluid simulator.
 //!
 //! The data flows one way, one module per stage:
-//! `terrain` (wall bitmap) → `field` (signed distance field) → fluid → render → editor,
-//! with stages saved and loaded as Rhai scripts. Each stage takes plain data and returns plain
+//! `template` (SVG parts) → `stitch` (layouts) → `raster` (into the `terrain` wall bitmap, and
+//! art) → `field` (signed distance field) → `fluid` → `render` → editor, with stages saved and
+//! loaded as Rhai scripts. Each stage takes plain data and returns plain
 //! data; the CLI and the editor orchestrate.
 
 pub mod atomic_file;
 pub mod field;
 pub mod fluid;
+pub mod raster;
 pub mod render;
+
+pub mod stitch;
+pub mod template;
 pub mod terrain;

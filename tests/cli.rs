@@ -173,3 +173,74 @@ fn run_with_bad_input_exits_1() {
     let o = caldera(&["run"]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+#[test]
+fn raster_writes_a_bitmap_and_art_per_template() {
+    let dir = temp_dir("cli-raster");
+    let out = dir.join("out");
+    let inputs: Vec<String> = std::fs::read_dir(repo("templates"))
+        .unwrap()
+        .map(|e| e.unwrap().path().to_string_lossy().into_owned())
+        .filter(|p| p.ends_with(".svg"))
+        .collect();
+    let mut args = vec!["raster"];
+    args.extend(inputs.iter().map(|s| s.as_str()));
+    args.extend(["--out", out.to_str().unwrap(), "--size", "128", "--seed", "3"]);
+    let o = caldera(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains(&format!("{} inputs, {} files written", inputs.len(), 2 * inputs.len())),
+        "{}",
+        stdout(&o)
+    );
+    let wall = caldera::terrain::WallMap::load_png(&out.join("rock-surface.png")).unwrap();
+    assert_eq!((wall.width(), wall.height()), (128, 128));
+    assert!(wall.cells().contains(&caldera::terrain::material::ROCK), "no rock painted");
+    let ice = caldera::terrain::WallMap::load_png(&out.join("ice-crystals.png")).unwrap();
+    assert!(ice.cells().contains(&caldera::terrain::material::ICE), "the ice template paints ice");
+    let art = resvg::tiny_skia::Pixmap::load_png(out.join("rock-surface-art.png")).unwrap();
+    assert_eq!((art.width(), art.height()), (512, 512));
+    // The same seed writes the same bitmap again.
+    let again = dir.join("again");
+    let o = caldera(&["raster", &inputs[0], "--out", again.to_str().unwrap(), "--size", "128", "--seed", "3"]);
+    assert!(o.status.success());
+    let name = std::path::Path::new(&inputs[0]).file_stem().unwrap().to_string_lossy().into_owned();
+    let (a, b) = (
+        std::fs::read(out.join(format!("{name}.png"))).unwrap(),
+        std::fs::read(again.join(format!("{name}.png"))).unwrap(),
+    );
+    assert_eq!(a, b, "the same seed wrote a different bitmap");
+}
+
+#[test]
+fn raster_reports_a_bad_input_and_still_writes_the_others() {
+    let dir = temp_dir("cli-raster-bad");
+    let bad = dir.join("broken.svg");
+    std::fs::write(&bad, "<svg xmlns=\"http://www.w3.org/2000/svg\"><g>").unwrap();
+    let good = repo("templates/pebbles.svg");
+    let out = dir.join("out");
+    let o = caldera(&["raster", bad.to_str().unwrap(), good.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("broken.svg:1:"), "{}", stderr(&o));
+    assert!(stdout(&o).contains("2 inputs, 2 files written") && stdout(&o).contains("1 failed"), "{}", stdout(&o));
+    assert!(out.join("pebbles.png").exists() && out.join("pebbles-art.png").exists());
+    assert!(!out.join("broken.png").exists());
+    // Impossible settings and unknown inputs.
+    let o = caldera(&["raster", good.to_str().unwrap(), "--out", out.to_str().unwrap(), "--size", "100000"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--size"), "{}", stderr(&o));
+    let o = caldera(&["raster", dir.join("missing.svg").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("missing.svg"), "{}", stderr(&o));
+}
+
+#[test]
+fn bench_raster_quick_json_reports_the_targets() {
+    let o = caldera(&["bench", "raster", "--quick", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    assert!(rows.len() >= 5);
+    assert!(rows.iter().any(|r| r["target_ms"] == 10.0 && r["median_ms"].as_f64().unwrap() > 0.0));
+    assert!(rows.iter().any(|r| r["target_s"] == 2.0 && r["median_s"].as_f64().unwrap() > 0.0));
+}

@@ -6,4 +6,5 @@ mod effects;
 mod field;
 mod field_incremental;
 mod fluid;
+mod template;
 mod terrain;

@@ -3,6 +3,7 @@
 
 mod bench;
 mod field;
+mod raster;
 mod run;
 
 use std::path::PathBuf;
@@ -31,7 +32,7 @@ pub enum Command {
     /// Compute the signed distance field of a wall bitmap.
     Field(field::FieldArgs),
     /// Rasterise SVG templates or stage scripts to wall bitmaps.
-    Raster(RasterArgs),
+    Raster(raster::RasterArgs),
     /// Load and validate stage scripts; print file:line:col errors.
     Check {
         #[arg(required = true)]
@@ -49,14 +50,6 @@ pub enum Command {
     Bench(bench::BenchArgs),
 }
 
-#[derive(clap::Args, Debug)]
-pub struct RasterArgs {
-    #[arg(required = true)]
-    pub inputs: Vec<PathBuf>,
-    #[arg(long)]
-    pub out: PathBuf,
-}
-
 fn not_built(what: &str) -> anyhow::Result<ExitCode> {
     anyhow::bail!("`caldera {what}` is not built yet (see the open issues); nothing was done")
 }
@@ -67,7 +60,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(a) => bench::run(a),
         Command::Edit { .. } => not_built("edit"),
         Command::Run(a) => run::run(a),
-        Command::Raster(_) => not_built("raster"),
+        Command::Raster(a) => raster::run(a),
         Command::Check { .. } => not_built("check"),
         Command::Fmt { .. } => not_built("fmt"),
     }

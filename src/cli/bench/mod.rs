@@ -5,6 +5,7 @@
 mod field;
 mod fluid;
 mod plot;
+mod raster;
 mod timing;
 
 use std::path::PathBuf;
@@ -39,6 +40,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
     match a.target {
         Target::Field => field::run(&a),
         Target::Fluid => fluid::run(&a),
+        Target::Raster => raster::run(&a),
         other => anyhow::bail!("`caldera bench {other:?}` is not built yet (see the open issues)"),
     }
 }
