@@ -11,7 +11,7 @@ pub mod field;
 pub mod fluid;
 pub mod raster;
 pub mod render;
-
+pub mod stage;
 pub mod stitch;
 pub mod template;
 pub mod terrain;

@@ -244,3 +244,99 @@ fn bench_raster_quick_json_reports_the_targets() {
     assert!(rows.iter().any(|r| r["target_ms"] == 10.0 && r["median_ms"].as_f64().unwrap() > 0.0));
     assert!(rows.iter().any(|r| r["target_s"] == 2.0 && r["median_s"].as_f64().unwrap() > 0.0));
 }
+
+#[test]
+fn check_passes_every_shipped_level_and_fails_a_broken_one_at_its_place() {
+    let levels: Vec<String> = std::fs::read_dir(repo("levels"))
+        .unwrap()
+        .map(|e| e.unwrap().path().to_string_lossy().into_owned())
+        .filter(|p| p.ends_with(".rhai"))
+        .collect();
+    let mut args = vec!["check"];
+    args.extend(levels.iter().map(|s| s.as_str()));
+    let o = caldera(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains(&format!("check: {} stages, 0 failed", levels.len())), "{}", stdout(&o));
+    let mut args = vec!["fmt", "--check"];
+    args.extend(levels.iter().map(|s| s.as_str()));
+    let o = caldera(&args);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+
+    let dir = temp_dir("cli-check");
+    let bad = dir.join("bad.rhai");
+    std::fs::write(&bad, "stage(\"b\", 256, 256);\nrect(\"rock\", 0, 0, 10, 10);\nfluid_rect(\"lava\", 1, 2, 3, 4);\n")
+        .unwrap();
+    let o = caldera(&["check", bad.to_str().unwrap(), &levels[0]]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("bad.rhai:3:1: unknown fluid material 'lava'"), "{}", stderr(&o));
+    assert!(stdout(&o).contains("1 failed"), "{}", stdout(&o));
+    // A template that does not exist is caught by check too (it builds the world).
+    let missing = dir.join("missing.rhai");
+    std::fs::write(&missing, "stage(\"m\", 256, 256);\ntemplate(\"no-such-template\", point(1, 2));\n").unwrap();
+    let o = caldera(&["check", missing.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no-such-template"), "{}", stderr(&o));
+}
+
+#[test]
+fn fmt_rewrites_a_hand_written_stage_canonically_and_check_mode_reports_it() {
+    let dir = temp_dir("cli-fmt");
+    let p = dir.join("hand.rhai");
+    let text = "stage(\"hand\", 256, 256);\nfor i in 0..2 { fluid_disc(\"water\", 50 + i * 50, 100, 10); }\n";
+    std::fs::write(&p, text).unwrap();
+    let o = caldera(&["fmt", "--check", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(stdout(&o).contains("not in canonical form"));
+    assert_eq!(std::fs::read_to_string(&p).unwrap(), text, "--check changed the file");
+    let o = caldera(&["fmt", p.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let canonical = std::fs::read_to_string(&p).unwrap();
+    assert!(canonical.contains("fluid_disc(\"water\", 100.0, 100.0, 10.0, #{ spacing: 1.0 });"), "{canonical}");
+    assert_eq!(
+        std::fs::read_to_string(caldera::atomic_file::backup_path(&p)).unwrap(),
+        text,
+        "no backup of the hand-written file"
+    );
+    let o = caldera(&["fmt", "--check", p.to_str().unwrap()]);
+    assert!(o.status.success());
+}
+
+#[test]
+fn run_and_raster_take_stages() {
+    let stage = repo("levels/default.rhai");
+    let s = stage.to_str().unwrap();
+    let hash = |w: &str| {
+        let o = caldera(&["run", s, "--frames", "30", "--workers", w, "--hash"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        stdout(&o).lines().find(|l| l.starts_with("state-hash:")).unwrap().to_string()
+    };
+    assert_eq!(hash("1"), hash("3"), "a stage runs bit-identically on any worker count");
+    let o = caldera(&["run", s, "--frames", "10", "--json"]);
+    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert!(j["particles"].as_u64().unwrap() > 1000);
+    assert_eq!(j["nan_particles"], 0);
+    let dir = temp_dir("cli-raster-stage");
+    let o = caldera(&["raster", s, "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let wall = caldera::terrain::WallMap::load_png(&dir.join("default.png")).unwrap();
+    assert_eq!((wall.width(), wall.height()), (256, 256));
+    let art = resvg::tiny_skia::Pixmap::load_png(dir.join("default-art.png")).unwrap();
+    assert_eq!(art.width(), 1024);
+    let bad = dir.join("bad.rhai");
+    std::fs::write(&bad, "stage(").unwrap();
+    let o = caldera(&["run", bad.to_str().unwrap(), "--frames", "1"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("bad.rhai:1:"), "{}", stderr(&o));
+}
+
+#[test]
+fn bench_script_quick_json_reports_load_and_save_times() {
+    let o = caldera(&["bench", "script", "--quick", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    assert!(rows.iter().any(|r| r["what"] == "default" && r["load_median_ms"].as_f64().unwrap() > 0.0));
+    assert!(
+        rows.iter().any(|r| r["operations"].as_u64().unwrap() >= 999 && r["save_median_ms"].as_f64().unwrap() > 0.0)
+    );
+}

@@ -6,5 +6,6 @@ mod effects;
 mod field;
 mod field_incremental;
 mod fluid;
+mod stage;
 mod template;
 mod terrain;

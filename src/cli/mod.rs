@@ -5,6 +5,7 @@ mod bench;
 mod field;
 mod raster;
 mod run;
+pub mod stage;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -61,7 +62,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Edit { .. } => not_built("edit"),
         Command::Run(a) => run::run(a),
         Command::Raster(a) => raster::run(a),
-        Command::Check { .. } => not_built("check"),
-        Command::Fmt { .. } => not_built("fmt"),
+        Command::Check { stages } => stage::check(&stages),
+        Command::Fmt { stages, check } => stage::fmt(&stages, check),
     }
 }

@@ -1,5 +1,5 @@
-//! `caldera raster INPUT... --out DIR [--size N] [--seed S]`: every input (an SVG template, or a
-//! stage script once stages load) stitched and rasterised to `DIR/NAME.png` (the wall bitmap)
+//! `caldera raster INPUT... --out DIR [--size N] [--seed S]`: every input (an SVG template on its
+//! preview target, or a stage script at its own size) stitched and rasterised to `DIR/NAME.png` (the wall bitmap)
 //! and `DIR/NAME-art.png` (the art, 4× the size), in parallel; a progress bar on a terminal;
 //! one bad input reports its error and the others are still written; exit 1 if any failed.
 
@@ -74,23 +74,31 @@ pub fn run(a: RasterArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn one(input: &Path, a: &RasterArgs) -> anyhow::Result<Vec<PathBuf>> {
-    match input.extension().and_then(|e| e.to_str()) {
-        Some("svg") => {}
-        Some("rhai") => anyhow::bail!("stage scripts are not rasterised yet (they come with the stage issue)"),
-        _ => anyhow::bail!("not an SVG template (.svg) or a stage script (.rhai)"),
-    }
-    let t = Template::load(input)?;
-    for w in &t.warnings {
-        eprintln!("caldera: {}: warning: {w}", input.display());
-    }
-    let layout = stitch(&t, &preview(&t, a.size, a.seed))?;
-    let mut wall = WallMap::new(a.size, a.size)?;
-    paint_wall(&t, &layout, &mut wall);
-    let mut art = art_frame(4 * a.size as u32, 4 * a.size as u32)?;
-    draw_art(&t, &layout, 4.0, &mut art);
     let stem = input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "template".into());
     let wall_path = a.out.join(format!("{stem}.png"));
     let art_path = a.out.join(format!("{stem}-art.png"));
+    let (wall, art) = match input.extension().and_then(|e| e.to_str()) {
+        Some("svg") => {
+            let t = Template::load(input)?;
+            for w in &t.warnings {
+                eprintln!("caldera: {}: warning: {w}", input.display());
+            }
+            let layout = stitch(&t, &preview(&t, a.size, a.seed))?;
+            let mut wall = WallMap::new(a.size, a.size)?;
+            paint_wall(&t, &layout, &mut wall);
+            let mut art = art_frame(4 * a.size as u32, 4 * a.size as u32)?;
+            draw_art(&t, &layout, 4.0, &mut art);
+            (wall, art)
+        }
+        // A stage is rasterised at its own size (its recipe fixes it); the art at 4×.
+        Some("rhai") => {
+            let (s, world) = super::stage::load_and_build(input)?;
+            let mut lib = caldera::stage::TemplateLibrary::for_stage(Some(input));
+            let art = caldera::stage::art::draw(&s, &world, &mut lib, 4.0)?;
+            (world.wall, art)
+        }
+        _ => anyhow::bail!("not an SVG template (.svg) or a stage script (.rhai)"),
+    };
     write_atomic(&wall_path, &wall.encode_png(), AtomicOptions::default())
         .with_context(|| format!("writing {}", wall_path.display()))?;
     let png = art.encode_png().context("encoding the art")?;

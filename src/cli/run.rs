@@ -14,8 +14,7 @@ use serde_json::json;
 pub struct RunArgs {
     /// A stage script.
     pub stage: Option<PathBuf>,
-    /// A built-in scene instead of a stage: dam-break, deep-pool, jet-thin-wall, pile-up,
-    /// inside-walls, vessels.
+    /// A built-in scene instead of a stage (see the README for the list).
     #[arg(long, conflicts_with = "stage")]
     pub scene: Option<String>,
     /// Frames to run (1/60 s each).
@@ -61,7 +60,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     let name;
     let mut scene = match (&a.stage, &a.scene) {
         (Some(stage), _) => {
-            anyhow::bail!("{}: stage scripts are not loaded yet (the stage issue); use --scene", stage.display())
+            let (s, world) = super::stage::load_and_build(stage)?;
+            name = s.name;
+            world.scene
         }
         (None, Some(s)) => {
             name = s.clone();

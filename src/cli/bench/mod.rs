@@ -6,6 +6,7 @@ mod field;
 mod fluid;
 mod plot;
 mod raster;
+mod script;
 mod timing;
 
 use std::path::PathBuf;
@@ -41,6 +42,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
         Target::Field => field::run(&a),
         Target::Fluid => fluid::run(&a),
         Target::Raster => raster::run(&a),
+        Target::Script => script::run(&a),
         other => anyhow::bail!("`caldera bench {other:?}` is not built yet (see the open issues)"),
     }
 }
