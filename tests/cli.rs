@@ -340,3 +340,67 @@ fn bench_script_quick_json_reports_load_and_save_times() {
         rows.iter().any(|r| r["operations"].as_u64().unwrap() >= 999 && r["save_median_ms"].as_f64().unwrap() > 0.0)
     );
 }
+
+#[test]
+fn run_writes_rendered_frames_at_the_chosen_size_with_overlays() {
+    let dir = temp_dir("cli-render");
+    let png = dir.join("f.png");
+    let stage = repo("levels/wading.rhai");
+    let o = caldera(&[
+        "run",
+        stage.to_str().unwrap(),
+        "--frames",
+        "5",
+        "--png",
+        png.to_str().unwrap(),
+        "--size",
+        "300",
+        "--overlay",
+        "particles,grid",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let p = resvg::tiny_skia::Pixmap::load_png(&png).unwrap();
+    assert_eq!((p.width(), p.height()), (300, 300));
+    let o = caldera(&[
+        "run",
+        "--scene",
+        "pile-up",
+        "--frames",
+        "2",
+        "--png",
+        png.to_str().unwrap(),
+        "--overlay",
+        "sparkles",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("unknown overlay 'sparkles'"), "{}", stderr(&o));
+    let o = caldera(&["run", "--scene", "pile-up", "--frames", "2", "--png", png.to_str().unwrap(), "--size", "5000"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("4096"), "{}", stderr(&o));
+    let o = caldera(&[
+        "run",
+        "--scene",
+        "pile-up",
+        "--frames",
+        "2",
+        "--png",
+        png.to_str().unwrap(),
+        "--dots",
+        "--size",
+        "256",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn bench_render_quick_json_has_every_pass() {
+    let o = caldera(&["bench", "render", "--quick", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    assert!(rows.iter().any(|r| r["size_px"] == 512 && r["target_ms"] == 3.0));
+    assert!(rows.iter().any(|r| r["size_px"] == 1024 && r["target_ms"] == 6.0));
+    for pass in ["vertices", "splat", "blur", "haze", "background", "compose", "overlay"] {
+        assert!(rows[0][format!("{pass}_ms")].as_f64().is_some(), "no {pass}");
+    }
+}

@@ -6,6 +6,7 @@ mod effects;
 mod field;
 mod field_incremental;
 mod fluid;
+mod render;
 mod stage;
 mod template;
 mod terrain;

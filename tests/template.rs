@@ -10,7 +10,7 @@ use caldera::template::{Flip, Kind, Template, TemplateError, joins_below, joins_
 use caldera::terrain::WallMap;
 use glam::{Affine2, Vec2};
 
-use crate::common::temp_dir;
+use crate::common::{blessing, check_reference, temp_dir};
 
 fn templates_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("templates")
@@ -62,72 +62,6 @@ const WALL_TOLERANCE: f64 = 0.001;
 /// up to 0.5 % of the pixels may differ.
 const ART_CHANNEL: u8 = 2;
 const ART_TOLERANCE: f64 = 0.005;
-
-fn reference_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference")
-}
-
-fn blessing() -> bool {
-    std::env::var_os("CALDERA_BLESS").is_some_and(|v| v == "1")
-}
-
-/// Premultiplied RGBA (tiny-skia's) to straight RGBA (PNG's).
-fn straight(premul: &[u8]) -> Vec<u8> {
-    premul
-        .chunks_exact(4)
-        .flat_map(|p| {
-            let c = resvg::tiny_skia::PremultipliedColorU8::from_rgba(p[0], p[1], p[2], p[3])
-                .map(|c| c.demultiply())
-                .unwrap_or(resvg::tiny_skia::ColorU8::from_rgba(0, 0, 0, 0));
-            [c.red(), c.green(), c.blue(), c.alpha()]
-        })
-        .collect()
-}
-
-/// Compares premultiplied RGBA `got` to the reference PNG `name`; on a mismatch writes `got` and a diff image
-/// (red where they differ) beside the build's temporary files and fails naming them.
-fn check_reference(name: &str, w: u32, h: u32, got: &[u8], channel: u8, tolerance: f64) {
-    let path = reference_dir().join(name);
-    if blessing() {
-        std::fs::create_dir_all(reference_dir()).expect("reference dir");
-        let png = caldera::terrain::encode_rgba_png(w as usize, h as usize, &straight(got));
-        std::fs::write(&path, png).expect("write reference");
-        eprintln!("blessed {}", path.display());
-        return;
-    }
-    let want = resvg::tiny_skia::Pixmap::load_png(&path).unwrap_or_else(|e| {
-        panic!("{}: cannot read the reference ({e}); run with CALDERA_BLESS=1 to create it", path.display())
-    });
-    assert_eq!((want.width(), want.height()), (w, h), "{name}: the reference has another size");
-    let want = want.data();
-    let mut diff = vec![0u8; got.len()];
-    let mut differing = 0usize;
-    for (i, (a, b)) in got.chunks_exact(4).zip(want.chunks_exact(4)).enumerate() {
-        let bad = a.iter().zip(b).any(|(x, y)| x.abs_diff(*y) > channel);
-        let grey = (a[0] as u16 + a[1] as u16 + a[2] as u16) / 6;
-        let px = if bad { [255, 0, 0, 255] } else { [grey as u8, grey as u8, grey as u8, 255] };
-        diff[i * 4..i * 4 + 4].copy_from_slice(&px);
-        differing += bad as usize;
-    }
-    let share = differing as f64 / (w as f64 * h as f64);
-    if share > tolerance {
-        let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("reference-diffs");
-        std::fs::create_dir_all(&out).expect("diff dir");
-        let got_path = out.join(name);
-        let diff_path = out.join(name.replace(".png", "-diff.png"));
-        std::fs::write(&got_path, caldera::terrain::encode_rgba_png(w as usize, h as usize, &straight(got)))
-            .expect("write");
-        std::fs::write(&diff_path, caldera::terrain::encode_rgba_png(w as usize, h as usize, &diff)).expect("write");
-        panic!(
-            "{name}: {differing} pixels ({:.3} %) differ from the reference, more than {:.3} %; got {}, diff {} \
-             (CALDERA_BLESS=1 regenerates the references after an intended change)",
-            share * 100.0,
-            tolerance * 100.0,
-            got_path.display(),
-            diff_path.display()
-        );
-    }
-}
 
 /// The wall bitmap as RGBA (its PNG greys, opaque).
 fn wall_rgba(wall: &WallMap) -> Vec<u8> {

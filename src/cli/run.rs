@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use caldera::atomic_file::{AtomicOptions, write_atomic};
 use caldera::fluid::{Job, Sim, scenes};
-use caldera::render::dots;
+use caldera::render::{Overlays, RenderSettings, Renderer, View, dots};
 use serde_json::json;
 
 #[derive(clap::Args, Debug)]
@@ -37,9 +37,15 @@ pub struct RunArgs {
     pub frames_dir: Option<PathBuf>,
     #[arg(long, default_value_t = 10)]
     pub every: u64,
-    /// Output scale of the frames, pixels per world pixel.
-    #[arg(long, default_value_t = 2)]
-    pub scale: usize,
+    /// Width of the written frames, px (the height keeps the stage's aspect), at most 4096.
+    #[arg(long, default_value_t = 512)]
+    pub size: usize,
+    /// Write the debug view (particles as dots over the wall bitmap) instead of the rendered one.
+    #[arg(long)]
+    pub dots: bool,
+    /// Overlays on the rendered frames, comma-separated: wall, field, grid, particles, temperature.
+    #[arg(long, value_delimiter = ',')]
+    pub overlay: Vec<String>,
     /// Print `state-hash: <hex>` over the final particle state.
     #[arg(long)]
     pub hash: bool,
@@ -58,11 +64,15 @@ fn median(v: &mut [f64], q: f64) -> f64 {
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     let name;
+    let mut art = None;
     let mut scene = match (&a.stage, &a.scene) {
-        (Some(stage), _) => {
-            let (s, world) = super::stage::load_and_build(stage)?;
-            name = s.name;
-            world.scene
+        (Some(path), _) => {
+            let (s, world) = super::stage::load_and_build(path)?;
+            name = s.name.clone();
+            let scene = world.scene.clone();
+            let lib = std::cell::RefCell::new(caldera::stage::TemplateLibrary::for_stage(Some(path)));
+            art = Some((s, world, lib));
+            scene
         }
         (None, Some(s)) => {
             name = s.clone();
@@ -83,6 +93,46 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     if let Some(dir) = &a.frames_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
+    let (ww, wh) = (sim.wall().width(), sim.wall().height());
+    let (out_w, out_h) = (a.size, (a.size * wh).div_ceil(ww).max(1));
+    let wants_frames = a.png.is_some() || a.frames_dir.is_some();
+    let mut overlays = Overlays::default();
+    for o in &a.overlay {
+        match o.as_str() {
+            "wall" => overlays.wall = true,
+            "field" => overlays.field = true,
+            "grid" => overlays.grid_cell = sim.settings().cell_size,
+            "particles" => overlays.particles = true,
+            "temperature" => overlays.temperature = true,
+            other => anyhow::bail!("unknown overlay '{other}' (wall, field, grid, particles, temperature)"),
+        }
+    }
+    let mut renderer = if wants_frames && !a.dots {
+        let settings =
+            RenderSettings { workers: sim.settings().workers.clamp(1, 64), overlays, ..RenderSettings::default() };
+        Some(Renderer::new(settings, out_w, out_h)?)
+    } else {
+        None
+    };
+    if wants_frames && a.dots && !(16..=4096).contains(&a.size) {
+        anyhow::bail!("--size {} is outside 16..=4096", a.size);
+    }
+    let art_pixmap = match (&art, &renderer) {
+        (Some((stage, world, lib)), Some(_)) => {
+            let mut lib = lib.borrow_mut();
+            Some(caldera::stage::art::draw(stage, world, &mut lib, out_w as f32 / ww as f32)?)
+        }
+        _ => None,
+    };
+    let art_bytes: Option<Vec<u8>> = art_pixmap
+        .as_ref()
+        .and_then(|p| (p.width() as usize == out_w && p.height() as usize == out_h).then(|| p.data().to_vec()));
+    let draw = |sim: &Sim, renderer: &mut Option<Renderer>| -> anyhow::Result<Vec<u8>> {
+        Ok(match renderer {
+            Some(r) => r.render(&View::of(sim, art_bytes.as_deref()))?.encode_png(),
+            None => dots::draw(sim, (a.size / ww).max(1)).encode_png(),
+        })
+    };
     let progress = (!a.json && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
         let bar = indicatif::ProgressBar::new(a.frames);
         bar.set_style(
@@ -95,6 +145,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     let mut jobs: Vec<Vec<f64>> = vec![Vec::with_capacity(a.frames as usize); Job::ALL.len()];
     let mut deleted = 0usize;
     let mut spawned = 0usize;
+    let mut last_png = None;
     for f in 0..a.frames {
         let report = sim.step();
         deleted += report.deleted;
@@ -103,10 +154,18 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         for (k, j) in jobs.iter_mut().enumerate() {
             j.push(sim.timing().job_ms[k]);
         }
-        if let Some(dir) = a.frames_dir.as_ref().filter(|_| f % a.every.max(1) == 0) {
-            let path = dir.join(format!("frame-{f:06}.png"));
-            write_atomic(&path, &dots::draw(&sim, a.scale).encode_png(), AtomicOptions::default())
-                .with_context(|| format!("writing {}", path.display()))?;
+        let to_dir = a.frames_dir.as_ref().filter(|_| f % a.every.max(1) == 0);
+        // The last frames are rendered in turn so that the afterimage of the picture written
+        // with --png has its history.
+        let warm_last = a.png.is_some() && f + 8 >= a.frames;
+        if to_dir.is_some() || warm_last {
+            let png = draw(&sim, &mut renderer)?;
+            if let Some(dir) = to_dir {
+                let path = dir.join(format!("frame-{f:06}.png"));
+                write_atomic(&path, &png, AtomicOptions::default())
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
+            last_png = Some(png);
         }
         if let Some(b) = &progress {
             b.inc(1);
@@ -116,8 +175,11 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         b.finish_and_clear();
     }
     if let Some(png) = &a.png {
-        write_atomic(png, &dots::draw(&sim, a.scale).encode_png(), AtomicOptions::default())
-            .with_context(|| format!("writing {}", png.display()))?;
+        let bytes = match last_png {
+            Some(b) => b,
+            None => draw(&sim, &mut renderer)?,
+        };
+        write_atomic(png, &bytes, AtomicOptions::default()).with_context(|| format!("writing {}", png.display()))?;
     }
     let stats = sim.stats();
     let hash = sim.particles().state_hash();

@@ -136,6 +136,11 @@ impl Particles {
         Vec2::new(self.x[i] - self.px[i], self.y[i] - self.py[i])
     }
 
+    /// Every particle's stable id, in index order.
+    pub fn ids(&self) -> &[u32] {
+        &self.id
+    }
+
     pub fn id(&self, i: usize) -> ParticleId {
         ParticleId(self.id[i])
     }

@@ -6,6 +6,7 @@ mod field;
 mod fluid;
 mod plot;
 mod raster;
+mod render;
 mod script;
 mod timing;
 
@@ -43,6 +44,6 @@ pub fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
         Target::Fluid => fluid::run(&a),
         Target::Raster => raster::run(&a),
         Target::Script => script::run(&a),
-        other => anyhow::bail!("`caldera bench {other:?}` is not built yet (see the open issues)"),
+        Target::Render => render::run(&a),
     }
 }
