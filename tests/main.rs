@@ -2,6 +2,7 @@
 
 mod cli;
 mod common;
+mod editor;
 mod effects;
 mod field;
 mod field_incremental;

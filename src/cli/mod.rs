@@ -26,8 +26,13 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// Open the stage editor (no argument: the default stage).
-    Edit { stage: Option<PathBuf> },
+    /// Open the stage editor (no argument: levels/default.rhai).
+    Edit {
+        stage: Option<PathBuf>,
+        /// Start with the simulation running.
+        #[arg(long)]
+        run: bool,
+    },
     /// Run the simulation headless.
     Run(run::RunArgs),
     /// Compute the signed distance field of a wall bitmap.
@@ -51,15 +56,26 @@ pub enum Command {
     Bench(bench::BenchArgs),
 }
 
-fn not_built(what: &str) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`caldera {what}` is not built yet (see the open issues); nothing was done")
+/// The stage `caldera edit` opens without an argument: the README's default stage.
+fn default_stage() -> PathBuf {
+    let here = PathBuf::from("levels/default.rhai");
+    if here.is_file() { here } else { std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("levels/default.rhai") }
+}
+
+fn edit(stage: Option<PathBuf>, run: bool) -> anyhow::Result<ExitCode> {
+    let stage = stage.unwrap_or_else(default_stage);
+    if !stage.is_file() {
+        anyhow::bail!("{}: no such stage script", stage.display());
+    }
+    caldera::editor::run(Some(stage), run).map_err(anyhow::Error::msg)?;
+    Ok(ExitCode::SUCCESS)
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Field(a) => field::run(a),
         Command::Bench(a) => bench::run(a),
-        Command::Edit { .. } => not_built("edit"),
+        Command::Edit { stage, run } => edit(stage, run),
         Command::Run(a) => run::run(a),
         Command::Raster(a) => raster::run(a),
         Command::Check { stages } => stage::check(&stages),

@@ -68,6 +68,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
+    rows.push(editor_frames(if a.quick { 10 } else { 120 })?);
     let report = json!({ "bench": "render", "machine": machine(), "rows": rows });
     if a.json {
         println!("{report}");
@@ -80,7 +81,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         print!(" {:>10}", p.name());
     }
     println!();
-    for r in &rows {
+    for r in rows.iter().filter(|r| r["size_px"].is_number()) {
         let (m, t) = (r["median_ms"].as_f64().unwrap_or(0.0), r["target_ms"].as_f64().unwrap_or(0.0));
         print!(
             "{:<22} {:>7} {:>9.3} {:>4} {}",
@@ -95,5 +96,73 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         }
         println!();
     }
+    if let Some(e) = rows.iter().find(|r| r["what"] == "editor") {
+        let f = |k: &str| e[k].as_f64().unwrap_or(0.0);
+        println!(
+            "\neditor, headless, levels/bench-32k.rhai running at 1280×800: frame {:.3} ms median (p95 {:.3}): \
+             simulation step {:.3} + render {:.3} + egui ui and tessellation {:.3}; target ≤ {} ms ({} FPS) {}",
+            f("median_ms"),
+            f("p95_ms"),
+            f("step_ms"),
+            f("render_ms"),
+            f("ui_ms"),
+            f("target_ms"),
+            (1000.0 / f("median_ms")).round(),
+            if f("median_ms") <= f("target_ms") { "ok" } else { "NO" }
+        );
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The editor's own frame, headless: `logic()` (one simulation step and its render) and `ui()`
+/// on a 1280×800 screen, then egui's tessellation — everything but the GPU's drawing.
+fn editor_frames(frames: usize) -> anyhow::Result<Value> {
+    use caldera::editor::EditorApp;
+    let stage = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("levels/bench-32k.rhai");
+    let stage = if stage.is_file() { stage } else { std::path::PathBuf::from("levels/bench-32k.rhai") };
+    let recovery = std::env::temp_dir().join(format!("caldera-bench-recovery-{}.rhai", std::process::id()));
+    let mut app = EditorApp::new(Some(&stage), recovery.clone());
+    app.toggle_run();
+    let ctx = egui::Context::default();
+    let input = || egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::Vec2::new(1280.0, 800.0))),
+        ..Default::default()
+    };
+    let mut total = Vec::new();
+    let (mut step, mut render, mut ui) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..frames + 10 {
+        let t = std::time::Instant::now();
+        let out = ctx.run_ui(input(), |u| {
+            let c = u.ctx().clone();
+            app.logic(&c);
+            app.ui(u);
+        });
+        let _meshes = ctx.tessellate(out.shapes, out.pixels_per_point);
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        if k >= 10 {
+            total.push(ms);
+            step.push(app.rt.step_ms);
+            render.push(app.rt.render_ms);
+            ui.push(ms - app.rt.step_ms - app.rt.render_ms);
+        }
+    }
+    let _ = std::fs::remove_file(&recovery);
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(|a, b| a.total_cmp(b));
+        percentile(v, 0.5)
+    };
+    let mut sorted = total.clone();
+    sorted.sort_by(|a, b| a.total_cmp(b));
+    Ok(json!({
+        "what": "editor",
+        "stage": "levels/bench-32k.rhai",
+        "particles": app.rt.sim.as_ref().map_or(0, |s| s.particles().len()),
+        "frames": frames,
+        "median_ms": percentile(&sorted, 0.5),
+        "p95_ms": percentile(&sorted, 0.95),
+        "step_ms": med(&mut step),
+        "render_ms": med(&mut render),
+        "ui_ms": med(&mut ui),
+        "target_ms": 8.0,
+    }))
 }
