@@ -270,3 +270,51 @@ fn shortcuts_switch_tools_and_space_runs() {
     h.run();
     assert!(h.query_by_label("Shortcuts").is_some() || h.query_by_label_contains("run / pause").is_some());
 }
+
+#[test]
+fn the_fluid_tool_pours_discs_polygons_and_brush_strokes() {
+    let dir = temp_dir("editor-shapes");
+    let mut h = harness("levels/water-cave.rhai", &dir);
+    h.run();
+    let n = h.state().doc.stage.bodies.len();
+    h.get_by_label("Fluid").click();
+    h.run();
+    h.get_by_label("Disc").click();
+    h.run();
+    drag(&mut h, Vec2::new(150.0, 60.0), Vec2::new(160.0, 60.0));
+    let bodies = &h.state().doc.stage.bodies;
+    assert_eq!(bodies.len(), n + 1);
+    match bodies[n].shape {
+        stage::Shape::Disc { x, y, r } => {
+            assert!((x - 150.0).abs() < 2.0 && (y - 60.0).abs() < 2.0 && (r - 10.0).abs() < 2.0, "{x} {y} {r}")
+        }
+        ref other => panic!("{other:?}"),
+    }
+    h.get_by_label("Polygon").click();
+    h.run();
+    let (a, b, c) = (
+        on_canvas(&h, Vec2::new(140.0, 30.0)),
+        on_canvas(&h, Vec2::new(170.0, 30.0)),
+        on_canvas(&h, Vec2::new(155.0, 50.0)),
+    );
+    h.hover_at(a);
+    h.run();
+    h.drag_at(a);
+    h.run();
+    for p in [b, c, a] {
+        h.hover_at(p);
+        h.run();
+    }
+    h.drop_at(a);
+    h.run();
+    assert!(matches!(&h.state().doc.stage.bodies[n + 1].shape, stage::Shape::Polygon(v) if v.len() >= 3));
+    h.get_by_label("Fluid brush").click();
+    h.run();
+    drag(&mut h, Vec2::new(100.0, 20.0), Vec2::new(140.0, 20.0));
+    let after = h.state().doc.stage.bodies.len();
+    assert!(after > n + 3, "a brush stroke pours several discs: {after}");
+    // One stroke, one undo step.
+    h.get_by_label("Undo").click();
+    h.run();
+    assert_eq!(h.state().doc.stage.bodies.len(), n + 2);
+}

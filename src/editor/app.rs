@@ -63,7 +63,7 @@ impl Tool {
             Tool::Brush => "Paint terrain: drag a stroke",
             Tool::Erase => "Carve free space: drag a stroke",
             Tool::Template => "Place a template: drag a stroke (strips), a rectangle (fills) or click (stamps)",
-            Tool::Fluid => "Pour fluid: drag a rectangle",
+            Tool::Fluid => "Pour fluid: drag a rectangle, a disc, a polygon outline or a brush stroke",
             Tool::Emitter => "Place an emitter: click",
             Tool::Item => "Place a player start, enemy, pickup or object: click",
         }
@@ -78,6 +78,32 @@ pub enum Selection {
     Op(usize),
 }
 
+/// How the fluid tool pours.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pour {
+    /// Drag a rectangle.
+    Rect,
+    /// Drag from the centre out to the radius.
+    Disc,
+    /// Drag around a shape: the path becomes a polygon.
+    Lasso,
+    /// Drag a stroke: discs of the brush radius along it.
+    Brush,
+}
+
+impl Pour {
+    pub const ALL: [Pour; 4] = [Pour::Rect, Pour::Disc, Pour::Lasso, Pour::Brush];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Pour::Rect => "Rectangle",
+            Pour::Disc => "Disc",
+            Pour::Lasso => "Polygon",
+            Pour::Brush => "Fluid brush",
+        }
+    }
+}
+
 /// The settings of the tools.
 #[derive(Clone, Debug)]
 pub struct ToolSettings {
@@ -90,6 +116,7 @@ pub struct ToolSettings {
     pub temperature: String,
     pub thing: ThingKind,
     pub rate: f32,
+    pub pour: Pour,
 }
 
 impl Default for ToolSettings {
@@ -104,6 +131,7 @@ impl Default for ToolSettings {
             temperature: String::new(),
             thing: ThingKind::Enemy,
             rate: 1.0,
+            pour: Pour::Rect,
         }
     }
 }
@@ -145,10 +173,12 @@ pub struct EditorApp {
     remembered: Option<u64>,
     last_autosave: Instant,
     pub recent: Vec<PathBuf>,
+    recent_file: Option<PathBuf>,
     cursor: Option<Vec2>,
     frame_times: VecDeque<f64>,
     last_frame: Instant,
     disk: Option<SystemTime>,
+    templates_seen: Option<SystemTime>,
     last_poll: Instant,
     allow_close: bool,
     title: String,
@@ -237,15 +267,37 @@ impl EditorApp {
             remembered: None,
             last_autosave: Instant::now(),
             recent,
+            recent_file: None,
             cursor: None,
             frame_times: VecDeque::new(),
             last_frame: Instant::now(),
             disk,
+            templates_seen: None,
             last_poll: Instant::now(),
             allow_close: false,
             title: String::new(),
             new_key: String::new(),
             new_value: String::new(),
+        }
+    }
+
+    /// Keeps the recent-files list in `file` between sessions (the window does; tests do not).
+    pub fn with_recent_file(mut self, file: Option<PathBuf>) -> Self {
+        if let Some(f) = &file {
+            for p in crate::editor::recent::load(f).into_iter().rev() {
+                self.push_recent(&p);
+            }
+        }
+        self.recent_file = file;
+        self.store_recent();
+        self
+    }
+
+    fn store_recent(&mut self) {
+        if let Some(f) = &self.recent_file
+            && let Err(e) = crate::editor::recent::store(f, &self.recent)
+        {
+            self.message = Some(format!("recent files not kept: {e}"));
         }
     }
 
@@ -307,9 +359,11 @@ impl EditorApp {
     }
 
     fn push_recent(&mut self, p: &Path) {
-        self.recent.retain(|q| q != p);
-        self.recent.insert(0, p.to_path_buf());
-        self.recent.truncate(8);
+        let p = p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+        self.recent.retain(|q| *q != p);
+        self.recent.insert(0, p);
+        self.recent.truncate(crate::editor::recent::MAX);
+        self.store_recent();
     }
 
     /// Opens `p`, asking first when unsaved work would be lost.
@@ -403,16 +457,57 @@ impl EditorApp {
         if (hi - lo).min_element() < 1.0 {
             return;
         }
+        self.pour_shapes(vec![Shape::Rect { x: lo.x, y: lo.y, w: hi.x - lo.x, h: hi.y - lo.y }]);
+    }
+
+    /// Pours the current fluid along a dragged path, in the current pour mode.
+    pub fn pour_path(&mut self, pts: &[Vec2]) {
+        let (Some(&a), Some(&b)) = (pts.first(), pts.last()) else { return };
+        match self.tools.pour {
+            Pour::Rect => self.pour(a, b),
+            Pour::Disc => {
+                let r = (b - a).length();
+                if r >= 1.0 {
+                    self.pour_shapes(vec![Shape::Disc { x: a.x, y: a.y, r }]);
+                }
+            }
+            Pour::Lasso => {
+                // Every few px of the path, so a hand-drawn outline stays a modest polygon.
+                let mut poly: Vec<Vec2> = Vec::new();
+                for p in pts {
+                    if poly.last().is_none_or(|q| (*q - *p).length() >= 3.0) {
+                        poly.push(*p);
+                    }
+                }
+                if poly.len() >= 3 {
+                    self.pour_shapes(vec![Shape::Polygon(poly)]);
+                }
+            }
+            Pour::Brush => {
+                let r = self.tools.radius;
+                let mut dabs: Vec<Vec2> = Vec::new();
+                for p in pts {
+                    if dabs.last().is_none_or(|q| (*q - *p).length() >= r) {
+                        dabs.push(*p);
+                    }
+                }
+                self.pour_shapes(dabs.into_iter().map(|p| Shape::Disc { x: p.x, y: p.y, r }).collect());
+            }
+        }
+    }
+
+    fn pour_shapes(&mut self, shapes: Vec<Shape>) {
+        if shapes.is_empty() {
+            return;
+        }
         let temperature = self.tools.temperature.trim().parse::<f32>().ok().filter(|t| t.is_finite());
-        let body = FluidBody {
-            material: self.tools.fluid.clone(),
-            shape: Shape::Rect { x: lo.x, y: lo.y, w: hi.x - lo.x, h: hi.y - lo.y },
-            spacing: 1.0,
-            temperature,
-        };
-        self.doc.edit("pour fluid", |s| s.bodies.push(body.clone()));
+        let bodies: Vec<FluidBody> = shapes
+            .into_iter()
+            .map(|shape| FluidBody { material: self.tools.fluid.clone(), shape, spacing: 1.0, temperature })
+            .collect();
+        self.doc.edit("pour fluid", |s| s.bodies.extend(bodies.iter().cloned()));
         if self.rt.frames > 0 {
-            self.rt.pour_live(&body);
+            self.rt.pour_live(&bodies);
         }
     }
 
@@ -514,6 +609,12 @@ impl EditorApp {
                     }
                 }
             }
+            let t = self.rt.lib.latest_change();
+            if self.templates_seen.is_some() && t != self.templates_seen {
+                self.rt.reload_templates();
+                self.message = Some("templates changed on disk: reloaded".into());
+            }
+            self.templates_seen = t;
             ctx.request_repaint_after(Duration::from_secs(1));
         }
     }
@@ -711,6 +812,12 @@ impl EditorApp {
                     }
                 });
                 if self.tool == Tool::Fluid {
+                    for p in Pour::ALL {
+                        ui.radio_value(&mut tools.pour, p, p.label());
+                    }
+                    if tools.pour == Pour::Brush {
+                        ui.add(egui::Slider::new(&mut tools.radius, 0.5..=32.0).text("Radius"));
+                    }
                     ui.horizontal(|ui| {
                         ui.label("Temperature");
                         let r = ui
@@ -1128,11 +1235,7 @@ impl EditorApp {
                 Tool::Brush => self.brush_stroke(pts, false),
                 Tool::Erase => self.brush_stroke(pts, true),
                 Tool::Template => self.place_template(pts),
-                Tool::Fluid => {
-                    if let (Some(&a), Some(&b)) = (pts.first(), pts.last()) {
-                        self.pour(a, b);
-                    }
-                }
+                Tool::Fluid => self.pour_path(&pts),
                 Tool::Select => {
                     if let (Some(Selection::Thing(i)), Some(from), Some(&to)) =
                         (self.selected, self.moving.take(), pts.last())

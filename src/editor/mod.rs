@@ -5,6 +5,7 @@
 
 pub mod app;
 pub mod document;
+pub mod recent;
 pub mod recovery;
 pub mod runtime;
 
@@ -22,7 +23,8 @@ pub fn run(stage: Option<std::path::PathBuf>, running: bool) -> Result<(), Strin
         options,
         Box::new(move |cc| {
             cc.egui_ctx.set_theme(egui::Theme::Dark);
-            let mut app = EditorApp::new(stage.as_deref(), recovery::default_path());
+            let mut app =
+                EditorApp::new(stage.as_deref(), recovery::default_path()).with_recent_file(recent::default_file());
             if running {
                 app.toggle_run();
             }

@@ -10,7 +10,7 @@ use glam::Vec2;
 
 use crate::fluid::{NewParticle, Sim};
 use crate::render::{Frame, Overlays, RenderSettings, Renderer, View};
-use crate::stage::{self, FluidBody, Shape, Stage, TemplateLibrary, TerrainOp, World};
+use crate::stage::{self, FluidBody, Stage, TemplateLibrary, TerrainOp, World};
 use crate::terrain::{Rect, material};
 
 /// Output pixels per stage pixel of the canvas picture.
@@ -61,6 +61,13 @@ impl Runtime {
     pub fn set_file(&mut self, stage_file: Option<&Path>) {
         self.lib = TemplateLibrary::for_stage(stage_file);
         self.base = stage_file.and_then(Path::parent).map(Path::to_path_buf);
+        self.built = None;
+    }
+
+    /// Forgets the loaded templates and rebuilds from `stage` on the next sync (a template file
+    /// changed on disk).
+    pub fn reload_templates(&mut self) {
+        self.lib.reload();
         self.built = None;
     }
 
@@ -189,21 +196,14 @@ impl Runtime {
     }
 
     /// New fluid poured into the running simulation.
-    pub fn pour_live(&mut self, body: &FluidBody) {
+    pub fn pour_live(&mut self, bodies: &[FluidBody]) {
         let Some(sim) = &mut self.sim else { return };
-        let Some(m) = sim.materials().by_name(&body.material) else { return };
         let mut ps = Vec::new();
-        let Shape::Rect { x, y, w, h } = body.shape else { return };
-        let s = body.spacing.max(0.25);
-        let (nx, ny) = ((w / s).floor() as usize, (h / s).floor() as usize);
-        for j in 0..ny {
-            for i in 0..nx {
-                let p = Vec2::new(x + (i as f32 + 0.5) * s, y + (j as f32 + 0.5) * s);
-                let (px, py) = (p.x as usize, p.y as usize);
-                if px < sim.wall().width() && py < sim.wall().height() && sim.wall().get(px, py) == material::FREE {
-                    ps.push(NewParticle { pos: p, vel: Vec2::ZERO, material: m, temperature: body.temperature });
-                }
-            }
+        for body in bodies {
+            let Some(m) = sim.materials().by_name(&body.material) else { continue };
+            stage::world::fill(&body.shape, body.spacing.max(0.25), sim.wall(), |p| {
+                ps.push(NewParticle { pos: p, vel: Vec2::ZERO, material: m, temperature: body.temperature })
+            });
         }
         if let Err(e) = sim.spawn_many(&ps) {
             self.error = Some(e.to_string());

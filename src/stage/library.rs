@@ -71,6 +71,17 @@ impl TemplateLibrary {
         names
     }
 
+    /// The newest modification time of any template file in the folders (to notice edits).
+    pub fn latest_change(&self) -> Option<std::time::SystemTime> {
+        self.dirs
+            .iter()
+            .filter_map(|d| std::fs::read_dir(d).ok())
+            .flat_map(|rd| rd.filter_map(|e| e.ok()))
+            .filter(|e| e.path().extension().is_some_and(|x| x == "svg"))
+            .filter_map(|e| e.metadata().and_then(|m| m.modified()).ok())
+            .max()
+    }
+
     /// Drops every loaded template, so the next use reads the files again (after an edit).
     pub fn reload(&mut self) {
         self.cache.clear();

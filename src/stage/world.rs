@@ -203,7 +203,7 @@ fn brush(wall: &mut WallMap, points: &[Vec2], radius: f32, v: u8) -> Result<(), 
 
 /// The lattice points (spacing `s`, offset half a spacing from the shape's top-left) inside
 /// `shape` and on free pixels of `wall`, in row-major order.
-fn fill(shape: &Shape, s: f32, wall: &WallMap, mut out: impl FnMut(Vec2)) {
+pub fn fill(shape: &Shape, s: f32, wall: &WallMap, mut out: impl FnMut(Vec2)) {
     let (lo, hi) = match shape {
         Shape::Rect { x, y, w, h } => (Vec2::new(*x, *y), Vec2::new(x + w, y + h)),
         Shape::Disc { x, y, r } => (Vec2::new(x - r, y - r), Vec2::new(x + r, y + r)),
