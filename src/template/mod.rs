@@ -268,7 +268,7 @@ fn parse(file: &Path, text: &str) -> Result<Template, TemplateError> {
             Some("tile") => Role::Tile,
             Some("stamp") => Role::Stamp,
             Some(r) => return Err(at(*g, format!("c:role '{r}' is not begin, middle, end, tile or stamp"))),
-            None => unreachable!("filtered on c:role"),
+            None => return Err(at(*g, "a part needs a c:role".into())),
         };
         let flips = match c(*g, "flips").unwrap_or("none") {
             "none" | "" => vec![Flip::NONE],

@@ -546,7 +546,7 @@ fn register(engine: &mut rhai::Engine, b: &Rc<RefCell<Builder>>) {
                            o: Map|
           -> R<()> {
         let pos = ctx.call_position();
-        let TerrainOp::Rect { x, y, w, h, .. } = rect_op(pos, None, &x, &y, &w, &h)? else { unreachable!() };
+        let (x, y, w, h) = rect_dims(pos, &x, &y, &w, &h)?;
         b1(pos, &m, Shape::Rect { x, y, w, h }, o)
     };
     let fr2 = fluid_rect.clone();
@@ -676,6 +676,15 @@ fn register(engine: &mut rhai::Engine, b: &Rc<RefCell<Builder>>) {
     }
 }
 
+fn rect_dims(pos: Position, x: &Dynamic, y: &Dynamic, w: &Dynamic, h: &Dynamic) -> R<(f32, f32, f32, f32)> {
+    Ok((
+        coord(pos, "x", x)?,
+        coord(pos, "y", y)?,
+        ranged(pos, "the width", w, 0.0, MAX_COORD)?,
+        ranged(pos, "the height", h, 0.0, MAX_COORD)?,
+    ))
+}
+
 fn rect_op(
     pos: Position,
     material: Option<String>,
@@ -684,13 +693,8 @@ fn rect_op(
     w: &Dynamic,
     h: &Dynamic,
 ) -> R<TerrainOp> {
-    Ok(TerrainOp::Rect {
-        material,
-        x: coord(pos, "x", x)?,
-        y: coord(pos, "y", y)?,
-        w: ranged(pos, "the width", w, 0.0, MAX_COORD)?,
-        h: ranged(pos, "the height", h, 0.0, MAX_COORD)?,
-    })
+    let (x, y, w, h) = rect_dims(pos, x, y, w, h)?;
+    Ok(TerrainOp::Rect { material, x, y, w, h })
 }
 
 /// The material `def` describes, from its base in `table`.
