@@ -610,3 +610,23 @@ proptest! {
         prop_assert_eq!(to_script(&back).expect("saves again"), text);
     }
 }
+
+/// The README's library example, step for step.
+#[test]
+fn the_readme_library_example_runs() -> Result<(), Box<dyn std::error::Error>> {
+    use caldera::render::{RenderSettings, Renderer, View};
+    let path = repo("levels/oil-on-water.rhai");
+    let stage = stage::load(&path)?;
+    let mut templates = TemplateLibrary::for_stage(Some(&path));
+    let world = stage::build(&stage, &mut templates, path.parent())?;
+    let mut sim = world.scene.into_sim()?;
+    let mut renderer = Renderer::new(RenderSettings::default(), 512, 512)?;
+    for _ in 0..60 {
+        sim.step();
+    }
+    let frame = renderer.render(&View::of(&sim, None))?;
+    assert_eq!((frame.width, frame.height, frame.rgba.len()), (512, 512, 512 * 512 * 4));
+    let png = frame.encode_png();
+    assert!(caldera::terrain::WallMap::decode_png(&png).is_ok());
+    Ok(())
+}
