@@ -190,6 +190,43 @@ fn upsample_row(src: &[f32], taps: &[(u32, u32, f32)], out: &mut [f32]) {
     }
 }
 
+/// The same upsampling for an exact power-of-two factor `K` (the canvas's 2×, `run`'s 4×): the
+/// taps repeat every `K` outputs, so no gather is needed. The weights and operands are those
+/// `taps` gives (exact in binary for these factors), so the bits are the same.
+#[multiversion::multiversion(targets = "simd")]
+fn upsample_pow2<const K: usize>(src: &[f32], out: &mut [f32]) {
+    let n = src.len();
+    if n == 0 || out.len() != K * n {
+        return;
+    }
+    // Phase p samples at i + (p + ½)/K − ½: below i for the first half, above for the second.
+    let mut f = [0.0f32; K];
+    let mut below = [false; K];
+    for p in 0..K {
+        let off = (p as f32 + 0.5) / K as f32 - 0.5;
+        below[p] = off < 0.0;
+        f[p] = if below[p] { off + 1.0 } else { off };
+    }
+    for (i, o) in out.chunks_exact_mut(K).enumerate() {
+        let l = src[i.saturating_sub(1)];
+        let c = src[i];
+        let r = src[(i + 1).min(n - 1)];
+        for p in 0..K {
+            let (a, b) = if below[p] { (l, c) } else { (c, r) };
+            o[p] = a + (b - a) * f[p];
+        }
+    }
+}
+
+/// One buffer row upsampled, through the fast path when the factor allows.
+fn upsample(src: &[f32], taps: &[(u32, u32, f32)], out: &mut [f32]) {
+    match out.len() / src.len().max(1) {
+        2 if out.len() == 2 * src.len() => upsample_pow2::<2>(src, out),
+        4 if out.len() == 4 * src.len() => upsample_pow2::<4>(src, out),
+        _ => upsample_row(src, taps, out),
+    }
+}
+
 #[multiversion::multiversion(targets = "simd")]
 fn lerp_rows(a: &[f32], b: &[f32], f: f32, out: &mut [f32]) {
     for ((o, &x), &y) in out.iter_mut().zip(a).zip(b) {
@@ -376,12 +413,12 @@ pub fn compose(
                     } else {
                         for (l, &off) in layers.iter().zip(&offs) {
                             for k in 0..l.planes.channels {
-                                upsample_row(&l.planes.c[k][by * bw..(by + 1) * bw], xs, &mut cache.up[slot][off + k]);
+                                upsample(&l.planes.c[k][by * bw..(by + 1) * bw], xs, &mut cache.up[slot][off + k]);
                             }
                         }
                         if let Some(hm) = haze {
-                            upsample_row(&hm.dx[by * bw..(by + 1) * bw], xs, &mut cache.up[slot][haze_off]);
-                            upsample_row(&hm.dy[by * bw..(by + 1) * bw], xs, &mut cache.up[slot][haze_off + 1]);
+                            upsample(&hm.dx[by * bw..(by + 1) * bw], xs, &mut cache.up[slot][haze_off]);
+                            upsample(&hm.dy[by * bw..(by + 1) * bw], xs, &mut cache.up[slot][haze_off + 1]);
                         }
                     }
                     cache.rows[slot] = by;
@@ -408,4 +445,26 @@ pub fn compose(
             }
         })
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_power_of_two_upsampling_gives_the_gathers_bits() {
+        let src: Vec<f32> = (0..37).map(|i| ((i * 7919) % 101) as f32 * 0.37 - 3.0).collect();
+        for k in [2usize, 4] {
+            let w = src.len() * k;
+            let t = taps(w, src.len(), src.len() as f32 / w as f32);
+            let (mut a, mut b) = (vec![0.0; w], vec![0.0; w]);
+            upsample_row(&src, &t, &mut a);
+            upsample(&src, &t, &mut b);
+            assert_eq!(
+                a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                b.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                "{k}×"
+            );
+        }
+    }
 }
