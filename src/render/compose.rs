@@ -16,17 +16,6 @@ fn cave(oy: usize, h: usize) -> [u8; 3] {
     [(14.0 + 8.0 * t) as u8, (15.0 + 8.0 * t) as u8, (24.0 + 10.0 * t) as u8]
 }
 
-/// The flat colour of terrain with no art.
-pub fn terrain_rgb(m: u8) -> [u8; 3] {
-    match m {
-        material::ROCK => [92, 79, 68],
-        material::ICE => [168, 214, 240],
-        material::SOFT => [122, 92, 60],
-        material::METAL => [124, 133, 144],
-        _ => [200, 0, 200],
-    }
-}
-
 /// The background picture, rebuilt only when the wall bitmap or the art changes.
 #[derive(Default)]
 pub struct Background {
@@ -65,7 +54,7 @@ impl Background {
                                 base
                             } else if al < 128 {
                                 // Baked terrain: no art drawn there yet.
-                                terrain_rgb(m)
+                                material::color(m)
                             } else {
                                 // Premultiplied art over the cave colour.
                                 let inv = 255 - al;
@@ -76,7 +65,7 @@ impl Background {
                                 ]
                             }
                         }
-                        None if m != material::FREE => terrain_rgb(m),
+                        None if m != material::FREE => material::color(m),
                         None => base,
                     };
                     *px = pack(c[0] as f32, c[1] as f32, c[2] as f32);

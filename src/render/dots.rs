@@ -34,19 +34,24 @@ pub fn draw(sim: &Sim, scale: usize) -> Frame {
         if !cx.is_finite() || !cy.is_finite() {
             continue;
         }
-        let (x0, x1) = ((cx - r).floor().max(0.0) as usize, ((cx + r).ceil().max(0.0) as usize).min(w));
-        let (y0, y1) = ((cy - r).floor().max(0.0) as usize, ((cy + r).ceil().max(0.0) as usize).min(h));
-        for y in y0..y1 {
-            for x in x0..x1 {
-                let (dx, dy) = (x as f32 + 0.5 - cx, y as f32 + 0.5 - cy);
-                if dx * dx + dy * dy <= r * r {
-                    let i = (y * w + x) * 4;
-                    rgba[i..i + 4].copy_from_slice(&[color[0], color[1], color[2], 255]);
-                }
+        fill_disc(&mut rgba, w, h, cx, cy, r, color);
+    }
+    Frame { width: w, height: h, rgba }
+}
+
+/// Paints the pixels of an RGBA8 frame whose centres lie within `r` of (`cx`, `cy`), opaque.
+pub(crate) fn fill_disc(rgba: &mut [u8], w: usize, h: usize, cx: f32, cy: f32, r: f32, rgb: [u8; 3]) {
+    let (x0, x1) = ((cx - r).floor().max(0.0) as usize, ((cx + r).ceil().max(0.0) as usize).min(w));
+    let (y0, y1) = ((cy - r).floor().max(0.0) as usize, ((cy + r).ceil().max(0.0) as usize).min(h));
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let (dx, dy) = (x as f32 + 0.5 - cx, y as f32 + 0.5 - cy);
+            if dx * dx + dy * dy <= r * r {
+                let i = (y * w + x) * 4;
+                rgba[i..i + 4].copy_from_slice(&[rgb[0], rgb[1], rgb[2], 255]);
             }
         }
     }
-    Frame { width: w, height: h, rgba }
 }
 
 impl Frame {

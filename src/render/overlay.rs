@@ -71,17 +71,7 @@ pub fn draw(rgba: &mut [u8], w: usize, h: usize, view: &View, o: &Overlays) {
             } else {
                 mat.map_or([255, 0, 255], |m| m.color)
             };
-            let (x0, x1) = ((cx - r).floor().max(0.0) as usize, ((cx + r).ceil().max(0.0) as usize).min(w));
-            let (y0, y1) = ((cy - r).floor().max(0.0) as usize, ((cy + r).ceil().max(0.0) as usize).min(h));
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    let (dx, dy) = (x as f32 + 0.5 - cx, y as f32 + 0.5 - cy);
-                    if dx * dx + dy * dy <= r * r {
-                        let px = &mut rgba[(y * w + x) * 4..(y * w + x) * 4 + 4];
-                        px[..3].copy_from_slice(&c);
-                    }
-                }
-            }
+            crate::render::dots::fill_disc(rgba, w, h, cx, cy, r, c);
         }
     }
 }

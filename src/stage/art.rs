@@ -11,17 +11,6 @@ use crate::stage::library::TemplateLibrary;
 use crate::stage::model::{Stage, TerrainOp};
 use crate::terrain::material;
 
-/// The flat colour of a terrain material.
-pub fn terrain_color(m: u8) -> [u8; 3] {
-    match m {
-        material::ROCK => [92, 79, 68],
-        material::ICE => [168, 214, 240],
-        material::SOFT => [122, 92, 60],
-        material::METAL => [124, 133, 144],
-        _ => [200, 0, 200],
-    }
-}
-
 /// Draws the terrain of `stage` (whose world is `world`) at `scale` output px per stage px.
 pub fn draw(
     stage: &Stage,
@@ -36,7 +25,7 @@ pub fn draw(
         let mut paint = tiny_skia::Paint { anti_alias: true, ..Default::default() };
         let colour = |paint: &mut tiny_skia::Paint, m: &Option<String>| match m {
             Some(name) => {
-                let c = terrain_color(material::from_name(name).unwrap_or(material::ROCK));
+                let c = material::color(material::from_name(name).unwrap_or(material::ROCK));
                 paint.set_color_rgba8(c[0], c[1], c[2], 255);
             }
             None => {
@@ -83,7 +72,7 @@ pub fn draw(
                     for x in 0..wall.width() {
                         let m = wall.get(x, y);
                         if m != material::FREE {
-                            let c = terrain_color(m);
+                            let c = material::color(m);
                             paint.set_color_rgba8(c[0], c[1], c[2], 255);
                             if let Some(r) = tiny_skia::Rect::from_xywh(x as f32, y as f32, 1.0, 1.0) {
                                 frame.fill_rect(r, &paint, t, None);

@@ -1,6 +1,6 @@
 //! Terrain materials: what a wall pixel is made of. A wall-map cell holds 0 for free space or one of
-//! these ids. Only names, ids and the PNG grey levels live here; how a material reacts (ice melting,
-//! baking) belongs to the fluid's rules.
+//! these ids. Only names, ids, the PNG grey levels and the flat display colours live here; how a
+//! material reacts (ice melting, baking) belongs to the fluid's rules.
 
 /// Free space (not a wall).
 pub const FREE: u8 = 0;
@@ -13,13 +13,19 @@ pub const SOFT: u8 = 3;
 /// Metal plates and pipes: never melts.
 pub const METAL: u8 = 4;
 
-/// `(id, name, grey level in a saved PNG)`. Every grey level is >= 128 so any of them reads back as
-/// wall under the contract's rule, and distinct, so a saved bitmap keeps its materials.
-const TABLE: &[(u8, &str, u8)] = &[(ROCK, "rock", 255), (ICE, "ice", 224), (SOFT, "soft", 192), (METAL, "metal", 160)];
+/// `(id, name, grey level in a saved PNG, flat display colour)`. Every grey level is >= 128 so any
+/// of them reads back as wall under the contract's rule, and distinct, so a saved bitmap keeps its
+/// materials.
+const TABLE: &[(u8, &str, u8, [u8; 3])] = &[
+    (ROCK, "rock", 255, [92, 79, 68]),
+    (ICE, "ice", 224, [168, 214, 240]),
+    (SOFT, "soft", 192, [122, 92, 60]),
+    (METAL, "metal", 160, [124, 133, 144]),
+];
 
 /// The known terrain materials, in id order.
 pub fn all() -> impl Iterator<Item = (u8, &'static str)> {
-    TABLE.iter().map(|&(id, name, _)| (id, name))
+    TABLE.iter().map(|&(id, name, _, _)| (id, name))
 }
 
 pub fn name(id: u8) -> Option<&'static str> {
@@ -42,6 +48,12 @@ pub fn png_grey(id: u8) -> u8 {
         return 0;
     }
     TABLE.iter().find(|e| e.0 == id).map_or(255, |e| e.2)
+}
+
+/// The flat colour terrain of `id` is drawn in where it has no template art (magenta for an
+/// unknown id, so that it shows).
+pub fn color(id: u8) -> [u8; 3] {
+    TABLE.iter().find(|e| e.0 == id).map_or([200, 0, 200], |e| e.3)
 }
 
 /// Material for a grey level read from a PNG: below 128 free, a known level its material, any other

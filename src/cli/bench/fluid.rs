@@ -9,7 +9,7 @@ use caldera::fluid::{BiasSettings, Job, Sim};
 use serde_json::{Value, json};
 
 use super::BenchArgs;
-use super::timing::{machine, percentile};
+use super::timing::{machine, median, percentile};
 
 /// A change applied to a scene before one benchmark variant runs.
 type SceneTweak = Box<dyn Fn(&mut Scene)>;
@@ -29,13 +29,7 @@ fn time(sim: &mut Sim, warm: u64, frames: u64) -> (Vec<f64>, Vec<f64>) {
         }
     }
     ms.sort_by(|a, b| a.total_cmp(b));
-    let medians = jobs
-        .into_iter()
-        .map(|mut v| {
-            v.sort_by(|a, b| a.total_cmp(b));
-            percentile(&v, 0.5)
-        })
-        .collect();
+    let medians = jobs.into_iter().map(|mut v| median(&mut v)).collect();
     (ms, medians)
 }
 
@@ -226,13 +220,7 @@ fn effect_rows(a: &BenchArgs, rows: &mut Vec<Value>) -> anyhow::Result<()> {
             times[k].push(sim.timing().frame_ms);
         }
     }
-    let medians: Vec<f64> = times
-        .iter_mut()
-        .map(|v| {
-            v.sort_by(|a, b| a.total_cmp(b));
-            percentile(v, 0.5)
-        })
-        .collect();
+    let medians: Vec<f64> = times.iter_mut().map(|v| median(v)).collect();
     for (k, (label, sim)) in variants.iter().enumerate() {
         rows.push(json!({
             "what": "effects",

@@ -9,7 +9,7 @@ use caldera::render::{Pass, RenderSettings, Renderer, View};
 use serde_json::{Value, json};
 
 use super::BenchArgs;
-use super::timing::{machine, percentile};
+use super::timing::{machine, median, percentile};
 
 pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     let mut sim = scenes::by_name("dam-break", 1)?.into_sim()?;
@@ -60,9 +60,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
                     "plan": r.plan().names(),
                 });
                 for (k, p) in Pass::ALL.iter().enumerate() {
-                    let v = &mut passes[k];
-                    v.sort_by(|a, b| a.total_cmp(b));
-                    row[format!("{}_ms", p.name())] = json!(percentile(v, 0.5));
+                    row[format!("{}_ms", p.name())] = json!(median(&mut passes[k]));
                 }
                 rows.push(row);
             }
@@ -147,10 +145,6 @@ fn editor_frames(frames: usize) -> anyhow::Result<Value> {
         }
     }
     let _ = std::fs::remove_file(&recovery);
-    let med = |v: &mut Vec<f64>| {
-        v.sort_by(|a, b| a.total_cmp(b));
-        percentile(v, 0.5)
-    };
     let mut sorted = total.clone();
     sorted.sort_by(|a, b| a.total_cmp(b));
     Ok(json!({
@@ -160,9 +154,9 @@ fn editor_frames(frames: usize) -> anyhow::Result<Value> {
         "frames": frames,
         "median_ms": percentile(&sorted, 0.5),
         "p95_ms": percentile(&sorted, 0.95),
-        "step_ms": med(&mut step),
-        "render_ms": med(&mut render),
-        "ui_ms": med(&mut ui),
+        "step_ms": median(&mut step),
+        "render_ms": median(&mut render),
+        "ui_ms": median(&mut ui),
         "target_ms": 8.0,
     }))
 }

@@ -11,7 +11,7 @@ use caldera::stage::{self, Stage, TemplateLibrary};
 use serde_json::{Value, json};
 
 use super::BenchArgs;
-use super::timing::{Budget, machine, measure, measure_part};
+use super::timing::{Budget, machine, measure, measure_part, median};
 
 /// A stage of `n` operations of every kind (terrain, fluids, emitters, things).
 fn thousand(n: usize) -> String {
@@ -81,18 +81,14 @@ fn bench_one(budget: Budget, what: &str, file: &Path, text: &str) -> anyhow::Res
             split[k].push(t[k].as_secs_f64() * 1e3);
         }
     }
-    let med = |v: &mut Vec<f64>| {
-        v.sort_by(|a, b| a.total_cmp(b));
-        v[v.len() / 2]
-    };
     let save = measure(budget, || stage::to_script(&s).map(|t| t.len()).unwrap_or(0));
     Ok(Row {
         what: what.to_string(),
         ops,
         particles,
-        script_ms: med(&mut split[0]),
-        world_ms: med(&mut split[1]),
-        sim_ms: med(&mut split[2]),
+        script_ms: median(&mut split[0]),
+        world_ms: median(&mut split[1]),
+        sim_ms: median(&mut split[2]),
         load_ms: load.median() / 1e3,
         save_ms: save.median() / 1e3,
     })

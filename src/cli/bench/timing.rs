@@ -45,6 +45,12 @@ pub fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[i.min(sorted.len() - 1)]
 }
 
+/// The median of unsorted samples (sorts them in place).
+pub fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    percentile(v, 0.5)
+}
+
 /// Times `f` repeatedly.
 pub fn measure<T>(budget: Budget, mut f: impl FnMut() -> T) -> Samples {
     measure_part(budget, || {

@@ -33,13 +33,7 @@ impl Cursors {
     }
 
     fn begin(&mut self, cells: usize) {
-        if self.tag.len() != cells {
-            self.tag.clear();
-            self.tag.resize(cells, 0);
-            self.next.clear();
-            self.next.resize(cells, 0);
-            self.generation = 0;
-        }
+        self.size_for(cells);
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
             self.tag.fill(0);

@@ -46,6 +46,26 @@ pub(crate) struct Outputs<'a> {
     pub material: &'a mut [u8],
 }
 
+impl Outputs<'_> {
+    /// Flags particle `k` for deletion, keeping its stored state finite until it goes.
+    #[inline(always)]
+    fn lose(&mut self, k: usize) {
+        self.flags[k] |= FLAG_DELETE;
+        self.px[k] = self.x[k];
+        self.py[k] = self.y[k];
+    }
+
+    /// Stores particle `k`'s new position and velocity (as the Verlet pair) and its grid key.
+    #[inline(always)]
+    fn store(&mut self, k: usize, np: Vec2, nv: Vec2, key: u32) {
+        self.x[k] = np.x;
+        self.y[k] = np.y;
+        self.px[k] = np.x - nv.x;
+        self.py[k] = np.y - nv.y;
+        self.key[k] = key;
+    }
+}
+
 /// The effects side of the update, when the frame plan runs particle effects.
 pub(crate) struct Effects<'a> {
     /// Temperatures, when kept (phase changes and temperature rules read them).
@@ -112,7 +132,7 @@ pub(crate) fn run(
     shape: &GridShape,
     pressure: Option<&PressureGrid>,
     mass: &[f32],
-    o: Outputs,
+    mut o: Outputs,
     p: &StepParams,
 ) -> u32 {
     let n = o.x.len();
@@ -121,17 +141,10 @@ pub(crate) fn run(
         let pos = Vec2::new(o.x[k], o.y[k]);
         let v = pos - Vec2::new(o.px[k], o.py[k]);
         let Some((np, nv)) = step(field, pressure, pos, v, mat, mass, p) else {
-            o.flags[k] |= FLAG_DELETE;
-            // Keep the stored state finite even for a particle about to go.
-            o.px[k] = o.x[k];
-            o.py[k] = o.y[k];
+            o.lose(k);
             continue;
         };
-        o.x[k] = np.x;
-        o.y[k] = np.y;
-        o.px[k] = np.x - nv.x;
-        o.py[k] = np.y - nv.y;
-        o.key[k] = shape.key(np.x, np.y, p.radius[mat] + p.margin).0;
+        o.store(k, np, nv, shape.key(np.x, np.y, p.radius[mat] + p.margin).0);
     }
     n as u32
 }
@@ -145,7 +158,7 @@ pub(crate) fn run_effects(
     shape: &GridShape,
     pressure: Option<&PressureGrid>,
     mass: &[f32],
-    o: Outputs,
+    mut o: Outputs,
     mut fx: Effects,
     p: &StepParams,
     e: &EffectParams,
@@ -163,9 +176,7 @@ pub(crate) fn run_effects(
             let v = pos - Vec2::new(o.px[k], o.py[k]);
             let kick = if e.liquid[mat] { pressure } else { None };
             let Some((np, nv)) = step(field, kick, pos, v, mat, mass, p) else {
-                o.flags[k] |= FLAG_DELETE;
-                o.px[k] = o.x[k];
-                o.py[k] = o.y[k];
+                o.lose(k);
                 continue;
             };
             if let (Some(th), Some(strength)) = (e.motion_threshold, fx.strength.as_deref_mut())
@@ -195,11 +206,7 @@ pub(crate) fn run_effects(
                 fx.spawn_rule[k] = r;
             }
         }
-        o.x[k] = np.x;
-        o.y[k] = np.y;
-        o.px[k] = np.x - nv.x;
-        o.py[k] = np.y - nv.y;
-        o.key[k] = shape.key(np.x, np.y, p.radius[mat] + p.margin).0;
+        o.store(k, np, nv, shape.key(np.x, np.y, p.radius[mat] + p.margin).0);
     }
     n as u32
 }
