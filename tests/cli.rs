@@ -2,7 +2,7 @@
 
 use caldera::field::DistanceField;
 
-use crate::common::{caldera, repo, stderr, stdout, temp_dir};
+use crate::common::{bench_rows, caldera, repo, shipped, stderr, stdout, temp_dir};
 
 #[test]
 fn field_writes_pfm_and_picture() {
@@ -72,14 +72,11 @@ fn bad_command_lines_exit_2() {
 
 #[test]
 fn bench_field_quick_json_has_rows_with_units() {
-    let o = caldera(&["bench", "field", "--quick", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
-    let rows = j["rows"].as_array().unwrap();
+    let rows = bench_rows("field");
     // 11 settings × 2 sizes of full computes, 7 incremental algorithms × 2 brushes.
     assert_eq!(rows.iter().filter(|r| r["what"] == "full").count(), 22);
     assert_eq!(rows.iter().filter(|r| r["what"] == "incremental").count(), 14);
-    for r in rows {
+    for r in &rows {
         assert!(r["median_us"].as_f64().unwrap() > 0.0, "{r}");
     }
     let exact = rows.iter().find(|r| r["algorithm"] == "exact" && r["size_px"] == 256).unwrap();
@@ -178,11 +175,7 @@ fn run_with_bad_input_exits_1() {
 fn raster_writes_a_bitmap_and_art_per_template() {
     let dir = temp_dir("cli-raster");
     let out = dir.join("out");
-    let inputs: Vec<String> = std::fs::read_dir(repo("templates"))
-        .unwrap()
-        .map(|e| e.unwrap().path().to_string_lossy().into_owned())
-        .filter(|p| p.ends_with(".svg"))
-        .collect();
+    let inputs: Vec<String> = shipped("templates", "svg").iter().map(|p| p.to_string_lossy().into_owned()).collect();
     let mut args = vec!["raster"];
     args.extend(inputs.iter().map(|s| s.as_str()));
     args.extend(["--out", out.to_str().unwrap(), "--size", "128", "--seed", "3"]);
@@ -236,10 +229,7 @@ fn raster_reports_a_bad_input_and_still_writes_the_others() {
 
 #[test]
 fn bench_raster_quick_json_reports_the_targets() {
-    let o = caldera(&["bench", "raster", "--quick", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
-    let rows = j["rows"].as_array().unwrap();
+    let rows = bench_rows("raster");
     assert!(rows.len() >= 5);
     assert!(rows.iter().any(|r| r["target_ms"] == 10.0 && r["median_ms"].as_f64().unwrap() > 0.0));
     assert!(rows.iter().any(|r| r["target_s"] == 2.0 && r["median_s"].as_f64().unwrap() > 0.0));
@@ -247,11 +237,7 @@ fn bench_raster_quick_json_reports_the_targets() {
 
 #[test]
 fn check_passes_every_shipped_level_and_fails_a_broken_one_at_its_place() {
-    let levels: Vec<String> = std::fs::read_dir(repo("levels"))
-        .unwrap()
-        .map(|e| e.unwrap().path().to_string_lossy().into_owned())
-        .filter(|p| p.ends_with(".rhai"))
-        .collect();
+    let levels: Vec<String> = shipped("levels", "rhai").iter().map(|p| p.to_string_lossy().into_owned()).collect();
     let mut args = vec!["check"];
     args.extend(levels.iter().map(|s| s.as_str()));
     let o = caldera(&args);
@@ -331,10 +317,7 @@ fn run_and_raster_take_stages() {
 
 #[test]
 fn bench_script_quick_json_reports_load_and_save_times() {
-    let o = caldera(&["bench", "script", "--quick", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
-    let rows = j["rows"].as_array().unwrap();
+    let rows = bench_rows("script");
     assert!(rows.iter().any(|r| r["what"] == "default" && r["load_median_ms"].as_f64().unwrap() > 0.0));
     assert!(
         rows.iter().any(|r| r["operations"].as_u64().unwrap() >= 999 && r["save_median_ms"].as_f64().unwrap() > 0.0)
@@ -394,10 +377,7 @@ fn run_writes_rendered_frames_at_the_chosen_size_with_overlays() {
 
 #[test]
 fn bench_render_quick_json_has_every_pass() {
-    let o = caldera(&["bench", "render", "--quick", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
-    let rows = j["rows"].as_array().unwrap();
+    let rows = bench_rows("render");
     assert!(rows.iter().any(|r| r["size_px"] == 512 && r["target_ms"] == 3.0));
     assert!(rows.iter().any(|r| r["size_px"] == 1024 && r["target_ms"] == 6.0));
     for pass in ["vertices", "splat", "blur", "haze", "background", "compose", "overlay"] {

@@ -71,6 +71,25 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// The shipped files in the repository folder `dir` whose name ends in `.ext`, sorted.
+pub fn shipped(dir: &str, ext: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(repo(dir))
+        .unwrap_or_else(|e| panic!("{dir}/: {e}"))
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == ext))
+        .collect();
+    v.sort();
+    v
+}
+
+/// `caldera bench TARGET --quick --json`: it succeeds, and its rows.
+pub fn bench_rows(target: &str) -> Vec<serde_json::Value> {
+    let o = caldera(&["bench", target, "--quick", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).expect("one JSON object");
+    j["rows"].as_array().expect("rows").clone()
+}
+
 /// The repository root (for shipped files).
 pub fn repo(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)

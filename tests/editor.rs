@@ -12,7 +12,11 @@ use caldera::stage::{self, TerrainOp};
 use crate::common::{repo, temp_dir};
 
 fn harness(stage: &str, dir: &std::path::Path) -> Harness<'static, EditorApp> {
-    let app = EditorApp::new(Some(&repo(stage)), dir.join("recovery.rhai"));
+    harness_of(EditorApp::new(Some(&repo(stage)), dir.join("recovery.rhai")))
+}
+
+/// The app in a 1280×800 headless window, `logic()` then `ui()` every frame, as eframe runs it.
+fn harness_of(app: EditorApp) -> Harness<'static, EditorApp> {
     Harness::builder().with_size(egui::Vec2::new(1280.0, 800.0)).build_ui_state(
         |ui, app: &mut EditorApp| {
             let ctx = ui.ctx().clone();
@@ -222,14 +226,7 @@ fn a_panic_leaves_a_recovery_file_that_is_offered_on_the_next_start() {
     assert!(r.is_err());
     assert_eq!(std::fs::read_to_string(&recovery).expect("the panic hook wrote the recovery file"), expected);
     // The next start offers it back.
-    let mut h2 = Harness::builder().with_size(egui::Vec2::new(1280.0, 800.0)).build_ui_state(
-        |ui, app: &mut EditorApp| {
-            let ctx = ui.ctx().clone();
-            app.logic(&ctx);
-            app.ui(ui);
-        },
-        EditorApp::new(None, recovery.clone()),
-    );
+    let mut h2 = harness_of(EditorApp::new(None, recovery.clone()));
     h2.run();
     h2.get_by_label("Recover").click();
     h2.run();

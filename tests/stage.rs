@@ -12,16 +12,10 @@ use caldera::template::Flip;
 use glam::Vec2;
 use proptest::prelude::*;
 
-use crate::common::{repo, temp_dir};
+use crate::common::{repo, shipped, temp_dir};
 
 fn levels() -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(repo("levels"))
-        .expect("levels/")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|x| x == "rhai"))
-        .collect();
-    v.sort();
-    v
+    shipped("levels", "rhai")
 }
 
 fn build(s: &Stage, file: &Path) -> World {

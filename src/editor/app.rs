@@ -1125,7 +1125,7 @@ impl EditorApp {
         self.cursor = resp.hover_pos().map(to_stage);
 
         // The picture.
-        if let Some(f) = &self.rt.frame
+        if let Some(f) = self.rt.frame()
             && (self.tex.is_none() || self.tex_serial != self.rt.frame_serial)
         {
             let img = egui::ColorImage::from_rgba_unmultiplied([f.width, f.height], &f.rgba);

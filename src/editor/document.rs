@@ -3,6 +3,7 @@
 //! one undo step each (a whole brush stroke is one edit). Knows nothing of egui or the running
 //! simulation, which never changes the document.
 
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
 
 use crate::stage::{self, Stage, StageError};
@@ -19,26 +20,44 @@ pub struct Document {
     redo: Vec<(String, Stage)>,
     /// Bumped on every change of `stage`, so that views know when to rebuild.
     pub revision: u64,
+    /// `dirty()` at a revision: the answer generates the whole script, and the window asks
+    /// several times a frame.
+    dirty_at: Cell<Option<(u64, bool)>>,
 }
 
 impl Document {
     pub fn new(stage: Stage) -> Self {
-        Document { stage, path: None, saved: None, undo: Vec::new(), redo: Vec::new(), revision: 0 }
+        Document {
+            stage,
+            path: None,
+            saved: None,
+            undo: Vec::new(),
+            redo: Vec::new(),
+            revision: 0,
+            dirty_at: Cell::new(None),
+        }
     }
 
     pub fn open(path: &Path) -> Result<Self, StageError> {
         let stage = stage::load(path)?;
         let saved = stage::to_script(&stage).ok();
-        Ok(Document { stage, path: Some(path.to_path_buf()), saved, undo: Vec::new(), redo: Vec::new(), revision: 0 })
+        Ok(Document { path: Some(path.to_path_buf()), saved, ..Document::new(stage) })
     }
 
     /// Whether the stage differs from the file (a new stage is dirty once edited).
     pub fn dirty(&self) -> bool {
-        match (&self.saved, stage::to_script(&self.stage)) {
+        if let Some((rev, d)) = self.dirty_at.get()
+            && rev == self.revision
+        {
+            return d;
+        }
+        let d = match (&self.saved, stage::to_script(&self.stage)) {
             (Some(s), Ok(now)) => *s != now,
             (None, _) => self.revision > 0,
             (Some(_), Err(_)) => true,
-        }
+        };
+        self.dirty_at.set(Some((self.revision, d)));
+        d
     }
 
     /// Applies `f` to the stage as one undoable step named `what`.
@@ -93,6 +112,7 @@ impl Document {
     pub fn save_to(&mut self, path: &Path) -> Result<(), StageError> {
         stage::save(&self.stage, path)?;
         self.saved = stage::to_script(&self.stage).ok();
+        self.dirty_at.set(None);
         self.path = Some(path.to_path_buf());
         Ok(())
     }

@@ -11,7 +11,6 @@ use glam::Vec2;
 use crate::fluid::{NewParticle, Sim};
 use crate::render::{Frame, Overlays, RenderSettings, Renderer, View};
 use crate::stage::{self, FluidBody, Stage, TemplateLibrary, TerrainOp, World};
-use crate::terrain::{Rect, material};
 
 /// Output pixels per stage pixel of the canvas picture.
 pub const CANVAS_SCALE: usize = 2;
@@ -21,13 +20,16 @@ pub struct Runtime {
     pub sim: Option<Sim>,
     renderer: Option<Renderer>,
     art: Option<Vec<u8>>,
+    /// The size and terrain recipe `art` was drawn from.
+    art_of: Option<(u32, u32, Vec<TerrainOp>)>,
     pub lib: TemplateLibrary,
     base: Option<PathBuf>,
     pub running: bool,
     /// Frames simulated since the last reset (0: the authored state).
     pub frames: u64,
-    pub frame: Option<Frame>,
-    /// Bumped when `frame` changes, for the texture upload.
+    /// Whether the renderer holds a finished picture.
+    rendered: bool,
+    /// Bumped when the picture changes, for the texture upload.
     pub frame_serial: u64,
     pub error: Option<String>,
     pub overlays: Overlays,
@@ -43,11 +45,12 @@ impl Runtime {
             sim: None,
             renderer: None,
             art: None,
+            art_of: None,
             lib: TemplateLibrary::for_stage(stage_file),
             base: stage_file.and_then(Path::parent).map(Path::to_path_buf),
             running: false,
             frames: 0,
-            frame: None,
+            rendered: false,
             frame_serial: 0,
             error: None,
             overlays: Overlays::default(),
@@ -69,6 +72,7 @@ impl Runtime {
     pub fn reload_templates(&mut self) {
         self.lib.reload();
         self.built = None;
+        self.art_of = None;
     }
 
     /// Rebuilds everything from `stage` (a reset): the simulation starts over, paused.
@@ -101,12 +105,13 @@ impl Runtime {
     }
 
     fn draw_art(&mut self, stage: &Stage, world: &World) -> Option<Vec<u8>> {
+        self.art_of = Some((stage.width, stage.height, stage.terrain.clone()));
         stage::art::draw(stage, world, &mut self.lib, CANVAS_SCALE as f32).ok().map(|p| p.data().to_vec())
     }
 
     /// Keeps the view in step with the document: before the simulation has run, any edit
     /// rebuilds the preview; after, edits are applied live by the editor and only the terrain
-    /// art is redrawn here.
+    /// art is redrawn here, when the terrain recipe changed (renaming a thing redraws nothing).
     pub fn sync(&mut self, stage: &Stage, revision: u64) {
         if self.built == Some(revision) {
             return;
@@ -115,6 +120,13 @@ impl Runtime {
             self.reset(stage, revision);
         } else {
             self.built = Some(revision);
+            let drawn = self
+                .art_of
+                .as_ref()
+                .is_some_and(|(w, h, t)| (*w, *h) == (stage.width, stage.height) && *t == stage.terrain);
+            if drawn {
+                return;
+            }
             if let Ok(world) = stage::build(stage, &mut self.lib, self.base.as_deref()) {
                 self.art = self.draw_art(stage, &world);
             }
@@ -132,7 +144,12 @@ impl Runtime {
         self.render();
     }
 
-    /// Renders the current state into `frame`.
+    /// The last picture (read in place: the renderer keeps it, nothing is copied per frame).
+    pub fn frame(&self) -> Option<&Frame> {
+        self.renderer.as_ref().filter(|_| self.rendered).map(|r| r.frame())
+    }
+
+    /// Renders the current state (see [`Runtime::frame`]).
     pub fn render(&mut self) {
         let Some(sim) = &self.sim else { return };
         let t = Instant::now();
@@ -141,13 +158,14 @@ impl Runtime {
         if !fits {
             let settings = RenderSettings { workers: 2, overlays: self.overlays, ..RenderSettings::default() };
             self.renderer = Renderer::new(settings, w, h).ok();
+            self.rendered = false;
         }
         let Some(r) = &mut self.renderer else { return };
         r.set_overlays(self.overlays);
         let art = self.art.as_deref().filter(|a| a.len() == w * h * 4);
         match r.render(&View::of(sim, art)) {
-            Ok(f) => {
-                self.frame = Some(f.clone());
+            Ok(_) => {
+                self.rendered = true;
                 self.frame_serial += 1;
             }
             Err(e) => self.error = Some(format!("render: {e}")),
@@ -158,38 +176,12 @@ impl Runtime {
     /// A terrain edit into the running simulation (incremental field update).
     pub fn paint_live(&mut self, op: &TerrainOp) {
         let Some(sim) = &mut self.sim else { return };
-        let value = |m: &Option<String>| m.as_deref().and_then(material::from_name).unwrap_or(material::FREE);
-        let r = match op {
-            TerrainOp::Brush { material: m, radius, points } => {
-                let (v, radius) = (value(m), *radius);
-                let Some(&first) = points.first() else { return };
-                // Discs along the stroke, no further apart than a quarter of the radius.
-                let mut dabs = vec![first];
-                for w in points.windows(2) {
-                    let (a, b) = (w[0], w[1]);
-                    let n = ((b - a).length() / (radius * 0.25).max(0.25)).ceil().clamp(1.0, 1e5) as usize;
-                    dabs.extend((1..=n).map(|i| a + (b - a) * (i as f32 / n as f32)));
-                }
-                sim.edit_terrain(move |wall| {
-                    let mut dirty = Rect::EMPTY;
-                    for p in &dabs {
-                        dirty = dirty.union(&wall.paint_disc(p.x, p.y, radius, v)?);
-                    }
-                    Ok(dirty)
-                })
-            }
-            TerrainOp::Rect { material: m, x, y, w, h } => {
-                let v = value(m);
-                let (x, y, w, h) = (*x, *y, *w, *h);
-                sim.edit_terrain(move |wall| {
-                    let px = |v: f32, max: usize| v.round().clamp(0.0, max as f32) as usize;
-                    let (mw, mh) = (wall.width(), wall.height());
-                    Ok(wall.fill_rect(Rect::new(px(x, mw), px(y, mh), px(x + w, mw), px(y + h, mh)), v))
-                })
-            }
-            _ => return,
+        let (TerrainOp::Rect { material: m, .. } | TerrainOp::Brush { material: m, .. }) = op else { return };
+        let Some(v) = stage::world::terrain_id(m.as_deref()) else {
+            self.error = Some(format!("unknown terrain material {m:?}"));
+            return;
         };
-        if let Err(e) = r {
+        if let Err(e) = sim.edit_terrain(|wall| stage::world::paint(wall, op, v)) {
             self.error = Some(e.to_string());
         }
         self.render();

@@ -38,16 +38,10 @@ pub fn build(stage: &Stage, lib: &mut TemplateLibrary, base: Option<&Path>) -> R
     for (k, op) in stage.terrain.iter().enumerate() {
         let mut layout = None;
         match op {
-            TerrainOp::Rect { material: m, x, y, w: rw, h: rh } => {
+            TerrainOp::Rect { material: m, .. } | TerrainOp::Brush { material: m, .. } => {
                 let v =
                     terrain_id(m.as_deref()).ok_or_else(|| err(format!("terrain op {}: unknown material", k + 1)))?;
-                let px = |v: f32, max: usize| v.round().clamp(0.0, max as f32) as usize;
-                wall.fill_rect(Rect::new(px(*x, w), px(*y, h), px(x + rw, w), px(y + rh, h)), v);
-            }
-            TerrainOp::Brush { material: m, radius, points } => {
-                let v =
-                    terrain_id(m.as_deref()).ok_or_else(|| err(format!("terrain op {}: unknown material", k + 1)))?;
-                brush(&mut wall, points, *radius, v).map_err(|e| err(format!("terrain op {}: {e}", k + 1)))?;
+                paint(&mut wall, op, v).map_err(|e| err(format!("terrain op {}: {e}", k + 1)))?;
             }
             TerrainOp::Template(p) => {
                 let t = lib.get(&p.template).map_err(|e| match e {
@@ -179,26 +173,43 @@ pub fn table(stage: &Stage) -> Result<MaterialTable, String> {
     Ok(t)
 }
 
-fn terrain_id(name: Option<&str>) -> Option<u8> {
+/// The wall value a rectangle or brush operation paints: its terrain material, or free space for
+/// an erasing one (`None`); `None` back for an unknown name.
+pub fn terrain_id(name: Option<&str>) -> Option<u8> {
     match name {
         None => Some(material::FREE),
         Some(n) => material::from_name(n).filter(|&v| v != material::FREE),
     }
 }
 
+/// Paints a rectangle or brush operation into `wall` with value `v` (see [`terrain_id`]) and
+/// returns the changed rectangle; other operations paint nothing here. The world builder and the
+/// editor's live edits both paint through this, so a live stroke equals the rebuilt one.
+pub fn paint(wall: &mut WallMap, op: &TerrainOp, v: u8) -> Result<Rect, crate::terrain::TerrainError> {
+    match op {
+        TerrainOp::Rect { x, y, w, h, .. } => {
+            let px = |v: f32, max: usize| v.round().clamp(0.0, max as f32) as usize;
+            let (mw, mh) = (wall.width(), wall.height());
+            Ok(wall.fill_rect(Rect::new(px(*x, mw), px(*y, mh), px(x + w, mw), px(y + h, mh)), v))
+        }
+        TerrainOp::Brush { radius, points, .. } => brush(wall, points, *radius, v),
+        TerrainOp::Template(_) | TerrainOp::Bitmap { .. } => Ok(Rect::EMPTY),
+    }
+}
+
 /// Discs of `radius` along the polyline, no further apart than a quarter of the radius.
-fn brush(wall: &mut WallMap, points: &[Vec2], radius: f32, v: u8) -> Result<(), crate::terrain::TerrainError> {
-    let Some(&first) = points.first() else { return Ok(()) };
-    wall.paint_disc(first.x, first.y, radius, v)?;
+fn brush(wall: &mut WallMap, points: &[Vec2], radius: f32, v: u8) -> Result<Rect, crate::terrain::TerrainError> {
+    let Some(&first) = points.first() else { return Ok(Rect::EMPTY) };
+    let mut dirty = wall.paint_disc(first.x, first.y, radius, v)?;
     for seg in points.windows(2) {
         let (a, b) = (seg[0], seg[1]);
         let n = ((b - a).length() / (radius * 0.25).max(0.25)).ceil().min(1e5) as usize;
         for i in 1..=n {
             let p = a + (b - a) * (i as f32 / n as f32);
-            wall.paint_disc(p.x, p.y, radius, v)?;
+            dirty = dirty.union(&wall.paint_disc(p.x, p.y, radius, v)?);
         }
     }
-    Ok(())
+    Ok(dirty)
 }
 
 /// The lattice points (spacing `s`, offset half a spacing from the shape's top-left) inside
