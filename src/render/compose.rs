@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 
 use crate::render::RenderSettings;
-use crate::render::splat::{Accum, ONE};
+use crate::render::splat::{Accum, ONE, Pixel};
 use crate::terrain::{WallMap, material};
 
 /// Free space behind everything: a dark cave blue, a little lighter towards the bottom.
@@ -146,20 +146,31 @@ pub struct Planes {
 }
 
 impl Planes {
-    pub fn load(&mut self, acc: &Accum, channels: usize) {
+    /// Unpacks the buffer's first `channels` lanes into planes, one plane per task of `pool`.
+    pub fn load(&mut self, acc: &Accum, channels: usize, pool: &rayon::ThreadPool) {
+        use rayon::prelude::*;
         self.w = acc.w;
         self.h = acc.h;
         self.channels = channels;
         self.c.resize_with(channels, Vec::new);
-        let one = 1.0 / ONE as f32;
-        for k in 0..channels {
-            // Density in particle units; sums scaled alike, so colour = sum / density × 256.
-            let dst = &mut self.c[k];
-            dst.clear();
-            dst.extend(acc.px.iter().map(|p| p[k] as f32 * one));
-        }
+        pool.install(|| {
+            self.c.par_iter_mut().enumerate().for_each(|(k, dst)| {
+                dst.resize(acc.px().len(), 0.0);
+                unpack_lane(acc.px(), k, dst);
+            })
+        });
         self.row_any.clear();
-        self.row_any.extend(acc.px.chunks(acc.w.max(1)).map(|r| r.iter().any(|p| p[0] != 0)));
+        self.row_any.extend(acc.px().chunks(acc.w.max(1)).map(|r| r.iter().any(|p| p[0] != 0)));
+    }
+}
+
+/// Lane `k` of every pixel in particle units (density; colour and UV sums scaled alike, so
+/// colour = sum / density × 256).
+#[multiversion::multiversion(targets = "simd")]
+fn unpack_lane(px: &[Pixel], k: usize, out: &mut [f32]) {
+    let one = 1.0 / ONE as f32;
+    for (o, p) in out.iter_mut().zip(px) {
+        *o = p[k & 7] as f32 * one;
     }
 }
 
@@ -303,19 +314,44 @@ fn shade_flow(
 fn haze_gather(dx: &[f32], dy: &[f32], oy: usize, w: usize, h: usize, bg: &[u32], out: &mut [u32]) {
     let (mx, my) = ((w - 1) as f32, (h - 1) as f32);
     let oyf = oy as f32;
-    for ox in 0..w {
+    assert!(bg.len() >= w * h && w * h <= u32::MAX as usize, "background of the frame's size");
+    for ox in 0..w.min(dx.len()).min(dy.len()).min(out.len()) {
         // SAFETY: clamped to 0..=w-1 and 0..=h-1 (NaN becomes 0), so both fit an i32.
-        let sx = unsafe { (ox as f32 + dx[ox] + 0.5).max(0.0).min(mx).to_int_unchecked::<i32>() } as usize;
-        let sy = unsafe { (oyf + dy[ox] + 0.5).max(0.0).min(my).to_int_unchecked::<i32>() } as usize;
-        out[ox] = bg[sy * w + sx];
+        let sx = unsafe { (ox as f32 + dx[ox] + 0.5).max(0.0).min(mx).to_int_unchecked::<i32>() } as u32;
+        let sy = unsafe { (oyf + dy[ox] + 0.5).max(0.0).min(my).to_int_unchecked::<i32>() } as u32;
+        // u32 index arithmetic (asserted to fit) lets the loop become vector gathers.
+        let i = (sy * w as u32 + sx) as usize;
+        // SAFETY: sx < w and sy < h, so i < w * h <= bg.len() (asserted above).
+        out[ox] = unsafe { *bg.get_unchecked(i) };
     }
 }
 
-/// Per-row-chunk scratch: two upsampled buffer rows and their lerp, per channel of every layer.
-struct RowCache {
+/// Per-row-chunk scratch: two upsampled buffer rows and their lerp, per channel of every layer,
+/// and the colour rows. Kept by the renderer, so a frame allocates nothing once warm.
+#[derive(Default)]
+pub struct RowCache {
     rows: [usize; 2],
     up: [Vec<Vec<f32>>; 2],
     mix: Vec<Vec<f32>>,
+    rgb: [Vec<f32>; 3],
+    packed: Vec<u32>,
+}
+
+impl RowCache {
+    /// Ready for rows `w` wide with `channels` channels; no buffered row.
+    fn prepare(&mut self, w: usize, channels: usize) {
+        self.rows = [usize::MAX; 2];
+        for set in self.up.iter_mut().chain(std::iter::once(&mut self.mix)) {
+            set.resize_with(channels, Vec::new);
+            for v in set.iter_mut() {
+                v.resize(w, 0.0);
+            }
+        }
+        for v in &mut self.rgb {
+            v.resize(w, 0.0);
+        }
+        self.packed.resize(w, 0);
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -329,6 +365,7 @@ pub fn compose(
     ys: &[(u32, u32, f32)],
     s: &RenderSettings,
     pool: &rayon::ThreadPool,
+    caches: &mut Vec<RowCache>,
 ) {
     let h = out.len() / (w * 4);
     let Some(first) = layers.first().map(|l| l.planes) else {
@@ -364,75 +401,73 @@ pub fn compose(
         })
         .collect();
     let chunk_rows = h.div_ceil(pool.current_num_threads() * 8).max(1);
+    caches.resize_with(h.div_ceil(chunk_rows), RowCache::default);
     pool.install(|| {
-        out.par_chunks_mut(w * 4 * chunk_rows).enumerate().for_each(|(ci, block)| {
-            let mut cache = RowCache {
-                rows: [usize::MAX; 2],
-                up: [vec![vec![0.0; w]; total], vec![vec![0.0; w]; total]],
-                mix: vec![vec![0.0; w]; total],
-            };
-            let (mut cr, mut cg, mut cb) = (vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]);
-            let mut packed = vec![0u32; w];
-            for (ri, row) in block.chunks_mut(w * 4).enumerate() {
-                let oy = ci * chunk_rows + ri;
-                let (y0, y1, fy) = ys[oy];
-                let (y0, y1) = (y0 as usize, y1 as usize);
-                let busy = layers.iter().any(|l| l.planes.row_any[y0] || l.planes.row_any[y1]);
-                let bgrow = &bg.rgb[oy * w..(oy + 1) * w];
-                if !busy {
-                    store(row, bgrow);
-                    continue;
-                }
-                for (slot, by) in [(0usize, y0), (1, y1)] {
-                    if cache.rows[slot] == by {
+        out.par_chunks_mut(w * 4 * chunk_rows).zip(caches.par_iter_mut()).enumerate().for_each(
+            |(ci, (block, cache))| {
+                cache.prepare(w, total);
+                let RowCache { rgb: [cr, cg, cb], packed, .. } = cache;
+                for (ri, row) in block.chunks_mut(w * 4).enumerate() {
+                    let oy = ci * chunk_rows + ri;
+                    let (y0, y1, fy) = ys[oy];
+                    let (y0, y1) = (y0 as usize, y1 as usize);
+                    let busy = layers.iter().any(|l| l.planes.row_any[y0] || l.planes.row_any[y1]);
+                    let bgrow = &bg.rgb[oy * w..(oy + 1) * w];
+                    if !busy {
+                        store(row, bgrow);
                         continue;
                     }
-                    // Reuse the other slot's row when the pair moved by one.
-                    if cache.rows[1 - slot] == by {
-                        let (a, b) = cache.up.split_at_mut(1);
-                        if slot == 0 {
-                            for (d, s) in a[0].iter_mut().zip(b[0].iter()) {
-                                d.copy_from_slice(s);
+                    for (slot, by) in [(0usize, y0), (1, y1)] {
+                        if cache.rows[slot] == by {
+                            continue;
+                        }
+                        // Reuse the other slot's row when the pair moved by one.
+                        if cache.rows[1 - slot] == by {
+                            let (a, b) = cache.up.split_at_mut(1);
+                            if slot == 0 {
+                                for (d, s) in a[0].iter_mut().zip(b[0].iter()) {
+                                    d.copy_from_slice(s);
+                                }
+                            } else {
+                                for (d, s) in b[0].iter_mut().zip(a[0].iter()) {
+                                    d.copy_from_slice(s);
+                                }
                             }
                         } else {
-                            for (d, s) in b[0].iter_mut().zip(a[0].iter()) {
-                                d.copy_from_slice(s);
+                            for (l, &off) in layers.iter().zip(&offs) {
+                                for k in 0..l.planes.channels {
+                                    upsample(&l.planes.c[k][by * bw..(by + 1) * bw], xs, &mut cache.up[slot][off + k]);
+                                }
+                            }
+                            if let Some(hm) = haze {
+                                upsample(&hm.dx[by * bw..(by + 1) * bw], xs, &mut cache.up[slot][haze_off]);
+                                upsample(&hm.dy[by * bw..(by + 1) * bw], xs, &mut cache.up[slot][haze_off + 1]);
                             }
                         }
-                    } else {
-                        for (l, &off) in layers.iter().zip(&offs) {
-                            for k in 0..l.planes.channels {
-                                upsample(&l.planes.c[k][by * bw..(by + 1) * bw], xs, &mut cache.up[slot][off + k]);
-                            }
+                        cache.rows[slot] = by;
+                    }
+                    for k in 0..total {
+                        lerp_rows(&cache.up[0][k], &cache.up[1][k], fy, &mut cache.mix[k]);
+                    }
+                    match haze {
+                        Some(_) => {
+                            let (dx, dy) = (&cache.mix[haze_off], &cache.mix[haze_off + 1]);
+                            haze_gather(dx, dy, oy, w, h, &bg.rgb, packed);
+                            unpack_row(packed, cr, cg, cb);
                         }
-                        if let Some(hm) = haze {
-                            upsample(&hm.dx[by * bw..(by + 1) * bw], xs, &mut cache.up[slot][haze_off]);
-                            upsample(&hm.dy[by * bw..(by + 1) * bw], xs, &mut cache.up[slot][haze_off + 1]);
+                        None => unpack_row(bgrow, cr, cg, cb),
+                    }
+                    for ((l, &off), k) in layers.iter().zip(&offs).zip(&shades) {
+                        if !(l.planes.row_any[y0] || l.planes.row_any[y1]) {
+                            continue;
                         }
+                        shade_row(&cache.mix[off..off + l.planes.channels], l.flow, *k, cr, cg, cb);
                     }
-                    cache.rows[slot] = by;
+                    pack_row(cr, cg, cb, packed);
+                    store(row, packed);
                 }
-                for k in 0..total {
-                    lerp_rows(&cache.up[0][k], &cache.up[1][k], fy, &mut cache.mix[k]);
-                }
-                match haze {
-                    Some(_) => {
-                        let (dx, dy) = (&cache.mix[haze_off], &cache.mix[haze_off + 1]);
-                        haze_gather(dx, dy, oy, w, h, &bg.rgb, &mut packed);
-                        unpack_row(&packed, &mut cr, &mut cg, &mut cb);
-                    }
-                    None => unpack_row(bgrow, &mut cr, &mut cg, &mut cb),
-                }
-                for ((l, &off), k) in layers.iter().zip(&offs).zip(&shades) {
-                    if !(l.planes.row_any[y0] || l.planes.row_any[y1]) {
-                        continue;
-                    }
-                    shade_row(&cache.mix[off..off + l.planes.channels], l.flow, *k, &mut cr, &mut cg, &mut cb);
-                }
-                pack_row(&cr, &cg, &cb, &mut packed);
-                store(row, &packed);
-            }
-        })
+            },
+        )
     });
 }
 

@@ -12,6 +12,7 @@ pub mod overlay;
 mod renderer;
 mod settings;
 mod splat;
+mod splat_avx512;
 mod vertices;
 
 pub use dots::Frame;

@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use crate::render::compose::{Background, HazeMap, Layer, Planes, Taps, compose, taps};
+use crate::render::compose::{Background, HazeMap, Layer, Planes, RowCache, Taps, compose, taps};
 use crate::render::splat::{Accum, ONE};
 use crate::render::vertices::{self, GAS, LIQUID, SOLID, Vertices};
 use crate::render::{Frame, RenderError, RenderSettings, View, overlay};
@@ -79,6 +79,7 @@ pub struct Renderer {
     heat_tmp: Vec<f32>,
     heat_alive: bool,
     haze: HazeMap,
+    row_caches: Vec<RowCache>,
     bg: Background,
     taps: (Taps, Taps, usize, usize),
     frame: Frame,
@@ -112,6 +113,7 @@ impl Renderer {
             heat_tmp: Vec::new(),
             heat_alive: false,
             haze: HazeMap::default(),
+            row_caches: Vec::new(),
             bg: Background::default(),
             taps: (Vec::new(), Vec::new(), 0, 0),
             frame: Frame { width, height, rgba: vec![0; width * height * 4] },
@@ -198,12 +200,7 @@ impl Renderer {
             }
             plan.layers[cat] = true;
             acc.resize(bw, bh);
-            if s.afterimage > 0.0 {
-                acc.decay(s.afterimage)
-            } else {
-                acc.clear()
-            }
-            acc.splat(&self.verts, cat, r, &self.pool);
+            acc.splat(&self.verts, cat, r, s.afterimage, &self.pool);
         }
         lap(Pass::Splat, &mut t, &mut self.pass_ms);
         for cat in [LIQUID, SOLID, GAS] {
@@ -228,7 +225,7 @@ impl Renderer {
         }
         for c in [LIQUID, SOLID, GAS] {
             if plan.layers[c] {
-                self.planes[c].load(&self.acc[c], if c == LIQUID && plan.flow { 6 } else { 4 });
+                self.planes[c].load(&self.acc[c], if c == LIQUID && plan.flow { 6 } else { 4 }, &self.pool);
             }
         }
         let layers: Vec<Layer> = [LIQUID, SOLID, GAS]
@@ -237,7 +234,18 @@ impl Renderer {
             .map(|c| Layer { planes: &self.planes[c], cat: c, flow: c == LIQUID && plan.flow })
             .collect();
         let haze = plan.haze.then_some(&self.haze);
-        compose(&mut self.frame.rgba, w, &self.bg, &layers, haze, &self.taps.0, &self.taps.1, &s, &self.pool);
+        compose(
+            &mut self.frame.rgba,
+            w,
+            &self.bg,
+            &layers,
+            haze,
+            &self.taps.0,
+            &self.taps.1,
+            &s,
+            &self.pool,
+            &mut self.row_caches,
+        );
         lap(Pass::Compose, &mut t, &mut self.pass_ms);
 
         let o = s.overlays;
@@ -312,7 +320,7 @@ impl Renderer {
                         let i = y * bw + x;
                         let (mut dx, mut dy) = (0.0, 0.0);
                         if has_liquid {
-                            let p = &liquid.px[i];
+                            let p = &liquid.px()[i];
                             let d = p[0];
                             if d > ONE / 2 {
                                 let k = 256.0 / 255.0 / d as f32;
