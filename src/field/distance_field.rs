@@ -91,8 +91,9 @@ impl DistanceField {
         let v = (p.y - 0.5).max(0.0).min(max_y);
         let (fu, fv) = (u.floor(), v.floor());
         let (tx, ty) = (u - fu, v - fv);
-        // `as usize` saturates, so NaN lands on 0 and the +1 neighbour is clamped below.
-        let (i0, j0) = (fu as usize, fv as usize);
+        // SAFETY: u and v are in 0..=max (NaN became 0 above), so their floors fit an i32; the
+        // unchecked conversion skips the saturating one's cost on this hot path.
+        let (i0, j0) = unsafe { (fu.to_int_unchecked::<i32>() as usize, fv.to_int_unchecked::<i32>() as usize) };
         let i1 = (i0 + 1).min(self.width - 1);
         let j1 = (j0 + 1).min(self.height - 1);
         let r0 = j0 * self.width;

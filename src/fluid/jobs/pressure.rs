@@ -78,91 +78,101 @@ pub(crate) struct PressureGrid {
     /// Pressure with a ring of zeros, and each cell's stencil.
     pad: Vec<f32>,
     /// Per padded cell: neighbour weights (left, right, up, down) and 1 / open neighbours.
-    sl: Vec<f32>,
-    sr: Vec<f32>,
-    su: Vec<f32>,
-    sd: Vec<f32>,
     so: Vec<f32>,
     /// h · div on the padded grid.
     rhs: Vec<f32>,
-    partial: Vec<Splat>,
+    /// The splat's particles binned by the row of their cell stencil, and where each row starts.
+    order: Vec<u32>,
+    bin_start: Vec<u32>,
+    cursor: Vec<u32>,
     checker: Checker,
 }
 
-/// Slices of the splat, fixed in number so that the merged sums never depend on the pool.
-const CHUNKS: usize = 8;
+/// Bands of grid rows the splat runs in parallel. Every face and cell belongs to one band, which
+/// adds its particles' shares in one fixed order (by row bin, then by index), so the sums do not
+/// depend on this number or on the pool.
+const BANDS: usize = 16;
 
-/// One slice's splat.
-#[derive(Default)]
-struct Splat {
-    u: Vec<f32>,
-    uw: Vec<f32>,
-    v: Vec<f32>,
-    vw: Vec<f32>,
-    mass: Vec<f32>,
+/// The four 1-D stencils of a particle at grid coordinates (gx, gy): u-faces sit at
+/// (i, j + 0.5), v-faces at (i + 0.5, j), cells at (i + 0.5, j + 0.5), so (iu, fu) × (ju, gu)
+/// is its u-stencil, (iv, fv) × (jv, gv) its v-stencil and (iv, fv) × (ju, gu) its cell stencil.
+#[inline(always)]
+fn stencils(gx: f32, gy: f32, gw: usize, gh: usize) -> [(usize, f32); 4] {
+    [stencil(gx, gw + 1), stencil(gy - 0.5, gh), stencil(gx - 0.5, gw), stencil(gy, gh + 1)]
 }
 
-impl Splat {
+/// One band's rows of the splat lattices: u and its weights (`(gw + 1)`-wide rows), v and its
+/// weights and the cell mass (`gw`-wide rows), from grid row `r0` on.
+struct Band<'a> {
+    /// Rows `r0..r1` (`r1` is `gh + 1` for the last band: the v-lattice's extra row).
+    r0: usize,
+    r1: usize,
+    u: &'a mut [f32],
+    uw: &'a mut [f32],
+    v: &'a mut [f32],
+    vw: &'a mut [f32],
+    mass: &'a mut [f32],
+}
+
+impl Band<'_> {
+    /// Adds `x` with bilinear weights around node (i, j) to `val`/`wt` rows of width `stride`
+    /// (`rows` in the whole lattice), for the corners whose row lies in this band (rows
+    /// `r0..r0 + here`).
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn run(
-        &mut self,
-        (gw, gh, h): (usize, usize, f32),
-        x: &[f32],
-        y: &[f32],
-        px: &[f32],
-        py: &[f32],
-        only: Option<(&[u8], &[bool])>,
+    fn add(
+        (r0, here): (usize, usize),
+        val: &mut [f32],
+        wt: Option<&mut [f32]>,
+        (stride, rows): (usize, usize),
+        (i, f): (usize, f32),
+        (j, g): (usize, f32),
+        x: f32,
     ) {
-        for (v, n) in [
-            (&mut self.u, (gw + 1) * gh),
-            (&mut self.uw, (gw + 1) * gh),
-            (&mut self.v, gw * (gh + 1)),
-            (&mut self.vw, gw * (gh + 1)),
-            (&mut self.mass, gw * gh),
-        ] {
-            v.clear();
-            v.resize(n, 0.0);
-        }
-        let inv = 1.0 / h;
-        for i in 0..x.len() {
-            if let Some((material, liquid)) = only
-                && !liquid[material[i] as usize]
-            {
+        let w = [(1.0 - f) * (1.0 - g), f * (1.0 - g), (1.0 - f) * g, f * g];
+        let c = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)];
+        let mut wt = wt;
+        for k in 0..4 {
+            let (a, b) = (c[k].0.min(stride - 1), c[k].1.min(rows - 1));
+            let Some(local) = b.checked_sub(r0).filter(|&l| l < here) else {
                 continue;
+            };
+            val[local * stride + a] += w[k] * x;
+            if let Some(wt) = wt.as_deref_mut() {
+                wt[local * stride + a] += w[k];
             }
-            let (gx, gy) = (x[i] * inv, y[i] * inv);
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn run(&mut self, (gw, gh, inv): (usize, usize, f32), order: &[u32], x: &[f32], y: &[f32], px: &[f32], py: &[f32]) {
+        let (ur, vr) = ((self.r0, self.u.len() / (gw + 1)), (self.r0, self.v.len() / gw));
+        let cr = (self.r0, self.mass.len() / gw);
+        for &i in order {
+            let i = i as usize;
+            let [u, ju, v, jv] = stencils(x[i] * inv, y[i] * inv, gw, gh);
             let (vx, vy) = (x[i] - px[i], y[i] - py[i]);
-            // u-faces sit at (i, j + 0.5), v-faces at (i + 0.5, j), cells at (i + 0.5, j + 0.5).
-            let (iu, fu) = stencil(gx, gw + 1);
-            let (ju, gu) = stencil(gy - 0.5, gh);
-            splat(&mut self.u, &mut self.uw, gw + 1, iu, ju, fu, gu, vx);
-            let (iv, fv) = stencil(gx - 0.5, gw);
-            let (jv, gv) = stencil(gy, gh + 1);
-            splat(&mut self.v, &mut self.vw, gw, iv, jv, fv, gv, vy);
-            let (ic, fc) = stencil(gx - 0.5, gw);
-            let (jc, gc) = stencil(gy - 0.5, gh);
-            let w = [(1.0 - fc) * (1.0 - gc), fc * (1.0 - gc), (1.0 - fc) * gc, fc * gc];
-            let c = [(ic, jc), (ic + 1, jc), (ic, jc + 1), (ic + 1, jc + 1)];
-            for k in 0..4 {
-                let (a, b) = (c[k].0.min(gw - 1), c[k].1.min(gh - 1));
-                self.mass[b * gw + a] += w[k];
-            }
+            Self::add(ur, self.u, Some(self.uw), (gw + 1, gh), u, ju, vx);
+            Self::add(vr, self.v, Some(self.vw), (gw, gh + 1), v, jv, vy);
+            Self::add(cr, self.mass, None, (gw, gh), v, ju, 1.0);
         }
     }
 }
 
-fn add(acc: &mut [f32], part: &[f32]) {
-    for (a, b) in acc.iter_mut().zip(part) {
-        *a += b;
-    }
+/// Cuts `v` (rows of `stride`) into [`BANDS`] pieces at the rows `cuts`, the last taking the rest.
+fn bands<'a>(v: &'a mut [f32], stride: usize, cuts: &[usize; BANDS + 1]) -> [&'a mut [f32]; BANDS] {
+    let mut rest = v;
+    std::array::from_fn(|k| {
+        let rows = cuts[k + 1] - cuts[k];
+        let take = if k + 1 == BANDS { rest.len() } else { (rows * stride).min(rest.len()) };
+        let (a, b) = std::mem::take(&mut rest).split_at_mut(take);
+        rest = b;
+        a
+    })
 }
 
 /// The per-cell coefficients of the Jacobi sweep (padded layout).
 struct Stencil<'a> {
-    l: &'a [f32],
-    r: &'a [f32],
-    u: &'a [f32],
-    d: &'a [f32],
     inv_open: &'a [f32],
     rhs: &'a [f32],
 }
@@ -175,10 +185,6 @@ struct Checker {
     w2: usize,
     rows: usize,
     p: [Vec<f32>; 2],
-    l: [Vec<f32>; 2],
-    r: [Vec<f32>; 2],
-    u: [Vec<f32>; 2],
-    d: [Vec<f32>; 2],
     inv_open: [Vec<f32>; 2],
     rhs: [Vec<f32>; 2],
 }
@@ -189,15 +195,7 @@ impl Checker {
         self.rows = ph;
         let n = self.w2 * ph;
         for c in 0..2 {
-            for v in [
-                &mut self.p[c],
-                &mut self.l[c],
-                &mut self.r[c],
-                &mut self.u[c],
-                &mut self.d[c],
-                &mut self.inv_open[c],
-                &mut self.rhs[c],
-            ] {
+            for v in [&mut self.p[c], &mut self.inv_open[c], &mut self.rhs[c]] {
                 v.clear();
                 v.resize(n, 0.0);
             }
@@ -206,10 +204,6 @@ impl Checker {
             for i in 0..pw {
                 let (c, q, k) = ((i + j) & 1, j * pw + i, j * self.w2 + i / 2 + 1);
                 self.p[c][k] = pad[q];
-                self.l[c][k] = st.l[q];
-                self.r[c][k] = st.r[q];
-                self.u[c][k] = st.u[q];
-                self.d[c][k] = st.d[q];
                 self.inv_open[c][k] = st.inv_open[q];
                 self.rhs[c][k] = st.rhs[q];
             }
@@ -224,24 +218,13 @@ impl Checker {
         }
     }
 
-    fn sweep(&mut self, omega: f32) {
+    /// One red-black sweep over the padded rows `rows` (cells outside them are not fluid and
+    /// stay at 0 whatever a sweep does, so leaving them out changes no bit).
+    fn sweep(&mut self, omega: f32, rows: std::ops::Range<usize>) {
         for c in 0..2 {
             let [a, b] = &mut self.p;
             let (mine, other) = if c == 0 { (a, &*b) } else { (b, &*a) };
-            checker_pass(
-                mine,
-                other,
-                &self.l[c],
-                &self.r[c],
-                &self.u[c],
-                &self.d[c],
-                &self.inv_open[c],
-                &self.rhs[c],
-                self.w2,
-                self.rows,
-                c,
-                omega,
-            );
+            checker_pass(mine, other, &self.inv_open[c], &self.rhs[c], self.w2, rows.clone(), c, omega);
         }
     }
 }
@@ -252,18 +235,14 @@ impl Checker {
 fn checker_pass(
     p: &mut [f32],
     o: &[f32],
-    l: &[f32],
-    r: &[f32],
-    u: &[f32],
-    d: &[f32],
     inv_open: &[f32],
     rhs: &[f32],
     w2: usize,
-    rows: usize,
+    rows: std::ops::Range<usize>,
     c: usize,
     omega: f32,
 ) {
-    for j in 1..rows - 1 {
+    for j in rows {
         // In row j every cell of colour c has the same column parity b; its left and right
         // neighbours are then at packed k - 1 + b and k + b.
         let b = c ^ (j & 1);
@@ -272,11 +251,12 @@ fn checker_pass(
         let (k0, k1) = (row + 1, row + 1 + n);
         let (up, down) = (&o[k0 - w2..k1 - w2], &o[k0 + w2..k1 + w2]);
         let (left, right) = (&o[k0 - 1 + b..k1 - 1 + b], &o[k0 + b..k1 + b]);
-        let (sl, sr, su, sd, so, sh) =
-            (&l[k0..k1], &r[k0..k1], &u[k0..k1], &d[k0..k1], &inv_open[k0..k1], &rhs[k0..k1]);
+        let (so, sh) = (&inv_open[k0..k1], &rhs[k0..k1]);
         let pc = &mut p[k0..k1];
         for k in 0..n {
-            let sum = sl[k] * left[k] + sr[k] * right[k] + su[k] * up[k] + sd[k] * down[k];
+            // Neighbours that are not fluid (air, solid, the padding) hold exactly 0, so the
+            // plain sum is the sum over the fluid neighbours.
+            let sum = left[k] + right[k] + up[k] + down[k];
             let target = (sum - sh[k]) * so[k];
             let v = pc[k] + omega * (target - pc[k]);
             // Pressure pushes, never pulls; cells that are not fluid (inv_open 0) stay at 0.
@@ -288,10 +268,13 @@ fn checker_pass(
 /// Bilinear stencil: the lower index and the weight of the upper one, for coordinate `t`
 /// (in cells) on a lattice of `n` nodes.
 #[inline(always)]
+#[allow(clippy::manual_clamp)] // max/min send NaN to 0 before the unchecked conversion
 fn stencil(t: f32, n: usize) -> (usize, f32) {
-    let t = t.clamp(0.0, (n - 1) as f32);
-    let i = (t.floor() as usize).min(n.saturating_sub(2));
-    (i, (t - i as f32).clamp(0.0, 1.0))
+    let t = t.max(0.0).min((n - 1) as f32);
+    // SAFETY: t is in 0..=n - 1 (NaN became 0), so it fits an i32 (grids are at most 2^14 wide);
+    // for t >= 0 truncation is the floor.
+    let i = (unsafe { t.to_int_unchecked::<i32>() } as usize).min(n.saturating_sub(2));
+    (i, (t - i as f32).max(0.0).min(1.0))
 }
 
 impl PressureGrid {
@@ -318,7 +301,7 @@ impl PressureGrid {
         let padded = (gw + 2) * (gh + 2);
         self.pad.clear();
         self.pad.resize(padded, 0.0);
-        for v in [&mut self.sl, &mut self.sr, &mut self.su, &mut self.sd, &mut self.so, &mut self.rhs] {
+        for v in [&mut self.so, &mut self.rhs] {
             v.clear();
             v.resize(padded, 0.0);
         }
@@ -327,8 +310,8 @@ impl PressureGrid {
     }
 
     /// Splats, classifies, solves. Velocities are px per step; `rest` is the particle weight a
-    /// cell holds at rest density. The splat runs in [`CHUNKS`] fixed slices of the particles on
-    /// `pool`, merged in slice order, so its sums do not depend on the worker count. With `only`
+    /// cell holds at rest density. The splat runs in [`BANDS`] bands of rows on `pool`, each
+    /// summing in a fixed order, so its sums do not depend on the worker count. With `only`
     /// (materials, and per material whether the pressure holds it), other particles are left out.
     #[allow(clippy::too_many_arguments)]
     pub fn solve(
@@ -344,28 +327,54 @@ impl PressureGrid {
         only: Option<(&[u8], &[bool])>,
     ) {
         let (gw, gh, h) = (self.gw, self.gh, self.h);
-        let n = x.len();
-        let per = n.div_ceil(CHUNKS).max(1);
-        self.partial.resize_with(CHUNKS, Splat::default);
-        let shape = (gw, gh, h);
-        pool.install(|| {
-            use rayon::prelude::*;
-            self.partial.par_iter_mut().enumerate().for_each(|(k, part)| {
-                let (a, b) = ((k * per).min(n), ((k + 1) * per).min(n));
-                let only = only.map(|(m, l)| (&m[a..b], l));
-                part.run(shape, &x[a..b], &y[a..b], &px[a..b], &py[a..b], only);
-            });
-        });
+        self.bin(x, y, only);
         for v in [&mut self.u, &mut self.uw, &mut self.v, &mut self.vw, &mut self.mass] {
             v.fill(0.0);
         }
-        for part in &self.partial {
-            add(&mut self.u, &part.u);
-            add(&mut self.uw, &part.uw);
-            add(&mut self.v, &part.v);
-            add(&mut self.vw, &part.vw);
-            add(&mut self.mass, &part.mass);
+        // Bands of about equal particle counts (fluid gathers at the bottom).
+        let total = self.bin_start[gh] as usize;
+        let mut cuts = [gh; BANDS + 1];
+        let mut r = 0;
+        for (k, c) in cuts.iter_mut().enumerate().take(BANDS) {
+            while r < gh && (self.bin_start[r] as usize) * BANDS < k * total {
+                r += 1;
+            }
+            *c = r;
         }
+        cuts[0] = 0;
+        let (us, uws) = (bands(&mut self.u, gw + 1, &cuts), bands(&mut self.uw, gw + 1, &cuts));
+        let (vs, vws, ms) =
+            (bands(&mut self.v, gw, &cuts), bands(&mut self.vw, gw, &cuts), bands(&mut self.mass, gw, &cuts));
+        let mut parts = {
+            let (mut us, mut uws, mut vs, mut vws, mut ms) =
+                (us.into_iter(), uws.into_iter(), vs.into_iter(), vws.into_iter(), ms.into_iter());
+            let mut k = 0;
+            std::array::from_fn::<_, BANDS, _>(|_| {
+                let band = Band {
+                    r0: cuts[k],
+                    r1: if k + 1 == BANDS { gh + 1 } else { cuts[k + 1] },
+                    u: us.next().unwrap_or_default(),
+                    uw: uws.next().unwrap_or_default(),
+                    v: vs.next().unwrap_or_default(),
+                    vw: vws.next().unwrap_or_default(),
+                    mass: ms.next().unwrap_or_default(),
+                };
+                k += 1;
+                band
+            })
+        };
+        let (order, starts) = (&self.order, &self.bin_start);
+        pool.install(|| {
+            use rayon::prelude::*;
+            parts.par_iter_mut().for_each(|band| {
+                // A particle of row bin j reaches rows j..=j + 2 (v-faces one lower than cells).
+                if band.r0 >= band.r1 {
+                    return;
+                }
+                let (a, b) = (starts[band.r0.saturating_sub(2).min(gh)], starts[band.r1.min(gh)]);
+                band.run((gw, gh, 1.0 / h), &order[a as usize..b as usize], x, y, px, py);
+            });
+        });
         for (u, w) in self.u.iter_mut().zip(&self.uw) {
             *u = if *w > 1e-6 { *u / *w } else { 0.0 };
         }
@@ -412,9 +421,9 @@ impl PressureGrid {
                 }
             }
         }
-        // Per fluid cell: which neighbours hold a pressure (fluid: 1, air/solid: 0), how many are
-        // open (fluid or air; a solid drops out), and the right-hand side h · div (with the push
-        // out of over-dense cells). Non-fluid cells get open = 0 and stay at 0.
+        // Per fluid cell: how many neighbours are open (fluid or air; a solid drops out) and the
+        // right-hand side h · div (with the push out of over-dense cells). Non-fluid cells get
+        // open = 0 and stay at 0, so a neighbour's pressure is simply its value.
         let pw = gw + 2;
         self.pad.clear();
         self.pad.resize(pw * (gh + 2), 0.0);
@@ -422,16 +431,11 @@ impl PressureGrid {
             for i in 0..gw {
                 let c = j * gw + i;
                 let q = (j + 1) * pw + i + 1;
-                let (mut open, mut nb) = (0.0, [0.0f32; 4]);
+                let mut open = 0.0;
                 if self.kind[c] == FLUID {
-                    for (k, (di, dj)) in [(-1isize, 0isize), (1, 0), (0, -1), (0, 1)].into_iter().enumerate() {
-                        match kind(i as isize + di, j as isize + dj, &self.kind) {
-                            SOLID => {}
-                            AIR => open += 1.0,
-                            _ => {
-                                open += 1.0;
-                                nb[k] = 1.0;
-                            }
+                    for (di, dj) in [(-1isize, 0isize), (1, 0), (0, -1), (0, 1)] {
+                        if kind(i as isize + di, j as isize + dj, &self.kind) != SOLID {
+                            open += 1.0;
                         }
                     }
                     let d = self.u[j * (gw + 1) + i + 1] - self.u[j * (gw + 1) + i] + self.v[(j + 1) * gw + i]
@@ -442,7 +446,6 @@ impl PressureGrid {
                     self.div[c] = 0.0;
                     self.p[c] = 0.0;
                 }
-                (self.sl[q], self.sr[q], self.su[q], self.sd[q]) = (nb[0], nb[1], nb[2], nb[3]);
                 self.so[q] = if open > 0.0 { 1.0 / open } else { 0.0 };
                 self.rhs[q] = self.div[c];
                 self.pad[q] = self.p[c];
@@ -451,10 +454,14 @@ impl PressureGrid {
         // Red-black Gauss–Seidel with over-relaxation: p = max(0, p + ω((Σ p_n - h·div)/open - p)),
         // first on the cells with i + j even, then odd. Within a colour no cell reads another of
         // its colour, so the result does not depend on the order inside a pass.
-        let st = Stencil { l: &self.sl, r: &self.sr, u: &self.su, d: &self.sd, inv_open: &self.so, rhs: &self.rhs };
+        let st = Stencil { inv_open: &self.so, rhs: &self.rhs };
         self.checker.pack(&self.pad, &st, gw + 2, gh + 2);
+        // Only the padded rows that hold fluid cells (grid row j is padded row j + 1).
+        let fluid_rows = self.kind.chunks(gw).enumerate().filter(|(_, r)| r.contains(&FLUID)).map(|(j, _)| j + 1);
+        let (lo, hi) = fluid_rows.fold((usize::MAX, 0), |(lo, hi), j| (lo.min(j), hi.max(j)));
+        let rows = if lo <= hi { lo..hi + 1 } else { 0..0 };
         for _ in 0..s.iterations {
-            self.checker.sweep(s.omega);
+            self.checker.sweep(s.omega, rows.clone());
         }
         self.checker.unpack(&mut self.pad, gw + 2);
         for j in 0..gh {
@@ -497,6 +504,30 @@ impl PressureGrid {
         }
     }
 
+    /// Bins the particles the pressure holds by the row of their cell stencil (a counting sort,
+    /// in index order within a row) into `order`, row j's from `bin_start[j]`.
+    fn bin(&mut self, x: &[f32], y: &[f32], only: Option<(&[u8], &[bool])>) {
+        let (gw, gh, inv) = (self.gw, self.gh, 1.0 / self.h);
+        let kept = |i: usize| only.is_none_or(|(m, l)| l[m[i] as usize]);
+        let row = |i: usize| stencils(x[i] * inv, y[i] * inv, gw, gh)[1].0;
+        self.bin_start.clear();
+        self.bin_start.resize(gh + 1, 0);
+        for i in (0..x.len()).filter(|&i| kept(i)) {
+            self.bin_start[row(i) + 1] += 1;
+        }
+        for j in 0..gh {
+            self.bin_start[j + 1] += self.bin_start[j];
+        }
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.bin_start[..gh]);
+        self.order.resize(self.bin_start[gh] as usize, 0);
+        for i in (0..x.len()).filter(|&i| kept(i)) {
+            let c = &mut self.cursor[row(i)];
+            self.order[*c as usize] = i as u32;
+            *c += 1;
+        }
+    }
+
     /// The new velocity of a particle at (x, y) moving at `v` (px per step): its own velocity
     /// plus the projection's change on the grid around it (FLIP), blended by `pic` towards the
     /// grid's new velocity there (PIC), which damps the particle noise FLIP keeps.
@@ -512,8 +543,9 @@ impl PressureGrid {
         let (ju, gu) = stencil(gy - 0.5, gh);
         let (iv, fv) = stencil(gx - 0.5, gw);
         let (jv, gv) = stencil(gy, gh + 1);
-        let flip = v + Vec2::new(lerp2(&self.du, gw + 1, iu, ju, fu, gu), lerp2(&self.dv, gw, iv, jv, fv, gv));
-        let grid = Vec2::new(lerp2(&self.u, gw + 1, iu, ju, fu, gu), lerp2(&self.v, gw, iv, jv, fv, gv));
+        let (ul, vl) = ((gw + 1, gh), (gw, gh + 1));
+        let flip = v + Vec2::new(lerp2(&self.du, ul, iu, ju, fu, gu), lerp2(&self.dv, vl, iv, jv, fv, gv));
+        let grid = Vec2::new(lerp2(&self.u, ul, iu, ju, fu, gu), lerp2(&self.v, vl, iv, jv, fv, gv));
         flip + (grid - flip) * pic
     }
 
@@ -526,8 +558,8 @@ impl PressureGrid {
         let f = |v: &Vec<f32>| v.capacity() * 4;
         let mut b = f(&self.u) + f(&self.uw) + f(&self.v) + f(&self.vw) + f(&self.mass) + f(&self.div) + f(&self.p);
         b += f(&self.du) + f(&self.dv) + f(&self.pad) + self.kind.capacity();
-        b += [&self.sl, &self.sr, &self.su, &self.sd, &self.so, &self.rhs].iter().map(|v| f(v)).sum::<usize>();
-        b += self.partial.iter().map(|s| f(&s.u) + f(&s.uw) + f(&s.v) + f(&s.vw) + f(&s.mass)).sum::<usize>();
+        b += f(&self.so) + f(&self.rhs);
+        b += (self.order.capacity() + self.bin_start.capacity() + self.cursor.capacity()) * 4;
         b
     }
 
@@ -539,26 +571,13 @@ impl PressureGrid {
         let inv = 1.0 / self.h;
         let (ic, fc) = stencil(x * inv - 0.5, self.gw);
         let (jc, gc) = stencil(y * inv - 0.5, self.gh);
-        lerp2(&self.p, self.gw, ic, jc, fc, gc)
+        lerp2(&self.p, (self.gw, self.gh), ic, jc, fc, gc)
     }
 }
 
+/// Bilinear lookup around lattice node (i, j) of a `(stride, rows)` lattice.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn splat(val: &mut [f32], wt: &mut [f32], stride: usize, i: usize, j: usize, f: f32, g: f32, x: f32) {
-    let rows = val.len() / stride;
-    let w = [(1.0 - f) * (1.0 - g), f * (1.0 - g), (1.0 - f) * g, f * g];
-    let c = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)];
-    for k in 0..4 {
-        let (a, b) = (c[k].0.min(stride - 1), c[k].1.min(rows - 1));
-        val[b * stride + a] += w[k] * x;
-        wt[b * stride + a] += w[k];
-    }
-}
-
-#[inline(always)]
-fn lerp2(val: &[f32], stride: usize, i: usize, j: usize, f: f32, g: f32) -> f32 {
-    let rows = val.len() / stride;
+fn lerp2(val: &[f32], (stride, rows): (usize, usize), i: usize, j: usize, f: f32, g: f32) -> f32 {
     let (i1, j1) = ((i + 1).min(stride - 1), (j + 1).min(rows - 1));
     let a = val[j * stride + i];
     let b = val[j * stride + i1];

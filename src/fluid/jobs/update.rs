@@ -115,9 +115,11 @@ fn step(
     v *= p.time_ratio;
     v *= 1.0 - p.drag - p.damping[mat];
     v += p.gravity * p.gravity_scale[mat];
-    let speed = v.length();
-    if speed > p.max_speed {
-        v *= p.max_speed / speed;
+    if v.length_squared() > p.max_speed * p.max_speed {
+        let speed = v.length();
+        if speed > p.max_speed {
+            v *= p.max_speed / speed;
+        }
     }
     let (np, nv) = terrain_contact::resolve(field, pos, v, p.radius[mat], &p.wall);
     let ok = np.is_finite() && nv.is_finite();
