@@ -146,31 +146,50 @@ pub struct Planes {
 }
 
 impl Planes {
-    /// Unpacks the buffer's first `channels` lanes into planes, one plane per task of `pool`.
+    /// Unpacks the buffer's first `channels` (4 or 6) lanes into planes, in bands of rows run on
+    /// `pool`, each band reading its pixels once.
     pub fn load(&mut self, acc: &Accum, channels: usize, pool: &rayon::ThreadPool) {
         use rayon::prelude::*;
+        const BANDS: usize = 8;
         self.w = acc.w;
         self.h = acc.h;
-        self.channels = channels;
-        self.c.resize_with(channels, Vec::new);
+        self.channels = channels.min(6);
+        self.c.resize_with(self.channels, Vec::new);
+        let px = acc.px();
+        let rows = acc.h.div_ceil(BANDS).max(1);
+        let mut split: [[&mut [f32]; 6]; BANDS] = Default::default();
+        for (k, plane) in self.c.iter_mut().enumerate() {
+            plane.resize(px.len(), 0.0);
+            for (b, chunk) in plane.chunks_mut(rows * acc.w.max(1)).enumerate().take(BANDS) {
+                split[b][k] = chunk;
+            }
+        }
+        let six = self.channels == 6;
         pool.install(|| {
-            self.c.par_iter_mut().enumerate().for_each(|(k, dst)| {
-                dst.resize(acc.px().len(), 0.0);
-                unpack_lane(acc.px(), k, dst);
+            split.par_iter_mut().enumerate().for_each(|(b, outs)| {
+                let p0 = (b * rows * acc.w).min(px.len());
+                let src = &px[p0..(p0 + outs[0].len()).min(px.len())];
+                if six {
+                    unpack_band::<6>(src, outs);
+                } else {
+                    unpack_band::<4>(src, outs);
+                }
             })
         });
         self.row_any.clear();
-        self.row_any.extend(acc.px().chunks(acc.w.max(1)).map(|r| r.iter().any(|p| p[0] != 0)));
+        self.row_any.extend(px.chunks(acc.w.max(1)).map(|r| r.iter().any(|p| p[0] != 0)));
     }
 }
 
-/// Lane `k` of every pixel in particle units (density; colour and UV sums scaled alike, so
-/// colour = sum / density × 256).
+/// The first `CH` lanes of every pixel in particle units (density; colour and UV sums scaled
+/// alike, so colour = sum / density × 256), one output slice per lane.
 #[multiversion::multiversion(targets = "simd")]
-fn unpack_lane(px: &[Pixel], k: usize, out: &mut [f32]) {
+fn unpack_band<const CH: usize>(px: &[Pixel], outs: &mut [&mut [f32]; 6]) {
     let one = 1.0 / ONE as f32;
-    for (o, p) in out.iter_mut().zip(px) {
-        *o = p[k & 7] as f32 * one;
+    for (k, out) in outs.iter_mut().enumerate().take(CH) {
+        for (o, p) in out.iter_mut().zip(px) {
+            *o = p[k] as f32 * one;
+        }
     }
 }
 
