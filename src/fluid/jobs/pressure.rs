@@ -385,72 +385,84 @@ impl PressureGrid {
         // on a wall loses its wall-ward flow, which is what holds the fluid next to it.
         self.du.copy_from_slice(&self.u);
         self.dv.copy_from_slice(&self.v);
-        // Cells: solid where the field says wall at the centre, fluid where dense enough.
-        for j in 0..gh {
-            for i in 0..gw {
-                let c = j * gw + i;
-                let centre = Vec2::new((i as f32 + 0.5) * h, (j as f32 + 0.5) * h);
-                self.kind[c] = if field.sample(centre) > 0.0 {
-                    SOLID
-                } else if self.mass[c] >= s.fluid_fraction * rest {
-                    FLUID
-                } else {
-                    AIR
-                };
-            }
-        }
+        // Cells: solid where the field says wall at the centre, fluid where dense enough. Rows in
+        // parallel here and below: each writes only its own row.
+        use rayon::prelude::*;
+        let fluid_mass = s.fluid_fraction * rest;
+        let mass = &self.mass;
+        pool.install(|| {
+            self.kind.par_chunks_mut(gw).enumerate().for_each(|(j, row)| {
+                for (i, k) in row.iter_mut().enumerate() {
+                    let centre = Vec2::new((i as f32 + 0.5) * h, (j as f32 + 0.5) * h);
+                    *k = if field.sample(centre) > 0.0 {
+                        SOLID
+                    } else if mass[j * gw + i] >= fluid_mass {
+                        FLUID
+                    } else {
+                        AIR
+                    };
+                }
+            })
+        });
         let kind = |i: isize, j: isize, k: &[u8]| -> u8 {
             if i < 0 || j < 0 || i >= gw as isize || j >= gh as isize { SOLID } else { k[j as usize * gw + i as usize] }
         };
         // Faces touching a solid carry no flow.
-        for j in 0..gh {
-            for i in 0..=gw {
-                if kind(i as isize - 1, j as isize, &self.kind) == SOLID
-                    || kind(i as isize, j as isize, &self.kind) == SOLID
-                {
-                    self.u[j * (gw + 1) + i] = 0.0;
+        let kinds = &self.kind;
+        pool.install(|| {
+            self.u.par_chunks_mut(gw + 1).enumerate().for_each(|(j, row)| {
+                for (i, u) in row.iter_mut().enumerate() {
+                    if kind(i as isize - 1, j as isize, kinds) == SOLID || kind(i as isize, j as isize, kinds) == SOLID
+                    {
+                        *u = 0.0;
+                    }
                 }
-            }
-        }
-        for j in 0..=gh {
-            for i in 0..gw {
-                if kind(i as isize, j as isize - 1, &self.kind) == SOLID
-                    || kind(i as isize, j as isize, &self.kind) == SOLID
-                {
-                    self.v[j * gw + i] = 0.0;
+            });
+            self.v.par_chunks_mut(gw).enumerate().for_each(|(j, row)| {
+                for (i, v) in row.iter_mut().enumerate() {
+                    if kind(i as isize, j as isize - 1, kinds) == SOLID || kind(i as isize, j as isize, kinds) == SOLID
+                    {
+                        *v = 0.0;
+                    }
                 }
-            }
-        }
+            });
+        });
         // Per fluid cell: how many neighbours are open (fluid or air; a solid drops out) and the
         // right-hand side h · div (with the push out of over-dense cells). Non-fluid cells get
         // open = 0 and stay at 0, so a neighbour's pressure is simply its value.
         let pw = gw + 2;
         self.pad.clear();
         self.pad.resize(pw * (gh + 2), 0.0);
-        for j in 0..gh {
-            for i in 0..gw {
-                let c = j * gw + i;
-                let q = (j + 1) * pw + i + 1;
-                let mut open = 0.0;
-                if self.kind[c] == FLUID {
-                    for (di, dj) in [(-1isize, 0isize), (1, 0), (0, -1), (0, 1)] {
-                        if kind(i as isize + di, j as isize + dj, &self.kind) != SOLID {
-                            open += 1.0;
+        let (u, v, kinds, mass) = (&self.u, &self.v, &self.kind, &self.mass);
+        let inner = pw..pw * (gh + 1);
+        let (so, rhs, pad) = (&mut self.so[inner.clone()], &mut self.rhs[inner.clone()], &mut self.pad[inner]);
+        let padded = so.par_chunks_mut(pw).zip(rhs.par_chunks_mut(pw)).zip(pad.par_chunks_mut(pw));
+        pool.install(|| {
+            self.div.par_chunks_mut(gw).zip(self.p.par_chunks_mut(gw)).zip(padded).enumerate().for_each(
+                |(j, ((div, p), ((so, rhs), pad)))| {
+                    for i in 0..gw {
+                        let c = j * gw + i;
+                        let mut open = 0.0;
+                        if kinds[c] == FLUID {
+                            for (di, dj) in [(-1isize, 0isize), (1, 0), (0, -1), (0, 1)] {
+                                if kind(i as isize + di, j as isize + dj, kinds) != SOLID {
+                                    open += 1.0;
+                                }
+                            }
+                            let d = u[j * (gw + 1) + i + 1] - u[j * (gw + 1) + i] + v[(j + 1) * gw + i] - v[j * gw + i];
+                            let excess = (mass[c] / rest - 1.0).max(0.0);
+                            div[i] = h * (d - s.density_push * excess * h);
+                        } else {
+                            div[i] = 0.0;
+                            p[i] = 0.0;
                         }
+                        so[i + 1] = if open > 0.0 { 1.0 / open } else { 0.0 };
+                        rhs[i + 1] = div[i];
+                        pad[i + 1] = p[i];
                     }
-                    let d = self.u[j * (gw + 1) + i + 1] - self.u[j * (gw + 1) + i] + self.v[(j + 1) * gw + i]
-                        - self.v[j * gw + i];
-                    let excess = (self.mass[c] / rest - 1.0).max(0.0);
-                    self.div[c] = h * (d - s.density_push * excess * h);
-                } else {
-                    self.div[c] = 0.0;
-                    self.p[c] = 0.0;
-                }
-                self.so[q] = if open > 0.0 { 1.0 / open } else { 0.0 };
-                self.rhs[q] = self.div[c];
-                self.pad[q] = self.p[c];
-            }
-        }
+                },
+            )
+        });
         // Red-black Gauss–Seidel with over-relaxation: p = max(0, p + ω((Σ p_n - h·div)/open - p)),
         // first on the cells with i + j even, then odd. Within a colour no cell reads another of
         // its colour, so the result does not depend on the order inside a pass.
@@ -469,39 +481,44 @@ impl PressureGrid {
         }
         // New face velocities: walls carry no flow, open faces get -(p_right - p_left) / h; the
         // change is new minus splatted. Faces with air on both sides are left alone.
-        let pv = |i: isize, j: isize, g: &Self| -> f32 {
-            if i < 0 || j < 0 || i >= gw as isize || j >= gh as isize { 0.0 } else { g.p[j as usize * gw + i as usize] }
+        let (kinds, pres) = (&self.kind, &self.p);
+        let pv = |i: isize, j: isize| -> f32 {
+            if i < 0 || j < 0 || i >= gw as isize || j >= gh as isize {
+                0.0
+            } else {
+                pres[j as usize * gw + i as usize]
+            }
         };
-        for j in 0..gh {
-            for i in 0..=gw {
-                let f = j * (gw + 1) + i;
-                let (l, r) = (kind(i as isize - 1, j as isize, &self.kind), kind(i as isize, j as isize, &self.kind));
-                let new = if l == SOLID || r == SOLID {
-                    0.0
-                } else if l == AIR && r == AIR {
-                    self.du[f]
-                } else {
-                    self.u[f] - (pv(i as isize, j as isize, self) - pv(i as isize - 1, j as isize, self)) / h
-                };
-                self.du[f] = new - self.du[f];
-                self.u[f] = new;
-            }
-        }
-        for j in 0..=gh {
-            for i in 0..gw {
-                let f = j * gw + i;
-                let (t, b) = (kind(i as isize, j as isize - 1, &self.kind), kind(i as isize, j as isize, &self.kind));
-                let new = if t == SOLID || b == SOLID {
-                    0.0
-                } else if t == AIR && b == AIR {
-                    self.dv[f]
-                } else {
-                    self.v[f] - (pv(i as isize, j as isize, self) - pv(i as isize, j as isize - 1, self)) / h
-                };
-                self.dv[f] = new - self.dv[f];
-                self.v[f] = new;
-            }
-        }
+        pool.install(|| {
+            self.u.par_chunks_mut(gw + 1).zip(self.du.par_chunks_mut(gw + 1)).enumerate().for_each(|(j, (u, du))| {
+                for i in 0..=gw {
+                    let (l, r) = (kind(i as isize - 1, j as isize, kinds), kind(i as isize, j as isize, kinds));
+                    let new = if l == SOLID || r == SOLID {
+                        0.0
+                    } else if l == AIR && r == AIR {
+                        du[i]
+                    } else {
+                        u[i] - (pv(i as isize, j as isize) - pv(i as isize - 1, j as isize)) / h
+                    };
+                    du[i] = new - du[i];
+                    u[i] = new;
+                }
+            });
+            self.v.par_chunks_mut(gw).zip(self.dv.par_chunks_mut(gw)).enumerate().for_each(|(j, (v, dv))| {
+                for i in 0..gw {
+                    let (t, b) = (kind(i as isize, j as isize - 1, kinds), kind(i as isize, j as isize, kinds));
+                    let new = if t == SOLID || b == SOLID {
+                        0.0
+                    } else if t == AIR && b == AIR {
+                        dv[i]
+                    } else {
+                        v[i] - (pv(i as isize, j as isize) - pv(i as isize, j as isize - 1)) / h
+                    };
+                    dv[i] = new - dv[i];
+                    v[i] = new;
+                }
+            });
+        });
     }
 
     /// Bins the particles the pressure holds by the row of their cell stencil (a counting sort,
