@@ -383,4 +383,9 @@ fn bench_render_quick_json_has_every_pass() {
     for pass in ["vertices", "splat", "blur", "haze", "background", "compose", "overlay"] {
         assert!(rows[0][format!("{pass}_ms")].as_f64().is_some(), "no {pass}");
     }
+    // The editor row: the measure (simulation + render) is part of the whole frame.
+    let e = rows.iter().find(|r| r["what"] == "editor").expect("an editor row");
+    let (sr, frame) = (e["sim_render_ms"].as_f64().unwrap(), e["median_ms"].as_f64().unwrap());
+    assert!(sr > 0.0 && sr <= frame, "simulation + render {sr} ms of a {frame} ms frame");
+    assert_eq!(e["target_ms"], 8.0);
 }

@@ -97,16 +97,19 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     if let Some(e) = rows.iter().find(|r| r["what"] == "editor") {
         let f = |k: &str| e[k].as_f64().unwrap_or(0.0);
         println!(
-            "\neditor, headless, levels/bench-32k.rhai running at 1280×800: frame {:.3} ms median (p95 {:.3}): \
-             simulation step {:.3} + render {:.3} + egui ui and tessellation {:.3}; target ≤ {} ms ({} FPS) {}",
-            f("median_ms"),
-            f("p95_ms"),
+            "\neditor, headless, levels/bench-32k.rhai running at 1280×800: simulation + render {:.3} ms median \
+             (p95 {:.3}; step {:.3} + render {:.3}), target ≤ {} ms {}; whole frame with egui ui and tessellation \
+             {:.3} ms (p95 {:.3}, {} FPS; 60 FPS needs ≤ 16.7) {}",
+            f("sim_render_ms"),
+            f("sim_render_p95_ms"),
             f("step_ms"),
             f("render_ms"),
-            f("ui_ms"),
             f("target_ms"),
+            if f("sim_render_ms") <= f("target_ms") { "ok" } else { "NO" },
+            f("median_ms"),
+            f("p95_ms"),
             (1000.0 / f("median_ms")).round(),
-            if f("median_ms") <= f("target_ms") { "ok" } else { "NO" }
+            if f("median_ms") <= 1000.0 / 60.0 { "ok" } else { "NO" }
         );
     }
     Ok(ExitCode::SUCCESS)
@@ -127,7 +130,7 @@ fn editor_frames(frames: usize) -> anyhow::Result<Value> {
         ..Default::default()
     };
     let mut total = Vec::new();
-    let (mut step, mut render, mut ui) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut step, mut render, mut ui, mut sim_render) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for k in 0..frames + 10 {
         let t = std::time::Instant::now();
         let out = ctx.run_ui(input(), |u| {
@@ -141,12 +144,15 @@ fn editor_frames(frames: usize) -> anyhow::Result<Value> {
             total.push(ms);
             step.push(app.rt.step_ms);
             render.push(app.rt.render_ms);
+            sim_render.push(app.rt.step_ms + app.rt.render_ms);
             ui.push(ms - app.rt.step_ms - app.rt.render_ms);
         }
     }
     let _ = std::fs::remove_file(&recovery);
     let mut sorted = total.clone();
     sorted.sort_by(|a, b| a.total_cmp(b));
+    // The issue's measure: what the simulation and the renderer take of a frame.
+    sim_render.sort_by(|a, b| a.total_cmp(b));
     Ok(json!({
         "what": "editor",
         "stage": "levels/bench-32k.rhai",
@@ -154,6 +160,8 @@ fn editor_frames(frames: usize) -> anyhow::Result<Value> {
         "frames": frames,
         "median_ms": percentile(&sorted, 0.5),
         "p95_ms": percentile(&sorted, 0.95),
+        "sim_render_ms": percentile(&sim_render, 0.5),
+        "sim_render_p95_ms": percentile(&sim_render, 0.95),
         "step_ms": median(&mut step),
         "render_ms": median(&mut render),
         "ui_ms": median(&mut ui),

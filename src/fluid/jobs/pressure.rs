@@ -91,7 +91,7 @@ pub(crate) struct PressureGrid {
 /// Bands of grid rows the splat runs in parallel. Every face and cell belongs to one band, which
 /// adds its particles' shares in one fixed order (by row bin, then by index), so the sums do not
 /// depend on this number or on the pool.
-const BANDS: usize = 16;
+const BANDS: usize = 8;
 
 /// The four 1-D stencils of a particle at grid coordinates (gx, gy): u-faces sit at
 /// (i, j + 0.5), v-faces at (i + 0.5, j), cells at (i + 0.5, j + 0.5), so (iu, fu) × (ju, gu)
