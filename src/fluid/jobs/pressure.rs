@@ -117,10 +117,10 @@ struct Band<'a> {
 impl Band<'_> {
     /// Adds `x` with bilinear weights around node (i, j) to `val`/`wt` rows of width `stride`
     /// (`rows` in the whole lattice), for the corners whose row lies in this band (rows
-    /// `r0..r0 + here`).
+    /// `r0..r0 + here`). `CHECKED = false` when every corner is known to lie in the band.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn add(
+    fn add<const CHECKED: bool>(
         (r0, here): (usize, usize),
         val: &mut [f32],
         wt: Option<&mut [f32]>,
@@ -134,8 +134,13 @@ impl Band<'_> {
         let mut wt = wt;
         for k in 0..4 {
             let (a, b) = (c[k].0.min(stride - 1), c[k].1.min(rows - 1));
-            let Some(local) = b.checked_sub(r0).filter(|&l| l < here) else {
-                continue;
+            let local = if CHECKED {
+                let Some(l) = b.checked_sub(r0).filter(|&l| l < here) else {
+                    continue;
+                };
+                l
+            } else {
+                b - r0
             };
             val[local * stride + a] += w[k] * x;
             if let Some(wt) = wt.as_deref_mut() {
@@ -144,18 +149,45 @@ impl Band<'_> {
         }
     }
 
+    /// Splats the particles of row bins `r0 - 2 .. r1` (all that can reach the band), in bin
+    /// order; bins whose particles lie wholly inside the band skip the row tests.
     #[allow(clippy::too_many_arguments)]
-    fn run(&mut self, (gw, gh, inv): (usize, usize, f32), order: &[u32], x: &[f32], y: &[f32], px: &[f32], py: &[f32]) {
-        let (ur, vr) = ((self.r0, self.u.len() / (gw + 1)), (self.r0, self.v.len() / gw));
-        let cr = (self.r0, self.mass.len() / gw);
-        for &i in order {
-            let i = i as usize;
-            let [u, ju, v, jv] = stencils(x[i] * inv, y[i] * inv, gw, gh);
-            let (vx, vy) = (x[i] - px[i], y[i] - py[i]);
-            Self::add(ur, self.u, Some(self.uw), (gw + 1, gh), u, ju, vx);
-            Self::add(vr, self.v, Some(self.vw), (gw, gh + 1), v, jv, vy);
-            Self::add(cr, self.mass, None, (gw, gh), v, ju, 1.0);
-        }
+    fn run(
+        &mut self,
+        (gw, gh, inv): (usize, usize, f32),
+        order: &[u32],
+        starts: &[u32],
+        x: &[f32],
+        y: &[f32],
+        px: &[f32],
+        py: &[f32],
+    ) {
+        let (hu, hv, hc) = (self.u.len() / (gw + 1), self.v.len() / gw, self.mass.len() / gw);
+        let r0 = self.r0;
+        // A particle of row bin j reaches rows j..=j + 2 (v-faces one lower than cells).
+        let (lo, hi) = (r0.saturating_sub(2).min(gh), self.r1.min(gh));
+        let inner = (r0.min(hi), (r0 + hu.min(hv).min(hc)).saturating_sub(2).clamp(r0.min(hi), hi));
+        let seg = |b0: usize, b1: usize| &order[starts[b0] as usize..starts[b1] as usize];
+        let (ur, vr, cr) = ((r0, hu), (r0, hv), (r0, hc));
+        let mut splat = |part: &[u32], checked: bool| {
+            for &i in part {
+                let i = i as usize;
+                let [u, ju, v, jv] = stencils(x[i] * inv, y[i] * inv, gw, gh);
+                let (vx, vy) = (x[i] - px[i], y[i] - py[i]);
+                if checked {
+                    Self::add::<true>(ur, self.u, Some(self.uw), (gw + 1, gh), u, ju, vx);
+                    Self::add::<true>(vr, self.v, Some(self.vw), (gw, gh + 1), v, jv, vy);
+                    Self::add::<true>(cr, self.mass, None, (gw, gh), v, ju, 1.0);
+                } else {
+                    Self::add::<false>(ur, self.u, Some(self.uw), (gw + 1, gh), u, ju, vx);
+                    Self::add::<false>(vr, self.v, Some(self.vw), (gw, gh + 1), v, jv, vy);
+                    Self::add::<false>(cr, self.mass, None, (gw, gh), v, ju, 1.0);
+                }
+            }
+        };
+        splat(seg(lo, inner.0), true);
+        splat(seg(inner.0, inner.1), false);
+        splat(seg(inner.1, hi), true);
     }
 }
 
@@ -367,12 +399,9 @@ impl PressureGrid {
         pool.install(|| {
             use rayon::prelude::*;
             parts.par_iter_mut().for_each(|band| {
-                // A particle of row bin j reaches rows j..=j + 2 (v-faces one lower than cells).
-                if band.r0 >= band.r1 {
-                    return;
+                if band.r0 < band.r1 {
+                    band.run((gw, gh, 1.0 / h), order, starts, x, y, px, py);
                 }
-                let (a, b) = (starts[band.r0.saturating_sub(2).min(gh)], starts[band.r1.min(gh)]);
-                band.run((gw, gh, 1.0 / h), &order[a as usize..b as usize], x, y, px, py);
             });
         });
         for (u, w) in self.u.iter_mut().zip(&self.uw) {
