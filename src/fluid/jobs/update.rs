@@ -108,10 +108,21 @@ fn step(
     p: &StepParams,
 ) -> Option<(Vec2, Vec2)> {
     if let Some(g) = pressure {
-        // The projection's velocity change; lighter materials are moved more (buoyancy).
-        let kicked = g.kick(pos.x, pos.y, v, p.pic);
-        v += (kicked - v) / mass[mat];
+        v = kick(g, pos, v, mass[mat], p);
     }
+    advance(field, pos, v, mat, p)
+}
+
+/// The projection's velocity change; lighter materials are moved more (buoyancy).
+#[inline(always)]
+fn kick(g: &PressureGrid, pos: Vec2, v: Vec2, mass: f32, p: &StepParams) -> Vec2 {
+    let kicked = g.kick(pos.x, pos.y, v, p.pic);
+    v + (kicked - v) / mass
+}
+
+/// The rest of [`step`] after the pressure kick.
+#[inline(always)]
+fn advance(field: &DistanceField, pos: Vec2, mut v: Vec2, mat: usize, p: &StepParams) -> Option<(Vec2, Vec2)> {
     v *= p.time_ratio;
     v *= 1.0 - p.drag - p.damping[mat];
     v += p.gravity * p.gravity_scale[mat];
@@ -138,15 +149,30 @@ pub(crate) fn run(
     p: &StepParams,
 ) -> u32 {
     let n = o.x.len();
-    for k in 0..n {
-        let mat = o.material[k] as usize;
-        let pos = Vec2::new(o.x[k], o.y[k]);
-        let v = pos - Vec2::new(o.px[k], o.py[k]);
-        let Some((np, nv)) = step(field, pressure, pos, v, mat, mass, p) else {
-            o.lose(k);
-            continue;
-        };
-        o.store(k, np, nv, shape.key(np.x, np.y, p.radius[mat] + p.margin).0);
+    // In runs of RUN particles: first every kick (a short loop of independent grid lookups, so
+    // many are in flight at once), then the rest of each step. The same operations as `step`.
+    const RUN: usize = 64;
+    let mut vel = [Vec2::ZERO; RUN];
+    for k0 in (0..n).step_by(RUN) {
+        let m = RUN.min(n - k0);
+        for (j, v) in vel.iter_mut().enumerate().take(m) {
+            let k = k0 + j;
+            let pos = Vec2::new(o.x[k], o.y[k]);
+            *v = pos - Vec2::new(o.px[k], o.py[k]);
+            if let Some(g) = pressure {
+                *v = kick(g, pos, *v, mass[o.material[k] as usize], p);
+            }
+        }
+        for (j, &v) in vel.iter().enumerate().take(m) {
+            let k = k0 + j;
+            let mat = o.material[k] as usize;
+            let pos = Vec2::new(o.x[k], o.y[k]);
+            let Some((np, nv)) = advance(field, pos, v, mat, p) else {
+                o.lose(k);
+                continue;
+            };
+            o.store(k, np, nv, shape.key(np.x, np.y, p.radius[mat] + p.margin).0);
+        }
     }
     n as u32
 }
