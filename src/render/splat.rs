@@ -185,39 +185,51 @@ fn splat_band_portable(out: &mut [Pixel], w: usize, h: usize, y0: usize, y1: usi
     }
 }
 
+/// The pixel window `(ya, yb, xa, xb)` (inclusive) a vertex's kernel of radius `r` covers in
+/// rows `y0..y1` of a `w` × `h` buffer, or `None` when it covers none there.
 #[inline(always)]
 #[allow(clippy::manual_clamp)] // max/min map NaN to the bound before the unchecked conversion
-pub(super) fn splat_one(out: &mut [Pixel], w: usize, h: usize, y0: usize, y1: usize, v: &Vertex, r: f32) {
+pub(super) fn window(v: &Vertex, r: f32, (w, h): (usize, usize), (y0, y1): (usize, usize)) -> Option<[usize; 4]> {
     let (cx, cy) = (v.x - 0.5, v.y - 0.5);
     let ya = (cy - r).ceil().max(y0 as f32);
     let yb = (cy + r).floor().min(y1 as f32 - 1.0).min(h as f32 - 1.0);
     // Vertex positions are finite (the build drops the others), so no NaN reaches here.
     if ya > yb {
-        return;
+        return None;
     }
     let xa = (cx - r).ceil().max(0.0);
     let xb = (cx + r).floor().min(w as f32 - 1.0);
     if xa > xb {
-        return;
+        return None;
     }
-    let inv = 1.0 / (r * r);
-    let m: Pixel = [256, v.rgb[0] as u32, v.rgb[1] as u32, v.rgb[2] as u32, v.uv[0] as u32, v.uv[1] as u32, 0, 0];
-    // SAFETY (the conversions): the bounds were clamped into the buffer above and are finite
-    // (vertex positions are finite), q is in 0..=1.
-    let (ya, yb, xa, xb) = unsafe {
-        (
+    // SAFETY: the bounds were clamped into the buffer above and are finite (vertex positions
+    // are finite), so they fit an i32.
+    Some(unsafe {
+        [
             ya.to_int_unchecked::<i32>() as usize,
             yb.to_int_unchecked::<i32>() as usize,
             xa.to_int_unchecked::<i32>() as usize,
             xb.to_int_unchecked::<i32>() as usize,
-        )
+        ]
+    })
+}
+
+#[inline(always)]
+#[allow(clippy::manual_clamp)] // max/min map NaN to the bound before the unchecked conversion
+pub(super) fn splat_one(out: &mut [Pixel], w: usize, h: usize, y0: usize, y1: usize, v: &Vertex, r: f32) {
+    let Some([ya, yb, xa, xb]) = window(v, r, (w, h), (y0, y1)) else {
+        return;
     };
+    let (cx, cy) = (v.x - 0.5, v.y - 0.5);
+    let inv = 1.0 / (r * r);
+    let m: Pixel = [256, v.rgb[0] as u32, v.rgb[1] as u32, v.rgb[2] as u32, v.uv[0] as u32, v.uv[1] as u32, 0, 0];
     for y in ya..=yb {
         let dy = y as f32 - cy;
         let row = (y - y0) * w;
         for x in xa..=xb {
             let dx = x as f32 - cx;
             let q = (1.0 - (dx * dx + dy * dy) * inv).max(0.0).min(1.0);
+            // SAFETY: q is in 0..=1, so q² · ONE fits an i32.
             let k = unsafe { (q * q * ONE as f32).to_int_unchecked::<i32>() } as u32;
             let p = &mut out[row + x];
             let mut add = [0u32; 8];

@@ -11,7 +11,7 @@
 
 use std::arch::x86_64::*;
 
-use super::splat::{ONE, Pixel, splat_one};
+use super::splat::{ONE, Pixel, splat_one, window};
 use super::vertices::Vertex;
 
 /// Largest kernel radius (buffer px) of this path: `floor(2r) + 1 <= 4` columns, in at most 3
@@ -48,29 +48,12 @@ pub unsafe fn band(out: &mut [Pixel], w: usize, h: usize, y0: usize, y1: usize, 
         if !(v.y >= top && v.y <= bottom) {
             continue;
         }
-        let (cx, cy) = (v.x - 0.5, v.y - 0.5);
-        let ya = (cy - r).ceil().max(y0 as f32);
-        let yb = (cy + r).floor().min(y1 as f32 - 1.0).min(h as f32 - 1.0);
-        if ya > yb {
+        let Some([ya, yb, xa, xb]) = window(v, r, (w, h), (y0, y1)) else {
             continue;
-        }
-        let xa = (cx - r).ceil().max(0.0);
-        let xb = (cx + r).floor().min(w as f32 - 1.0);
-        if xa > xb {
-            continue;
-        }
-        // Pixel pairs start at even columns, so that a vertex's 64-byte loads meet the
-        // last vertex's stores exactly or not at all (a partial overlap defeats store
-        // forwarding and stalls the loop).
-        // SAFETY: finite (vertex positions are) and clamped into the buffer above.
-        let (ya, yb, xa, xb) = unsafe {
-            (
-                ya.to_int_unchecked::<i32>() as usize,
-                yb.to_int_unchecked::<i32>() as usize,
-                xa.to_int_unchecked::<i32>() as usize,
-                xb.to_int_unchecked::<i32>() as usize,
-            )
         };
+        let (cx, cy) = (v.x - 0.5, v.y - 0.5);
+        // Pixel pairs start at even columns: in the 64-byte aligned buffer a pair's access
+        // never splits a cache line.
         let xs = xa & !1;
         let pairs = (xb - xs) / 2 + 1;
         if xs + 2 * pairs > w {
