@@ -1071,8 +1071,8 @@ impl Sim {
             let s = s.get_mut().unwrap_or_else(|e| e.into_inner());
             s.ls.reserve(ls);
             s.cursors.size_for(cells);
-            s.fill_starts.reserve(fill.saturating_sub(s.fill_starts.len()));
-            s.fill_cursor.reserve(fill.saturating_sub(s.fill_cursor.len()));
+            jobs::collide::grow_to(&mut s.fill_starts, fill);
+            jobs::collide::grow_to(&mut s.fill_cursor, fill);
         }
     }
 

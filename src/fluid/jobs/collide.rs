@@ -97,12 +97,12 @@ impl LocalStore {
             &mut self.k,
             &mut self.oh,
         ] {
-            v.reserve(n.saturating_sub(v.len()));
+            grow_to(v, n);
         }
         for v in [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id] {
-            v.reserve(n.saturating_sub(v.len()));
+            grow_to(v, n);
         }
-        self.ot.reserve(n.saturating_sub(self.ot.len()));
+        grow_to(&mut self.ot, n);
     }
 
     fn load<const FX: bool>(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
@@ -148,6 +148,15 @@ impl LocalStore {
             self.ot.clear();
             self.ot.resize(n, 0);
         }
+    }
+}
+
+/// Capacity for `n` elements, exactly. `reserve` may double instead, and since every worker is
+/// given the largest capacity any has (see `Sim::share_scratch`), doubling could ratchet the
+/// shared capacity up frame after frame once one buffer's capacity is not a power of two.
+pub(crate) fn grow_to<T>(v: &mut Vec<T>, n: usize) {
+    if v.capacity() < n {
+        v.reserve_exact(n - v.len());
     }
 }
 
@@ -411,5 +420,25 @@ fn pair<const FX: bool>(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &
         let q = heat::pair_flow(ls.t[a], ls.t[b], ls.k[a], ls.k[b], ls.hc[a], ls.hc[b], p.heat_scale);
         ls.oh[a] -= q;
         ls.oh[b] += q;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sharing the largest capacity among workers must be a fixed point: a store given another's
+    /// capacity gets exactly that, not a doubling of its own (which would then be shared back).
+    #[test]
+    fn sharing_a_capacity_does_not_ratchet_it_up() {
+        let (mut a, mut b) = (LocalStore::default(), LocalStore::default());
+        a.reserve(1000);
+        b.reserve(600);
+        for _ in 0..10 {
+            let most = a.capacity().max(b.capacity());
+            a.reserve(most);
+            b.reserve(most);
+        }
+        assert_eq!((a.capacity(), b.capacity()), (1000, 1000));
     }
 }
