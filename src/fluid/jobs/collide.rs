@@ -290,10 +290,6 @@ fn cell_pairs<const FX: bool>(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairPar
     for v in [&mut ls.cx0, &mut ls.cy0] {
         v.resize(padded, 0);
     }
-    #[cfg(target_arch = "x86_64")]
-    let avx512 = std::arch::is_x86_feature_detected!("avx512f");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx512 = false;
     for a in 0..n {
         let (xa, ya, ra, ba) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a]);
         let (ca, da) = (ls.cx0[a], ls.cy0[a]);
@@ -304,21 +300,14 @@ fn cell_pairs<const FX: bool>(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairPar
                 (&ls.x[b0..b0 + LANES], &ls.y[b0..b0 + LANES], &ls.r[b0..b0 + LANES], &ls.b[b0..b0 + LANES]);
             let (cxs, cys) = (&ls.cx0[b0..b0 + LANES], &ls.cy0[b0..b0 + LANES]);
             let mut mask = 0u32;
-            #[cfg(target_arch = "x86_64")]
-            if avx512 {
-                // SAFETY: AVX-512F detected; every slice holds LANES elements.
-                mask = unsafe { pair_mask::avx512(xs, ys, rs, bs, cxs, cys, (xa, ya, ra, ba), (ca, da, cx, cy)) };
-            }
-            if !avx512 {
-                for k in 0..LANES {
-                    let dx = xs[k] - xa;
-                    let dy = ys[k] - ya;
-                    let reach = ra + rs[k] + ba + bs[k];
-                    let near = dx * dx + dy * dy < reach * reach;
-                    // Only in the top-left-most cell the two ranges share.
-                    let mine = ca.max(cxs[k]) == cx && da.max(cys[k]) == cy;
-                    mask |= ((near && mine) as u32) << k;
-                }
+            for k in 0..LANES {
+                let dx = xs[k] - xa;
+                let dy = ys[k] - ya;
+                let reach = ra + rs[k] + ba + bs[k];
+                let near = dx * dx + dy * dy < reach * reach;
+                // Only in the top-left-most cell the two ranges share.
+                let mine = ca.max(cxs[k]) == cx && da.max(cys[k]) == cy;
+                mask |= ((near && mine) as u32) << k;
             }
             // Lanes past the cell's last particle are padding.
             let live = n - b0;
@@ -339,52 +328,6 @@ fn cell_pairs<const FX: bool>(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairPar
 
 /// Lanes of the pair test.
 const LANES: usize = 16;
-
-/// The pair test of [`cell_pairs`] as one AVX-512 compare per condition: the portable loop's
-/// float operations in the same order (so the same pairs), but the lane mask straight from the
-/// compares instead of a reduction of shifted bits.
-#[cfg(target_arch = "x86_64")]
-mod pair_mask {
-    use super::LANES;
-    use std::arch::x86_64::*;
-
-    /// # Safety
-    /// The CPU must support AVX-512F, and every slice must hold at least [`LANES`] elements.
-    #[target_feature(enable = "avx512f")]
-    #[allow(clippy::too_many_arguments)]
-    pub(super) unsafe fn avx512(
-        xs: &[f32],
-        ys: &[f32],
-        rs: &[f32],
-        bs: &[f32],
-        cxs: &[u32],
-        cys: &[u32],
-        (xa, ya, ra, ba): (f32, f32, f32, f32),
-        (ca, da, cx, cy): (u32, u32, u32, u32),
-    ) -> u32 {
-        debug_assert!([xs.len(), ys.len(), rs.len(), bs.len(), cxs.len(), cys.len()].iter().all(|&l| l >= LANES));
-        // SAFETY (the loads): each slice holds at least 16 elements (the caller's contract).
-        let (x, y, r, b) = unsafe {
-            (
-                _mm512_loadu_ps(xs.as_ptr()),
-                _mm512_loadu_ps(ys.as_ptr()),
-                _mm512_loadu_ps(rs.as_ptr()),
-                _mm512_loadu_ps(bs.as_ptr()),
-            )
-        };
-        let (cxv, cyv) = unsafe { (_mm512_loadu_si512(cxs.as_ptr().cast()), _mm512_loadu_si512(cys.as_ptr().cast())) };
-        let dx = _mm512_sub_ps(x, _mm512_set1_ps(xa));
-        let dy = _mm512_sub_ps(y, _mm512_set1_ps(ya));
-        let reach = _mm512_add_ps(_mm512_add_ps(_mm512_add_ps(_mm512_set1_ps(ra), r), _mm512_set1_ps(ba)), b);
-        let d2 = _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy));
-        let near = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d2, _mm512_mul_ps(reach, reach));
-        let mx = _mm512_max_epu32(cxv, _mm512_set1_epi32(ca as i32));
-        let my = _mm512_max_epu32(cyv, _mm512_set1_epi32(da as i32));
-        let mine = _mm512_cmpeq_epi32_mask(mx, _mm512_set1_epi32(cx as i32))
-            & _mm512_cmpeq_epi32_mask(my, _mm512_set1_epi32(cy as i32));
-        (near & mine) as u32
-    }
-}
 
 /// One touching pair: the impulse, the shift and the compression, to both particles.
 #[inline(always)]
