@@ -93,17 +93,20 @@ impl Document {
     }
 
     pub fn undo(&mut self) -> bool {
-        let Some((what, before)) = self.undo.pop() else { return false };
-        let now = std::mem::replace(&mut self.stage, before);
-        self.redo.push((what, now));
-        self.revision += 1;
-        true
+        self.travel(false)
     }
 
     pub fn redo(&mut self) -> bool {
-        let Some((what, after)) = self.redo.pop() else { return false };
-        let now = std::mem::replace(&mut self.stage, after);
-        self.undo.push((what, now));
+        self.travel(true)
+    }
+
+    /// One step back (or forward): the stage from the top of one history replaces the current
+    /// one, which goes on top of the other history under the same name.
+    fn travel(&mut self, forward: bool) -> bool {
+        let (from, to) = if forward { (&mut self.redo, &mut self.undo) } else { (&mut self.undo, &mut self.redo) };
+        let Some((what, stage)) = from.pop() else { return false };
+        let now = std::mem::replace(&mut self.stage, stage);
+        to.push((what, now));
         self.revision += 1;
         true
     }
