@@ -2,6 +2,8 @@
 //! each with its own row chain. Integer chains use a blocked log-step scan that the compiler
 //! vectorises; the f32 chain stays sequential so that its rounding is that of the textbook sweep.
 
+use super::seed_bits::SeedBits;
+
 /// A distance value the chamfer kernel can propagate.
 pub(crate) trait Cell: Copy + PartialEq + PartialOrd + Send + Sync + 'static {
     /// "No path": the identity of `min`.
@@ -12,11 +14,12 @@ pub(crate) trait Cell: Copy + PartialEq + PartialOrd + Send + Sync + 'static {
     fn min_of(self, other: Self) -> Self;
     /// The value as f32 (`INF` need not map to infinity; callers test `== INF`).
     fn as_f32(self) -> f32;
-    /// Seeding works on bytes. Integer cells store the step weight itself (every mask weight is
-    /// below 255), so widening is a plain conversion; f32 cells store the step's index instead.
+    /// Integer cells: sums do not depend on the order of the sweeps (see `chamfer::sweep`).
     const SEED_BY_WEIGHT: bool;
-    /// The cell for seed byte `b` (< 255) when `SEED_BY_WEIGHT`.
-    fn from_byte(b: u8) -> Self;
+    /// Writes the seeds of a window into the kernel's cells (see `chamfer::write_seeds`).
+    fn write_seeds(bits: &SeedBits, weights: &[Self], ww: usize, wh: usize, d: &mut [Self], stride: usize) {
+        super::chamfer::write_seeds(bits, weights, ww, wh, d, stride)
+    }
     /// `row[x] = min(row[x], row[x-1] + h)` left to right (the forward sweep's row chain).
     fn chain_forward(row: &mut [Self], h: Self, tmp: &mut [Self]);
     /// `row[x] = min(row[x], row[x+1] + h)` right to left.
@@ -138,9 +141,13 @@ fn ramp<C: Cell>(h: C) -> [C; L] {
 impl Cell for u16 {
     const INF: u16 = u16::MAX;
     const SEED_BY_WEIGHT: bool = true;
-    #[inline(always)]
-    fn from_byte(b: u8) -> u16 {
-        b as u16
+    fn write_seeds(bits: &SeedBits, weights: &[u16], ww: usize, wh: usize, d: &mut [u16], stride: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { super::seed_avx512::write_seeds_u16(bits, weights, ww, wh, d, stride) };
+        }
+        super::chamfer::write_seeds(bits, weights, ww, wh, d, stride)
     }
     fn from_weight(w: u32) -> u16 {
         w.min(u16::MAX as u32 - 1) as u16
@@ -179,7 +186,7 @@ impl Cell for u16 {
         #[cfg(target_arch = "x86_64")]
         if h <= super::scan_avx512::MAX_H && std::arch::is_x86_feature_detected!("avx512bw") {
             // SAFETY: the feature was detected at run time.
-            return unsafe { super::scan_avx512::chain_rows_u16(d, first, stride, rows, n, h) };
+            return unsafe { super::scan_avx512::chain_rows_u16(d, first, stride, rows, n, h, tmp) };
         }
         for r in 0..rows {
             let o = first + r * stride;
@@ -196,10 +203,6 @@ const U32_INF: u32 = 1 << 30;
 impl Cell for u32 {
     const INF: u32 = U32_INF;
     const SEED_BY_WEIGHT: bool = true;
-    #[inline(always)]
-    fn from_byte(b: u8) -> u32 {
-        b as u32
-    }
     fn from_weight(w: u32) -> u32 {
         w.min(U32_INF)
     }
@@ -229,9 +232,6 @@ impl Cell for u32 {
 impl Cell for f32 {
     const INF: f32 = f32::INFINITY;
     const SEED_BY_WEIGHT: bool = false;
-    fn from_byte(b: u8) -> f32 {
-        b as f32
-    }
     fn from_weight(w: u32) -> f32 {
         w as f32
     }

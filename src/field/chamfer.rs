@@ -11,6 +11,7 @@
 use multiversion::multiversion;
 
 use super::cell::Cell;
+use super::seed_bits::SeedBits;
 use crate::terrain::{Rect, WallMap};
 
 /// A chamfer mask: integer weights and the scale that turns them into pixels.
@@ -24,10 +25,12 @@ pub(crate) struct Mask {
     pub taps: &'static [(i32, i32, u32)],
 }
 
-/// Converts a mask's taps to cell units: (forward taps, all offsets for seeding, horizontal).
+/// A mask's taps in cell units: the forward taps, every step grouped by weight (cheapest first,
+/// for seeding), and the horizontal weight.
 pub(crate) struct Taps<C> {
     pub forward: Vec<(i32, i32, C)>,
-    pub all: Vec<(i32, i32, C)>,
+    pub weights: Vec<C>,
+    pub steps: Vec<Vec<(i32, i32)>>,
     pub horizontal: C,
 }
 
@@ -38,9 +41,19 @@ impl<C: Cell> Taps<C> {
             all.push((dx, dy, w));
             all.push((-dx, -dy, w));
         }
-        // Cheapest first, so the seeding min is mostly settled early (order does not change it).
         all.sort_by(|a, b| a.2.partial_cmp(&b.2).unwrap_or(std::cmp::Ordering::Equal));
-        Taps { forward: forward.to_vec(), all, horizontal }
+        let mut weights: Vec<C> = Vec::new();
+        let mut steps: Vec<Vec<(i32, i32)>> = Vec::new();
+        for (dx, dy, w) in all {
+            if weights.last() != Some(&w) {
+                weights.push(w);
+                steps.push(Vec::new());
+            }
+            if let Some(s) = steps.last_mut() {
+                s.push((dx, dy));
+            }
+        }
+        Taps { forward: forward.to_vec(), weights, steps, horizontal }
     }
 
     pub fn from_mask(mask: &Mask) -> Self {
@@ -50,38 +63,45 @@ impl<C: Cell> Taps<C> {
 }
 
 /// Padding around the window, in cells: the largest mask radius (7×7 reaches 3).
-const PAD: usize = 3;
+pub(crate) const PAD: usize = 3;
+/// Cells of "no path" left and right of a row of cells: a whole chunk, so that with an aligned
+/// buffer start every row's chunks are 64-byte aligned and the straight-down taps never split a
+/// cache line.
+pub(crate) const COLPAD: usize = CHUNK;
 /// Cells per chunk of the distance passes (one AVX-512 register of u16).
-const CHUNK: usize = 32;
-/// Bytes per chunk of the seeding pass.
-const SEED_CHUNK: usize = 64;
+pub(crate) const CHUNK: usize = 32;
 
-/// Scratch of [`transform`]. The distance cells are padded by [`PAD`] cells of "no path" on every
-/// side (and the rows rounded up to whole chunks), so that every tap reads inside the buffer and
+/// Scratch of [`transform`]. The distance cells are padded by [`PAD`] rows and [`COLPAD`] columns
+/// of "no path" (and the rows rounded up to whole chunks), so that every tap reads inside the buffer and
 /// the inner loops need no bounds logic. A path through padding is never shorter than the
-/// straight one between its ends, so padding cannot change a minimum.
+/// straight one between its ends, so padding cannot change a minimum. Nothing writes the padding,
+/// so it is filled only when the buffer's shape changes.
 pub(crate) struct Buffers<C> {
     d: Vec<C>,
     stride: usize,
+    /// Where the cells start in `d` (the first 64-byte boundary).
+    off: usize,
+    /// (stride, padded rows) of the last fill of `d`.
+    shape: (usize, usize),
     tmp: Vec<C>,
-    cls: Vec<u8>,
+    bits: SeedBits,
 }
 
 impl<C> Default for Buffers<C> {
     fn default() -> Self {
-        Buffers { d: Vec::new(), stride: 0, tmp: Vec::new(), cls: Vec::new() }
+        Buffers { d: Vec::new(), stride: 0, off: 0, shape: (0, 0), tmp: Vec::new(), bits: SeedBits::default() }
     }
 }
 
 impl<C: Cell> Buffers<C> {
     /// The real cells of window row `wy` after [`transform`].
     pub fn row(&self, wy: usize, ww: usize) -> &[C] {
-        let o = (wy + PAD) * self.stride + PAD;
+        let o = self.off + (wy + PAD) * self.stride + COLPAD;
         &self.d[o..o + ww]
     }
 }
 
-fn round_up(n: usize, m: usize) -> usize {
+pub(crate) fn round_up(n: usize, m: usize) -> usize {
     n.div_ceil(m) * m
 }
 
@@ -90,101 +110,51 @@ fn round_up(n: usize, m: usize) -> usize {
 /// units. Seeds look at the whole map, so a window sees exactly the seeds a full compute sees.
 pub(crate) fn transform<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &mut Buffers<C>) {
     let (ww, wh) = (win.width(), win.height());
-    b.stride = PAD + round_up(ww, CHUNK) + PAD;
-    b.d.clear();
-    b.d.resize(b.stride * (wh + 2 * PAD), C::INF);
-    b.tmp.clear();
-    b.tmp.resize(b.stride, C::INF);
-    seed(wall, win, taps, b);
-    sweep(&mut b.d, b.stride, ww, wh, &taps.forward, taps.horizontal, &mut b.tmp);
+    b.stride = COLPAD + round_up(ww, CHUNK) + COLPAD;
+    let shape = (b.stride, wh + 2 * PAD);
+    if b.shape != shape {
+        b.d.clear();
+        b.d.resize(shape.0 * shape.1 + CHUNK, C::INF);
+        b.shape = shape;
+        // The first cell at a 64-byte boundary (a cell's size divides 64).
+        let misalign = b.d.as_ptr() as usize % 64;
+        b.off = if misalign == 0 { 0 } else { (64 - misalign) / std::mem::size_of::<C>() };
+    }
+    let d = &mut b.d[b.off..b.off + shape.0 * shape.1];
+    // A row for the portable chains; 32 rows' columns for the transposed one.
+    let t = b.stride * CHUNK;
+    if b.tmp.len() != t {
+        b.tmp.clear();
+        b.tmp.resize(t, C::INF);
+    }
+    b.bits.compute(wall, win, &taps.steps);
+    C::write_seeds(&b.bits, &taps.weights, ww, wh, d, b.stride);
+    sweep(d, b.stride, ww, wh, &taps.forward, taps.horizontal, &mut b.tmp);
 }
 
-/// Seeds every window pixel with the cheapest mask step that reaches a pixel of the other class.
-/// Works on bytes (64 lanes) over a class map of the window plus [`PAD`] (0 free, 1 wall, 2 outside
-/// the map, which differs from neither): each pixel keeps the cheapest such step's weight (integer
-/// cells) or its index in `taps.all`, which is sorted by weight (f32 cells).
-fn seed<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &mut Buffers<C>) {
-    let (w, h) = (wall.width() as i64, wall.height() as i64);
-    let (ww, wh) = (win.width(), win.height());
-    let cs = PAD + round_up(ww, SEED_CHUNK) + PAD;
-    b.cls.clear();
-    b.cls.resize(cs * (wh + 2 * PAD), 2);
-    let x_lo = (win.x0 as i64 - PAD as i64).max(0);
-    let x_hi = (win.x1 as i64 + PAD as i64).min(w);
-    for cy in 0..wh + 2 * PAD {
-        let y = win.y0 as i64 + cy as i64 - PAD as i64;
-        if y < 0 || y >= h || x_lo >= x_hi {
-            continue;
-        }
-        let src = &wall.row(y as usize)[x_lo as usize..x_hi as usize];
-        let o = cy * cs + (x_lo - (win.x0 as i64 - PAD as i64)) as usize;
-        classify(src, &mut b.cls[o..o + src.len()]);
-    }
-    let mut codes = [(0isize, 0u8); 64];
-    for (c, &(dx, dy, wt)) in codes.iter_mut().zip(&taps.all) {
-        let k = taps.all.iter().position(|t| t.0 == dx && t.1 == dy).unwrap_or(0);
-        *c = (dy as isize * cs as isize + dx as isize, if C::SEED_BY_WEIGHT { wt_byte(wt) } else { k as u8 });
-    }
-    let codes = &codes[..taps.all.len().min(64)];
-    let mut lut = [C::INF; 64];
-    for (l, t) in lut.iter_mut().zip(&taps.all) {
-        *l = t.2;
-    }
-    seed_rows(&b.cls, cs, ww, wh, codes, &lut, &mut b.d, b.stride);
-}
-
+/// Seeds every window pixel (and the cells up to the next whole chunk) from the seed bits: the
+/// weight of its cheapest step to the other class, or "no path".
 #[multiversion(targets = "simd")]
-fn classify(cells: &[u8], out: &mut [u8]) {
-    for (o, &c) in out.iter_mut().zip(cells) {
-        *o = (c != 0) as u8;
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-#[multiversion(targets = "simd")]
-fn seed_rows<C: Cell>(
-    cls: &[u8],
-    cs: usize,
-    ww: usize,
-    wh: usize,
-    codes: &[(isize, u8)],
-    lut: &[C; 64],
-    d: &mut [C],
-    stride: usize,
-) {
+pub(crate) fn write_seeds<C: Cell>(bits: &SeedBits, weights: &[C], ww: usize, wh: usize, d: &mut [C], stride: usize) {
+    let width = round_up(ww, CHUNK);
     for wy in 0..wh {
-        let base = (wy + PAD) * cs + PAD;
-        for x0 in (0..ww).step_by(SEED_CHUNK) {
-            let p: &[u8; SEED_CHUNK] = cls[base + x0..base + x0 + SEED_CHUNK].try_into().unwrap_or(&[2; SEED_CHUNK]);
-            let mut s = [u8::MAX; SEED_CHUNK];
-            for &(off, code) in codes {
-                let o = (base + x0) as isize + off;
-                let n: &[u8; SEED_CHUNK] =
-                    cls[o as usize..o as usize + SEED_CHUNK].try_into().unwrap_or(&[2; SEED_CHUNK]);
-                for i in 0..SEED_CHUNK {
-                    let cand = if (p[i] ^ n[i]) == 1 { code } else { u8::MAX };
-                    s[i] = s[i].min(cand);
+        let row = &mut d[(wy + PAD) * stride + COLPAD..][..width];
+        for (ci, chunk) in row.chunks_exact_mut(CHUNK).enumerate() {
+            let x0 = ci * CHUNK;
+            let keep = if x0 + CHUNK > ww { (1u32 << (ww - x0)) - 1 } else { !0 };
+            let mut v = [C::INF; CHUNK];
+            // Dearest first, so the cheapest step's weight is the one left.
+            for (c, &w) in weights.iter().enumerate().rev() {
+                let m = (bits.row(c, wy)[x0 / 64] >> (x0 % 64)) as u32 & keep;
+                for (i, v) in v.iter_mut().enumerate() {
+                    if (m >> i) & 1 != 0 {
+                        *v = w;
+                    }
                 }
             }
-            let n = SEED_CHUNK.min(ww - x0);
-            let drow = &mut d[(wy + PAD) * stride + PAD + x0..][..n];
-            for (o, &c) in drow.iter_mut().zip(&s[..n]) {
-                *o = if c == u8::MAX {
-                    C::INF
-                } else if C::SEED_BY_WEIGHT {
-                    C::from_byte(c)
-                } else {
-                    lut[(c & 63) as usize]
-                };
-            }
+            chunk.copy_from_slice(&v);
         }
     }
-}
-
-/// An integer mask weight as a seed byte (all masks here weigh below 255).
-fn wt_byte<C: Cell>(w: C) -> u8 {
-    let f = w.as_f32();
-    if (0.0..255.0).contains(&f) { f as u8 } else { u8::MAX - 1 }
 }
 
 /// The sweeps. Integer cells: a downward pass with the taps from rows above, an upward pass with
@@ -197,8 +167,28 @@ fn wt_byte<C: Cell>(w: C) -> u8 {
 /// textbook two-pass result. f32 cells keep the textbook raster order (chain inside each row), so
 /// that their rounding is the textbook's too.
 #[allow(clippy::too_many_arguments)]
-#[multiversion(targets = "simd")]
 fn sweep<C: Cell>(
+    d: &mut [C],
+    stride: usize,
+    ww: usize,
+    wh: usize,
+    forward: &[(i32, i32, C)],
+    horizontal: C,
+    tmp: &mut [C],
+) {
+    // A fixed tap count unrolls the tap loop (the shipped masks have 1, 3, 7 and 15 taps).
+    match forward.len() {
+        0 | 1 => sweep_n::<C, 1>(d, stride, ww, wh, forward, horizontal, tmp),
+        2..=4 => sweep_n::<C, 4>(d, stride, ww, wh, forward, horizontal, tmp),
+        5..=8 => sweep_n::<C, 8>(d, stride, ww, wh, forward, horizontal, tmp),
+        _ => sweep_n::<C, 16>(d, stride, ww, wh, forward, horizontal, tmp),
+    }
+}
+
+/// [`sweep`] with the taps padded to `N` by taps of weight "no path", which change no minimum.
+#[allow(clippy::too_many_arguments)]
+#[multiversion(targets = "simd")]
+fn sweep_n<C: Cell, const N: usize>(
     d: &mut [C],
     stride: usize,
     ww: usize,
@@ -209,42 +199,58 @@ fn sweep<C: Cell>(
 ) {
     let raster = !C::SEED_BY_WEIGHT;
     let width = round_up(ww, CHUNK);
-    let down: Vec<(isize, C)> =
-        forward.iter().map(|&(dx, dy, w)| (dy as isize * stride as isize + dx as isize, w)).collect();
+    assert!(forward.len() <= N, "at most N taps");
+    let mut offs = [0isize; N];
+    let mut ws = [C::INF; N];
+    for (k, &(dx, dy, w)) in forward.iter().enumerate() {
+        // Taps reach at most PAD rows up and COLPAD columns aside, inside the padding.
+        assert!((-(PAD as i32)..0).contains(&dy) && dx.unsigned_abs() as usize <= COLPAD, "tap inside the padding");
+        offs[k] = dy as isize * stride as isize + dx as isize;
+        ws[k] = w;
+    }
+    assert!(d.len() >= (wh + 2 * PAD) * stride, "cells inside the buffer");
     for wy in 0..wh {
-        let r = (wy + PAD) * stride + PAD;
-        taps_row(d, r, width, &down, 1);
+        let r = (wy + PAD) * stride + COLPAD;
+        taps_row(d, r, width, &offs, &ws, 1);
         if raster {
             C::chain_forward(&mut d[r..r + ww], horizontal, tmp);
         }
     }
     for wy in (0..wh).rev() {
-        let r = (wy + PAD) * stride + PAD;
-        taps_row(d, r, width, &down, -1);
+        let r = (wy + PAD) * stride + COLPAD;
+        taps_row(d, r, width, &offs, &ws, -1);
         if raster {
             C::chain_backward(&mut d[r..r + ww], horizontal, tmp);
         }
     }
     if !raster {
-        C::chain_rows(d, PAD * stride + PAD, stride, wh, ww, horizontal, tmp);
+        C::chain_rows(d, PAD * stride + COLPAD, stride, wh, ww, horizontal, tmp);
     }
 }
 
 /// One row of a vertical pass: `d[r + x] = min(d[r + x], d[r + x + sign·off] + w)` over all taps,
 /// a chunk at a time so the row stays in registers while the taps stream past.
 #[inline(always)]
-fn taps_row<C: Cell>(d: &mut [C], r: usize, width: usize, taps: &[(isize, C)], sign: isize) {
+fn taps_row<C: Cell, const N: usize>(d: &mut [C], r: usize, width: usize, offs: &[isize; N], ws: &[C; N], sign: isize) {
+    let base = d.as_mut_ptr();
+    let mut src = [base.cast_const(); N];
+    for (s, &o) in src.iter_mut().zip(offs) {
+        // SAFETY: row r is a real row of the buffer (asserted by the caller) and |o| reaches at
+        // most PAD rows and COLPAD columns, which the buffer holds on every side of it.
+        *s = unsafe { base.offset(r as isize + sign * o).cast_const() };
+    }
     for x0 in (0..width).step_by(CHUNK) {
-        let at = r + x0;
-        let mut v: [C; CHUNK] = [C::INF; CHUNK];
-        v.copy_from_slice(&d[at..at + CHUNK]);
-        for &(off, w) in taps {
-            let s = (at as isize + sign * off) as usize;
-            let src = &d[s..s + CHUNK];
-            for i in 0..CHUNK {
-                v[i] = v[i].min_of(src[i].plus(w));
+        // SAFETY: x0 + CHUNK <= width, the padded row length; the taps' rows as above.
+        unsafe {
+            let at = base.add(r + x0);
+            let mut v: [C; CHUNK] = std::ptr::read_unaligned(at.cast());
+            for t in 0..N {
+                let s: [C; CHUNK] = std::ptr::read_unaligned(src[t].add(x0).cast());
+                for i in 0..CHUNK {
+                    v[i] = v[i].min_of(s[i].plus(ws[t]));
+                }
             }
+            std::ptr::write_unaligned(at.cast(), v);
         }
-        d[at..at + CHUNK].copy_from_slice(&v);
     }
 }

@@ -19,6 +19,8 @@ mod jfa;
 mod manhattan;
 mod pfm;
 mod scan_avx512;
+mod seed_avx512;
+mod seed_bits;
 
 pub use algorithm::Algorithm;
 pub use distance_field::{DistanceField, PICTURE_LEVELS_PER_PX};
@@ -234,6 +236,9 @@ fn write_region<C: cell::Cell>(
 ) {
     let w = wall.width();
     let inv = 1.0 / scale;
+    // "No path" needs no test of its own when it converts to at least the saturation, which the
+    // choice of cell type guarantees (u16 only when every distance in reach fits far below it).
+    assert!(C::INF.as_f32() * inv - 0.5 >= sat, "no path saturates");
     let values = field.values_mut();
     for y in out.y0..out.y1 {
         let class = &wall.row(y)[out.x0..out.x1];
@@ -245,8 +250,10 @@ fn write_region<C: cell::Cell>(
 #[multiversion::multiversion(targets = "simd")]
 fn convert_row<C: cell::Cell>(cells: &[C], class: &[u8], out: &mut [f32], inv_scale: f32, sat: f32) {
     for ((o, &c), &k) in out.iter_mut().zip(cells).zip(class) {
-        let d = if c == C::INF { f32::INFINITY } else { c.as_f32() * inv_scale };
-        *o = signed_value(k != 0, d, sat);
+        // `signed_value` without its NaN handling (cells are never NaN): one vector min.
+        let v = c.as_f32() * inv_scale - 0.5;
+        let v = if v < sat { v } else { sat };
+        *o = if k != 0 { v } else { -v };
     }
 }
 

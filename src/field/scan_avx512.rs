@@ -160,20 +160,116 @@ fn block(p: *mut u16, carry: &mut __m512i, dir: &Dir) {
     *carry = _mm512_min_epu16(end, _mm512_adds_epu16(*carry, dir.full));
 }
 
+/// Transposes a 32×32 block of u16 held in 32 registers (row i → register i): 16-, 32- and
+/// 64-bit interleaves give 8×8 transposes inside each 128-bit lane, then two rounds of 128-bit
+/// lane shuffles assemble the 4×4 grid of them.
+#[inline]
+#[target_feature(enable = "avx512f,avx512bw")]
+fn transpose_32x32(r: &mut [__m512i; L]) {
+    let mut c = [_mm512_setzero_si512(); L];
+    for g in 0..4 {
+        let q = &r[8 * g..8 * g + 8];
+        let a = [
+            _mm512_unpacklo_epi16(q[0], q[1]),
+            _mm512_unpackhi_epi16(q[0], q[1]),
+            _mm512_unpacklo_epi16(q[2], q[3]),
+            _mm512_unpackhi_epi16(q[2], q[3]),
+            _mm512_unpacklo_epi16(q[4], q[5]),
+            _mm512_unpackhi_epi16(q[4], q[5]),
+            _mm512_unpacklo_epi16(q[6], q[7]),
+            _mm512_unpackhi_epi16(q[6], q[7]),
+        ];
+        let b = [
+            _mm512_unpacklo_epi32(a[0], a[2]),
+            _mm512_unpackhi_epi32(a[0], a[2]),
+            _mm512_unpacklo_epi32(a[1], a[3]),
+            _mm512_unpackhi_epi32(a[1], a[3]),
+            _mm512_unpacklo_epi32(a[4], a[6]),
+            _mm512_unpackhi_epi32(a[4], a[6]),
+            _mm512_unpacklo_epi32(a[5], a[7]),
+            _mm512_unpackhi_epi32(a[5], a[7]),
+        ];
+        // c[8g + j], lane L: rows 8g..8g+8 of column 8L + j.
+        for k in 0..4 {
+            c[8 * g + 2 * k] = _mm512_unpacklo_epi64(b[k], b[k + 4]);
+            c[8 * g + 2 * k + 1] = _mm512_unpackhi_epi64(b[k], b[k + 4]);
+        }
+    }
+    for j in 0..8 {
+        let (g0, g1, g2, g3) = (c[j], c[8 + j], c[16 + j], c[24 + j]);
+        let u0 = _mm512_shuffle_i64x2::<0b01_00_01_00>(g0, g1);
+        let u1 = _mm512_shuffle_i64x2::<0b11_10_11_10>(g0, g1);
+        let u2 = _mm512_shuffle_i64x2::<0b01_00_01_00>(g2, g3);
+        let u3 = _mm512_shuffle_i64x2::<0b11_10_11_10>(g2, g3);
+        r[j] = _mm512_shuffle_i64x2::<0b10_00_10_00>(u0, u2);
+        r[8 + j] = _mm512_shuffle_i64x2::<0b11_01_11_01>(u0, u2);
+        r[16 + j] = _mm512_shuffle_i64x2::<0b10_00_10_00>(u1, u3);
+        r[24 + j] = _mm512_shuffle_i64x2::<0b11_01_11_01>(u1, u3);
+    }
+}
+
+/// Both chains of 32 rows at once, transposed: each 32×32 block becomes 32 column registers (a
+/// lane per row), so a chain step is one add and one min for 32 rows, with no lane shuffles. The
+/// forward chain runs as the blocks are transposed in (left to right) and the backward one as
+/// they are transposed back (right to left); `t` holds the columns in between (`n`·32 cells).
+#[target_feature(enable = "avx512f,avx512bw")]
+fn chain_strip(base: *mut u16, stride: usize, n: usize, h: u16, t: &mut [u16]) {
+    let hv = _mm512_set1_epi16(h as i16);
+    let mut c = _mm512_set1_epi16(-1);
+    let mut blk = [_mm512_setzero_si512(); L];
+    assert!(t.len() >= n * L, "column scratch");
+    let tp = t.as_mut_ptr();
+    for b in 0..n / L {
+        for (i, v) in blk.iter_mut().enumerate() {
+            // SAFETY (caller): rows 0..32 of the strip hold n cells each.
+            *v = unsafe { _mm512_loadu_si512(base.add(i * stride + b * L).cast()) };
+        }
+        transpose_32x32(&mut blk);
+        for (j, v) in blk.iter().enumerate() {
+            c = _mm512_min_epu16(*v, _mm512_adds_epu16(c, hv));
+            // SAFETY: column b·32 + j < n, inside `t` (asserted).
+            unsafe { _mm512_storeu_si512(tp.add((b * L + j) * L).cast(), c) };
+        }
+    }
+    let mut c = _mm512_set1_epi16(-1);
+    for b in (0..n / L).rev() {
+        for j in (0..L).rev() {
+            // SAFETY: as above.
+            let v = unsafe { _mm512_loadu_si512(tp.add((b * L + j) * L).cast()) };
+            c = _mm512_min_epu16(v, _mm512_adds_epu16(c, hv));
+            blk[j] = c;
+        }
+        transpose_32x32(&mut blk);
+        for (i, v) in blk.iter().enumerate() {
+            // SAFETY: as for the loads.
+            unsafe { _mm512_storeu_si512(base.add(i * stride + b * L).cast(), *v) };
+        }
+    }
+}
+
 /// Both chains (forward, then backward) of `rows` rows of `n` cells, the first at `first`, each
-/// `stride` after the last. The rows are independent, so [`LANES_OF_ROWS`] of them are scanned
-/// side by side.
+/// `stride` after the last. Strips of 32 rows go through [`chain_strip`] when `t` can hold their
+/// columns; the other rows are scanned in place, [`LANES_OF_ROWS`] of them side by side.
 ///
 /// # Safety
 /// The CPU must support AVX-512F and AVX-512BW.
 #[target_feature(enable = "avx512f,avx512bw")]
-pub unsafe fn chain_rows_u16(d: &mut [u16], first: usize, stride: usize, rows: usize, n: usize, h: u16) {
+pub unsafe fn chain_rows_u16(d: &mut [u16], first: usize, stride: usize, rows: usize, n: usize, h: u16, t: &mut [u16]) {
     let f = prepare(h, true);
     let b = prepare(h, false);
     let blocks = n / L;
     let mut r = 0;
-    if n.is_multiple_of(L) && blocks > 0 {
-        assert!(first + (rows.max(1) - 1) * stride + n <= d.len(), "rows inside the buffer");
+    if n.is_multiple_of(L) && blocks > 0 && t.len() >= n * L && rows >= L {
+        assert!(first + (rows - 1) * stride + n <= d.len(), "rows inside the buffer");
+        let base = d.as_mut_ptr();
+        while r + L <= rows {
+            // SAFETY: rows r..r+32 are inside `d` (asserted above).
+            chain_strip(unsafe { base.add(first + r * stride) }, stride, n, h, t);
+            r += L;
+        }
+    }
+    if n.is_multiple_of(L) && blocks > 0 && r < rows {
+        assert!(first + (rows - 1) * stride + n <= d.len(), "rows inside the buffer");
         let base = d.as_mut_ptr();
         while r + LANES_OF_ROWS <= rows {
             let inf = _mm512_set1_epi16(-1);
@@ -210,4 +306,49 @@ pub unsafe fn chain_rows_u16(d: &mut [u16], first: usize, stride: usize, rows: u
 pub unsafe fn chain_u16(row: &mut [u16], h: u16, forward: bool) {
     let dir = prepare(h, forward);
     chain_row(row, h, forward, &dir);
+}
+
+#[cfg(test)]
+mod tests {
+    /// The sequential chains, the definition both paths must reproduce.
+    fn reference(row: &mut [u16], h: u16) {
+        for x in 1..row.len() {
+            row[x] = row[x].min(row[x - 1].saturating_add(h));
+        }
+        for x in (0..row.len() - 1).rev() {
+            row[x] = row[x].min(row[x + 1].saturating_add(h));
+        }
+    }
+
+    #[test]
+    fn the_transposed_and_the_in_place_chains_give_the_sequential_bits() {
+        if !std::arch::is_x86_feature_detected!("avx512bw") {
+            eprintln!("no AVX-512BW here: the portable chains are tested through the field tests");
+            return;
+        }
+        let mut state = 12345u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            state >> 8
+        };
+        // 70 rows: two transposed strips of 32 and six rows scanned in place; 4 offsets of padding.
+        for (n, h) in [(64usize, 1u16), (96, 5), (32, 12), (64, 2047), (40, 3)] {
+            let (rows, stride, first) = (70usize, n + 8, 4usize);
+            let mut d: Vec<u16> = (0..rows * stride + 8)
+                .map(|_| match next() % 4 {
+                    0 => u16::MAX,
+                    1 => (next() % 60_000) as u16,
+                    _ => (next() % 200) as u16,
+                })
+                .collect();
+            let mut want = d.clone();
+            for r in 0..rows {
+                reference(&mut want[first + r * stride..first + r * stride + n], h);
+            }
+            let mut t = vec![0u16; stride * 32];
+            // SAFETY: the feature was detected above.
+            unsafe { super::chain_rows_u16(&mut d, first, stride, rows, n, h, &mut t) };
+            assert!(d == want, "n {n}, h {h}: chains differ from the sequential definition");
+        }
+    }
 }
