@@ -79,6 +79,10 @@ struct Scratch {
     c16: chamfer::Buffers<u16>,
     c32: chamfer::Buffers<u32>,
     cf: chamfer::Buffers<f32>,
+    // The taps of the engine's algorithm (fixed for its lifetime), built on first use.
+    t16: Option<Taps<u16>>,
+    t32: Option<Taps<u32>>,
+    tf: Option<Taps<f32>>,
     exact: exact::ExactScratch,
 }
 
@@ -199,8 +203,8 @@ impl FieldEngine {
             Algorithm::Chamfer5711 => &chamfer_5_7_11::MASK,
             Algorithm::Chamfer7x7 => &chamfer_7x7::MASK,
             _ => {
-                let taps = euclid_3x3::taps();
-                chamfer::transform(wall, window, &taps, &mut self.scratch.cf);
+                let taps = self.scratch.tf.get_or_insert_with(euclid_3x3::taps);
+                chamfer::transform(wall, window, taps, &mut self.scratch.cf);
                 write_region(wall, window, out, &self.scratch.cf, 1.0, sat, field);
                 return;
             }
@@ -213,12 +217,12 @@ impl FieldEngine {
         };
         let scale = mask.scale as f32;
         if longest_units < 65_000.0 {
-            let taps: Taps<u16> = Taps::from_mask(mask);
-            chamfer::transform(wall, window, &taps, &mut self.scratch.c16);
+            let taps = self.scratch.t16.get_or_insert_with(|| Taps::from_mask(mask));
+            chamfer::transform(wall, window, taps, &mut self.scratch.c16);
             write_region(wall, window, out, &self.scratch.c16, scale, sat, field);
         } else {
-            let taps: Taps<u32> = Taps::from_mask(mask);
-            chamfer::transform(wall, window, &taps, &mut self.scratch.c32);
+            let taps = self.scratch.t32.get_or_insert_with(|| Taps::from_mask(mask));
+            chamfer::transform(wall, window, taps, &mut self.scratch.c32);
             write_region(wall, window, out, &self.scratch.c32, scale, sat, field);
         }
     }

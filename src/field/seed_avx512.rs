@@ -16,22 +16,37 @@ use super::seed_bits::SeedBits;
 #[target_feature(enable = "avx512f,avx512bw")]
 pub unsafe fn write_seeds_u16(bits: &SeedBits, weights: &[u16], ww: usize, wh: usize, d: &mut [u16], stride: usize) {
     const { assert!(CHUNK == 32) };
+    const MAX_CATS: usize = 8;
+    assert!(weights.len() <= MAX_CATS, "at most {MAX_CATS} step weights");
     let width = round_up(ww, CHUNK);
-    let fills: Vec<__m512i> = weights.iter().map(|&w| _mm512_set1_epi16(w as i16)).collect();
+    let nw = ww.div_ceil(64);
     let inf = _mm512_set1_epi16(-1);
+    let mut fills = [inf; MAX_CATS];
+    for (f, &w) in fills.iter_mut().zip(weights) {
+        *f = _mm512_set1_epi16(w as i16);
+    }
+    let cats = weights.len();
+    assert!((wh + PAD) * stride <= d.len(), "rows inside the buffer");
     for wy in 0..wh {
         let row = &mut d[(wy + PAD) * stride + COLPAD..][..width];
-        for (ci, chunk) in row.chunks_exact_mut(CHUNK).enumerate() {
-            let x0 = ci * CHUNK;
-            let keep = if x0 + CHUNK > ww { (1u32 << (ww - x0)) - 1 } else { !0 };
-            let mut v = inf;
+        let p = row.as_mut_ptr();
+        for k in 0..nw {
+            let rest = ww - 64 * k;
+            let keep = if rest >= 64 { !0u64 } else { (1u64 << rest) - 1 };
+            let (mut lo, mut hi) = (inf, inf);
             // Dearest first, so the cheapest step's weight is the one left.
-            for (c, &fill) in fills.iter().enumerate().rev() {
-                let m = (bits.row(c, wy)[x0 / 64] >> (x0 % 64)) as u32 & keep;
-                v = _mm512_mask_mov_epi16(v, m, fill);
+            for c in (0..cats).rev() {
+                let m = bits.word(c, wy, k) & keep;
+                lo = _mm512_mask_mov_epi16(lo, m as u32, fills[c]);
+                hi = _mm512_mask_mov_epi16(hi, (m >> 32) as u32, fills[c]);
             }
-            // SAFETY: `chunk` is 32 u16, one unaligned 64-byte store.
-            unsafe { _mm512_storeu_si512(chunk.as_mut_ptr().cast(), v) };
+            // SAFETY: 64k + 32 <= width, the row's length; the second half only when it fits too.
+            unsafe {
+                _mm512_storeu_si512(p.add(64 * k).cast(), lo);
+                if 64 * k + CHUNK < width {
+                    _mm512_storeu_si512(p.add(64 * k + CHUNK).cast(), hi);
+                }
+            }
         }
     }
 }

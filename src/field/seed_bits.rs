@@ -70,6 +70,11 @@ impl SeedBits {
                 fr.fill(0);
                 continue;
             }
+            if x0 % 64 == 0 {
+                // Window words are map words: no funnel shifts.
+                map_bits(wall.row(y as usize), q_lo, wide, wr, fr);
+                continue;
+            }
             map_bits(wall.row(y as usize), q_lo, wide, &mut self.map_wall, &mut self.map_free);
             for (k, (o, f)) in wr.iter_mut().zip(fr.iter_mut()).enumerate() {
                 let s = (x0 + (k as i64 - 1) * 64 - q_lo * 64) as usize;
@@ -109,6 +114,12 @@ impl SeedBits {
                 accumulate(out, p, &self.wall_at[o..o + n], &self.free_at[o..o + n]);
             }
         }
+    }
+
+    /// Word `k` of category `cat` in window row `wy`.
+    #[inline(always)]
+    pub fn word(&self, cat: usize, wy: usize, k: usize) -> u64 {
+        self.cats[(cat * self.wh + wy) * (self.nw + 2) + 1 + k]
     }
 
     /// The bits of category `cat` in window row `wy`.
