@@ -22,7 +22,7 @@ const S2: f32 = std::f32::consts::SQRT_2;
 const OUTSIDE: u8 = 2;
 
 /// One plane of points and distances, padded by one pixel on every side.
-#[derive(Default, Clone)]
+#[derive(Default)]
 struct Plane {
     x: Vec<i32>,
     y: Vec<i32>,
@@ -30,6 +30,14 @@ struct Plane {
 }
 
 impl Plane {
+    /// Sizes the plane for `n` cells. Only a new size resets it: the sweeps write every real
+    /// cell (starting each row afresh), never the padding, which keeps "no point".
+    fn fit(&mut self, n: usize) {
+        if self.d.len() != n {
+            self.reset(n);
+        }
+    }
+
     fn reset(&mut self, n: usize) {
         self.x.clear();
         self.x.resize(n, NONE);
@@ -134,20 +142,21 @@ impl DrState {
         self.cutoff = band.map_or(f32::INFINITY, |r| r + 1.5);
         let pw = w + 2;
         let n = pw * (h + 2);
-        self.cls.clear();
-        self.cls.resize(n, OUTSIDE);
+        if self.cls.len() != n {
+            self.cls.clear();
+            self.cls.resize(n, OUTSIDE);
+        }
         for y in 0..h {
             for (o, &c) in self.cls[(y + 1) * pw + 1..(y + 1) * pw + 1 + w].iter_mut().zip(wall.row(y)) {
                 *o = (c != 0) as u8;
             }
         }
-        self.fwd.reset(n);
-        self.fin.reset(n);
+        self.fwd.fit(n);
+        self.fin.fit(n);
         self.fwd_changed.clear();
         self.fwd_changed.resize(h, (0, 0));
         sweep_forward(&self.cls, &mut self.fwd, w, h, self.cutoff);
-        self.fin.clone_from(&self.fwd);
-        sweep_backward(&self.cls, &mut self.fin, w, h, self.cutoff);
+        sweep_backward(&self.cls, &self.fwd, &mut self.fin, w, h, self.cutoff);
         for y in 0..h {
             let r = (y + 1) * pw + 1;
             for ((v, &c), &d) in
@@ -274,6 +283,7 @@ struct RowMut<'a> {
 }
 
 /// Splits padded rows `cur` (mutable) and `adj` (shared) out of a plane.
+#[inline(always)]
 fn split_rows(p: &mut Plane, pw: usize, cur: usize, adj: usize) -> (RowMut<'_>, Row<'_>) {
     fn two<T>(v: &mut [T], pw: usize, cur: usize, adj: usize) -> (&mut [T], &[T]) {
         if adj < cur {
@@ -319,48 +329,66 @@ fn row_taps(cls: &[u8], p: &mut Plane, w: usize, y: usize, dy: isize, cutoff: f3
     }
 }
 
-/// The tap beside each pixel (the previous pixel in sweep order), in sequence along the row.
+/// The tap beside each pixel (the previous pixel in sweep order), in sequence along the row. The
+/// previous pixel's class and final distance stay in registers; its point is read only when it is
+/// taken, so a step that takes nothing depends on nothing stored by the step before.
 #[inline(always)]
 fn row_chain(cls: &[u8], p: &mut Plane, w: usize, y: usize, forward: bool, cutoff: f32) {
+    if w < 2 {
+        return;
+    }
     let r = (y + 1) * (w + 2) + 1;
     let yi = y as i32;
-    if forward {
-        // x = 0's left neighbour is padding: it offers nothing.
-        for x in 1..w {
-            chain_step(cls, p, r, x, x - 1, yi, cutoff);
+    let c = &cls[r..r + w];
+    let (d, px, py) = (&mut p.d[r..r + w], &mut p.x[r..r + w], &mut p.y[r..r + w]);
+    // x = 0's (or w - 1's) neighbour is padding: it offers nothing.
+    let (first, step): (usize, isize) = if forward { (0, 1) } else { (w - 1, -1) };
+    let (mut prev_c, mut prev_d) = (c[first], d[first]);
+    let mut j = first;
+    for _ in 1..w {
+        let i = (j as isize + step) as usize;
+        let (ci, di) = (c[i], d[i]);
+        let opp = prev_c ^ ci == 1;
+        let nd = if opp { 0.0 } else { prev_d };
+        let mut out = di;
+        if nd + 1.0 < di {
+            let (qx, qy) = if opp { (j as i32, yi) } else { (px[j], py[j]) };
+            let e = dist(i as i32, yi, qx, qy);
+            if e <= cutoff {
+                d[i] = e;
+                px[i] = qx;
+                py[i] = qy;
+                out = e;
+            }
         }
-    } else {
-        for x in (0..w.saturating_sub(1)).rev() {
-            chain_step(cls, p, r, x, x + 1, yi, cutoff);
-        }
+        prev_c = ci;
+        prev_d = out;
+        j = i;
     }
 }
 
-#[inline(always)]
-fn chain_step(cls: &[u8], p: &mut Plane, r: usize, x: usize, n: usize, yi: i32, cutoff: f32) {
-    let (i, j) = (r + x, r + n);
-    let (nd, px, py) = if cls[j] ^ cls[i] == 1 { (0.0, n as i32, yi) } else { (p.d[j], p.x[j], p.y[j]) };
-    if nd + 1.0 < p.d[i] {
-        let e = dist(x as i32, yi, px, py);
-        if e <= cutoff {
-            p.d[i] = e;
-            p.x[i] = px;
-            p.y[i] = py;
-        }
-    }
-}
-
+/// The forward sweep over every row, each row started from "no point".
 #[multiversion(targets = "simd")]
 fn sweep_forward(cls: &[u8], fwd: &mut Plane, w: usize, h: usize, cutoff: f32) {
     for y in 0..h {
+        let r = (y + 1) * (w + 2) + 1;
+        fwd.d[r..r + w].fill(f32::INFINITY);
+        fwd.x[r..r + w].fill(NONE);
+        fwd.y[r..r + w].fill(NONE);
         row_taps(cls, fwd, w, y, -1, cutoff);
         row_chain(cls, fwd, w, y, true, cutoff);
     }
 }
 
+/// The backward sweep, each row started from its forward state (copied a row at a time, while
+/// it is in cache).
 #[multiversion(targets = "simd")]
-fn sweep_backward(cls: &[u8], fin: &mut Plane, w: usize, h: usize, cutoff: f32) {
+fn sweep_backward(cls: &[u8], fwd: &Plane, fin: &mut Plane, w: usize, h: usize, cutoff: f32) {
     for y in (0..h).rev() {
+        let r = (y + 1) * (w + 2) + 1;
+        fin.d[r..r + w].copy_from_slice(&fwd.d[r..r + w]);
+        fin.x[r..r + w].copy_from_slice(&fwd.x[r..r + w]);
+        fin.y[r..r + w].copy_from_slice(&fwd.y[r..r + w]);
         row_taps(cls, fin, w, y, 1, cutoff);
         row_chain(cls, fin, w, y, false, cutoff);
     }
