@@ -104,23 +104,30 @@ fn deep_pool_comes_to_rest_without_vibrating_at_the_bottom() {
     for _ in 0..1200 {
         sim.step();
     }
-    // Two windows of 200 frames. Bounded: the second holds no more kinetic energy than the first
-    // (a slack of 20 % for the sloshing of a free surface). Small: the mean speed, averaged over
-    // the window, stays under 0.1 px/frame. No vibration at the bottom (LiquidFun's deep-pool
-    // failure, where the lowest particles jump by a radius every frame): the bottom rows'
-    // speeds stay under 0.15 px/frame RMS, and 99 % of those samples under 0.5 px/frame (a rare
-    // particle popping loose is not a vibrating floor). Measured on this build: about 0.05 mean
-    // and 0.10 RMS, the residual jitter of particles packed against a flat floor.
-    let (mut ke_first, mut ke_second, mut mean_sum, mut rms, mut n) = (0.0f64, 0.0f64, 0.0f32, 0.0f64, 0usize);
+    // Two windows of 800 frames after settling. Bounded: the later window's kinetic energy, mean
+    // and peak, does not grow over the earlier one's. The free surface keeps sloshing, so the
+    // energy of a 200-frame window wanders between about 9 and 17 units (mean) and 56 and 110
+    // (peak) on a pool at rest; over 800 frames the means stay within about 20 % of each other
+    // and the peaks within 30 %, so the slack is 1.5x on the mean and 2x on the peak, several
+    // times that spread and far below what a growing instability gives. Small: the mean speed,
+    // averaged over the window, stays under 0.1 px/frame. No vibration at the bottom (LiquidFun's
+    // deep-pool failure, where the lowest particles jump by a radius every frame): the bottom
+    // rows' speeds stay under 0.15 px/frame RMS, and 99 % of those samples under 0.5 px/frame (a
+    // rare particle popping loose is not a vibrating floor). Measured: about 0.05 mean and 0.10
+    // RMS, the residual jitter of particles packed against a flat floor.
+    const WINDOW: usize = 800;
+    let (mut early, mut late) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64));
+    let (mut mean_sum, mut rms, mut n) = (0.0f32, 0.0f64, 0usize);
     let mut speeds = Vec::new();
-    for f in 0..400 {
+    for f in 0..2 * WINDOW {
         sim.step();
         let ke = sim.stats().kinetic_energy;
-        if f < 200 {
-            ke_first = ke_first.max(ke);
+        let w = if f < WINDOW { &mut early } else { &mut late };
+        w.0 += ke / WINDOW as f64;
+        w.1 = w.1.max(ke);
+        if f < WINDOW {
             continue;
         }
-        ke_second = ke_second.max(ke);
         let p = sim.particles();
         let np = p.len();
         mean_sum += (0..np).map(|i| p.vel(i).length()).sum::<f32>() / np as f32;
@@ -131,10 +138,11 @@ fn deep_pool_comes_to_rest_without_vibrating_at_the_bottom() {
             speeds.push(v);
         }
     }
-    let (mean, rms) = (mean_sum / 200.0, (rms / n as f64).sqrt());
+    let (mean, rms) = (mean_sum / WINDOW as f32, (rms / n as f64).sqrt());
     speeds.sort_by(|a, b| a.total_cmp(b));
     let p99 = speeds[speeds.len() * 99 / 100];
-    assert!(ke_second <= ke_first * 1.2, "kinetic energy grew: {ke_first} then {ke_second}");
+    assert!(late.0 <= early.0 * 1.5, "mean kinetic energy grew: {} then {}", early.0, late.0);
+    assert!(late.1 <= early.1 * 2.0, "peak kinetic energy grew: {} then {}", early.1, late.1);
     assert!(mean < 0.1, "mean speed {mean} px/frame");
     assert!(rms < 0.15 && p99 < 0.5, "bottom rows: {rms} px/frame RMS, 99th percentile {p99}");
 }

@@ -5,6 +5,7 @@
 use glam::Vec2;
 
 use super::error::{FluidError, finite, in_range};
+use super::grid::Key;
 
 /// Flag: the particle leaves at the next compact.
 pub const FLAG_DELETE: u8 = 1;
@@ -266,6 +267,57 @@ impl Particles {
         n - w
     }
 
+    /// Reorders the particles by the grid cell of their key's top-left corner (row-major cells
+    /// of a grid `gw` wide, `cells` in all), keeping their order within a cell. Neighbours in
+    /// space become neighbours in memory, which is what the jobs' reads of particle arrays
+    /// through the grid favour. Every id stays valid. Returns whether anything moved.
+    pub(crate) fn sort_by_cell(&mut self, gw: usize, cells: usize, s: &mut SortScratch) -> bool {
+        let n = self.len();
+        if n < 2 || cells == 0 {
+            return false;
+        }
+        let cell = |k: u32| {
+            let k = Key(k);
+            (k.cy0() * gw + k.cx0()).min(cells - 1)
+        };
+        s.counts.clear();
+        s.counts.resize(cells + 1, 0);
+        for &k in &self.key {
+            s.counts[cell(k) + 1] += 1;
+        }
+        for c in 0..cells {
+            s.counts[c + 1] += s.counts[c];
+        }
+        s.order.clear();
+        s.order.resize(n, 0);
+        for (i, &k) in self.key.iter().enumerate() {
+            let c = cell(k);
+            s.order[s.counts[c] as usize] = i as u32;
+            s.counts[c] += 1;
+        }
+        if s.order.iter().enumerate().all(|(k, &i)| k as u32 == i) {
+            return false;
+        }
+        let o = &s.order;
+        for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
+            permute(v, o, &mut s.f32s);
+        }
+        if self.temp_on {
+            permute(&mut self.temp, o, &mut s.f32s);
+        }
+        permute(&mut self.material, o, &mut s.bytes);
+        permute(&mut self.flags, o, &mut s.bytes);
+        permute(&mut self.id, o, &mut s.words);
+        permute(&mut self.key, o, &mut s.words);
+        if !self.owner.is_empty() {
+            permute(&mut self.owner, o, &mut s.words);
+        }
+        for (k, &id) in self.id.iter().enumerate() {
+            self.slot_index[(id & 0x00FF_FFFF) as usize] = k as u32;
+        }
+        true
+    }
+
     /// FNV-1a over every field's exact bits, in index order: the contract's `state-hash`.
     pub fn state_hash(&self) -> u64 {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -321,4 +373,30 @@ impl Particles {
         self.y[i] = p.y;
         self.set_vel(i, v);
     }
+}
+
+/// Scratch of [`Particles::sort_by_cell`], kept between sorts (no allocation once warm).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SortScratch {
+    counts: Vec<u32>,
+    order: Vec<u32>,
+    f32s: Vec<f32>,
+    bytes: Vec<u8>,
+    words: Vec<u32>,
+}
+
+impl SortScratch {
+    /// Bytes held.
+    pub(crate) fn bytes(&self) -> usize {
+        (self.counts.capacity() + self.order.capacity() + self.words.capacity() + self.f32s.capacity()) * 4
+            + self.bytes.capacity()
+    }
+}
+
+/// `v = [v[order[0]], v[order[1]], ...]`, through `tmp` (the two swap buffers, so neither
+/// allocates once both have grown to the particle count).
+fn permute<T: Copy>(v: &mut Vec<T>, order: &[u32], tmp: &mut Vec<T>) {
+    tmp.clear();
+    tmp.extend(order.iter().map(|&i| v[i as usize]));
+    std::mem::swap(v, tmp);
 }

@@ -20,7 +20,7 @@ use super::grid::{Grid, GridShape};
 use super::jobs::{self, EntryFx, EntryOut};
 use super::material_arrays::MaterialArrays;
 use super::materials::MaterialTable;
-use super::particles::{FLAG_SPAWN, NewParticle, ParticleId, Particles};
+use super::particles::{FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch};
 use super::settings::{FRAME_DT, SimSettings};
 use super::split::run_packets;
 use super::spu_pool::SpuPool;
@@ -35,6 +35,9 @@ const COLLIDE_BYTES: usize = 56;
 const GATHER_BYTES: usize = 40;
 const UPDATE_BYTES: usize = 24;
 const GRID_BYTES: usize = 8;
+/// Frames between two sorts of the particles into cell order: particles move less than a cell
+/// in a few frames, so the order decays slowly, and a sort costs about a grid build.
+const SORT_EVERY: u64 = 8;
 
 /// Scratch of one worker, reused every frame.
 #[derive(Default)]
@@ -164,6 +167,7 @@ pub struct Sim {
     group_motion: Vec<GroupMotion>,
     /// Particles the effects created this frame.
     effect_spawned: usize,
+    sort: SortScratch,
 }
 
 impl Sim {
@@ -237,6 +241,7 @@ impl Sim {
             terrain_edits: 0,
             group_motion: Vec::new(),
             effect_spawned: 0,
+            sort: SortScratch::default(),
         };
         let pc = sim.settings.pressure.cell;
         let (pgw, pgh) =
@@ -614,6 +619,9 @@ impl Sim {
         self.effects(last);
         let deleted = self.compact();
         self.push_effect_spawns();
+        if last && self.frame % SORT_EVERY == 0 {
+            self.sort_particles();
+        }
         self.build_grid();
         self.dt_prev = dt;
         deleted
@@ -985,6 +993,16 @@ impl Sim {
         removed as usize
     }
 
+    /// Puts the particles back in cell order (see `Particles::sort_by_cell`), serially, as part
+    /// of the compact job: the keys are the next grid's, so its entries come out in index order.
+    fn sort_particles(&mut self) {
+        let t = Instant::now();
+        let (gw, cells) = (self.shape.gw, self.shape.cells());
+        let moved = self.particles.sort_by_cell(gw, cells, &mut self.sort);
+        push_record(&self.records, self.frame_start, Job::Compact, t, moved as u32);
+        self.timing.job_ms[Job::Compact.index()] += t.elapsed().as_secs_f64() * 1e3;
+    }
+
     fn build_grid(&mut self) {
         let t = Instant::now();
         let (gw, gh) = (self.shape.gw, self.shape.gh);
@@ -1092,6 +1110,7 @@ impl Sim {
             + p.key.capacity() * 4
             + p.owner.capacity() * 4
             + p.slot_bytes()
+            + self.sort.bytes()
             + self.grid.entries.capacity() * 4
             + self.out.capacity() * std::mem::size_of::<EntryOut>()
     }
