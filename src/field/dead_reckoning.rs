@@ -162,7 +162,10 @@ impl DrState {
             for ((v, &c), &d) in
                 values[y * w..(y + 1) * w].iter_mut().zip(&self.cls[r..r + w]).zip(&self.fin.d[r..r + w])
             {
-                *v = signed_value(c == 1, d, sat);
+                // `signed_value` without its NaN handling (distances are never NaN).
+                let m = d - 0.5;
+                let m = if m < sat { m } else { sat };
+                *v = if c == 1 { m } else { -m };
             }
         }
     }
@@ -300,32 +303,77 @@ fn split_rows(p: &mut Plane, pw: usize, cur: usize, adj: usize) -> (RowMut<'_>, 
     (RowMut { d: dm, x: xm, y: ym }, Row { d: ds, x: xs, y: ys })
 }
 
+/// Where a row's first tap finds the pixels' best so far.
+#[derive(Clone, Copy)]
+enum Start<'a> {
+    /// "No point" (the forward sweep).
+    Fresh,
+    /// The same row of another plane (the backward sweep starts from the forward state).
+    From(&'a Plane),
+}
+
 /// The three taps of map row `y` from the adjacent row (`dy` = -1 above, +1 below), vectorised
 /// across the row: for each tap in order, a pixel takes the offer if it passes Grevera's test and
-/// lies within the cutoff.
+/// lies within the cutoff. The first tap reads the pixels' best from `start` instead of a filled
+/// or copied row.
 #[inline(always)]
-fn row_taps(cls: &[u8], p: &mut Plane, w: usize, y: usize, dy: isize, cutoff: f32) {
+#[allow(clippy::too_many_arguments)]
+fn row_taps(cls: &[u8], p: &mut Plane, w: usize, y: usize, dy: isize, cutoff: f32, start: Start<'_>) {
     let pw = w + 2;
     let (cur, adj) = (y + 1, (y as isize + 1 + dy) as usize);
     let c = &cls[cur * pw + 1..cur * pw + 1 + w];
     let cadj = &cls[adj * pw..(adj + 1) * pw];
     let (dst, src) = split_rows(p, pw, cur, adj);
-    let yi = y as i32;
-    let ny = yi + dy as i32;
-    for (dx, wt) in [(-1isize, S2), (0, 1.0), (1, S2)] {
+    let (yi, ny) = (y as i32, y as i32 + dy as i32);
+    let r = cur * pw + 1;
+    for (k, (dx, wt)) in [(-1isize, S2), (0, 1.0), (1, S2)].into_iter().enumerate() {
         let n0 = (1 + dx) as usize;
-        let (cn, sd, sx, sy) = (&cadj[n0..n0 + w], &src.d[n0..n0 + w], &src.x[n0..n0 + w], &src.y[n0..n0 + w]);
-        let (dd, ddx, ddy) = (&mut dst.d[1..1 + w], &mut dst.x[1..1 + w], &mut dst.y[1..1 + w]);
-        for i in 0..w {
-            let xi = i as i32;
-            let opp = (cn[i] ^ c[i]) == 1;
-            let (nd, px, py) = if opp { (0.0, xi + dx as i32, ny) } else { (sd[i], sx[i], sy[i]) };
-            let e = dist(xi, yi, px, py);
-            let take = nd + wt < dd[i] && e <= cutoff;
-            dd[i] = if take { e } else { dd[i] };
-            ddx[i] = if take { px } else { ddx[i] };
-            ddy[i] = if take { py } else { ddy[i] };
+        let offer = (&cadj[n0..n0 + w], &src.d[n0..n0 + w], &src.x[n0..n0 + w], &src.y[n0..n0 + w]);
+        let out = (&mut dst.d[1..1 + w], &mut dst.x[1..1 + w], &mut dst.y[1..1 + w]);
+        let tap = (dx as i32, wt, yi, ny, cutoff);
+        match (k, start) {
+            (0, Start::Fresh) => tap_pass::<FRESH>(c, offer, (&[], &[], &[]), out, tap),
+            (0, Start::From(q)) => {
+                tap_pass::<FROM>(c, offer, (&q.d[r..r + w], &q.x[r..r + w], &q.y[r..r + w]), out, tap)
+            }
+            _ => tap_pass::<IN_PLACE>(c, offer, (&[], &[], &[]), out, tap),
         }
+    }
+}
+
+const IN_PLACE: u8 = 0;
+const FRESH: u8 = 1;
+const FROM: u8 = 2;
+
+/// One tap over a row. `MODE` says where each pixel's best so far is: in `out` itself, "no
+/// point", or `init`.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn tap_pass<const MODE: u8>(
+    c: &[u8],
+    (cn, sd, sx, sy): (&[u8], &[f32], &[i32], &[i32]),
+    (id, ix, iy): (&[f32], &[i32], &[i32]),
+    (dd, ddx, ddy): (&mut [f32], &mut [i32], &mut [i32]),
+    (dx, wt, yi, ny, cutoff): (i32, f32, i32, i32, f32),
+) {
+    let w = c.len();
+    let (cn, sd, sx, sy) = (&cn[..w], &sd[..w], &sx[..w], &sy[..w]);
+    let (dd, ddx, ddy) = (&mut dd[..w], &mut ddx[..w], &mut ddy[..w]);
+    let (id, ix, iy) = if MODE == FROM { (&id[..w], &ix[..w], &iy[..w]) } else { (id, ix, iy) };
+    for i in 0..w {
+        let (bd, bx, by) = match MODE {
+            FRESH => (f32::INFINITY, NONE, NONE),
+            FROM => (id[i], ix[i], iy[i]),
+            _ => (dd[i], ddx[i], ddy[i]),
+        };
+        let xi = i as i32;
+        let opp = (cn[i] ^ c[i]) == 1;
+        let (nd, px, py) = if opp { (0.0, xi + dx, ny) } else { (sd[i], sx[i], sy[i]) };
+        let e = dist(xi, yi, px, py);
+        let take = nd + wt < bd && e <= cutoff;
+        dd[i] = if take { e } else { bd };
+        ddx[i] = if take { px } else { bx };
+        ddy[i] = if take { py } else { by };
     }
 }
 
@@ -371,25 +419,16 @@ fn row_chain(cls: &[u8], p: &mut Plane, w: usize, y: usize, forward: bool, cutof
 #[multiversion(targets = "simd")]
 fn sweep_forward(cls: &[u8], fwd: &mut Plane, w: usize, h: usize, cutoff: f32) {
     for y in 0..h {
-        let r = (y + 1) * (w + 2) + 1;
-        fwd.d[r..r + w].fill(f32::INFINITY);
-        fwd.x[r..r + w].fill(NONE);
-        fwd.y[r..r + w].fill(NONE);
-        row_taps(cls, fwd, w, y, -1, cutoff);
+        row_taps(cls, fwd, w, y, -1, cutoff, Start::Fresh);
         row_chain(cls, fwd, w, y, true, cutoff);
     }
 }
 
-/// The backward sweep, each row started from its forward state (copied a row at a time, while
-/// it is in cache).
+/// The backward sweep, each row started from its forward state.
 #[multiversion(targets = "simd")]
 fn sweep_backward(cls: &[u8], fwd: &Plane, fin: &mut Plane, w: usize, h: usize, cutoff: f32) {
     for y in (0..h).rev() {
-        let r = (y + 1) * (w + 2) + 1;
-        fin.d[r..r + w].copy_from_slice(&fwd.d[r..r + w]);
-        fin.x[r..r + w].copy_from_slice(&fwd.x[r..r + w]);
-        fin.y[r..r + w].copy_from_slice(&fwd.y[r..r + w]);
-        row_taps(cls, fin, w, y, 1, cutoff);
+        row_taps(cls, fin, w, y, 1, cutoff, Start::From(fwd));
         row_chain(cls, fin, w, y, false, cutoff);
     }
 }
