@@ -619,7 +619,7 @@ impl Sim {
         self.effects(last);
         let deleted = self.compact();
         self.push_effect_spawns();
-        if last && self.frame % SORT_EVERY == 0 {
+        if last && self.frame.is_multiple_of(SORT_EVERY) {
             self.sort_particles();
         }
         self.build_grid();
