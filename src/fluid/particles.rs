@@ -298,19 +298,19 @@ impl Particles {
         if s.order.iter().enumerate().all(|(k, &i)| k as u32 == i) {
             return false;
         }
-        let o = &s.order;
+        let (o, t) = (&s.order, &mut s.words);
         for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
-            permute(v, o, &mut s.f32s);
+            permute(v, o, t, f32::to_bits, f32::from_bits);
         }
         if self.temp_on {
-            permute(&mut self.temp, o, &mut s.f32s);
+            permute(&mut self.temp, o, t, f32::to_bits, f32::from_bits);
         }
-        permute(&mut self.material, o, &mut s.bytes);
-        permute(&mut self.flags, o, &mut s.bytes);
-        permute(&mut self.id, o, &mut s.words);
-        permute(&mut self.key, o, &mut s.words);
+        permute(&mut self.material, o, t, u32::from, |w| w as u8);
+        permute(&mut self.flags, o, t, u32::from, |w| w as u8);
+        permute(&mut self.id, o, t, |w| w, |w| w);
+        permute(&mut self.key, o, t, |w| w, |w| w);
         if !self.owner.is_empty() {
-            permute(&mut self.owner, o, &mut s.words);
+            permute(&mut self.owner, o, t, |w| w, |w| w);
         }
         for (k, &id) in self.id.iter().enumerate() {
             self.slot_index[(id & 0x00FF_FFFF) as usize] = k as u32;
@@ -375,28 +375,28 @@ impl Particles {
     }
 }
 
-/// Scratch of [`Particles::sort_by_cell`], kept between sorts (no allocation once warm).
+/// Scratch of [`Particles::sort_by_cell`], kept between sorts (no allocation once warm): the
+/// new order and one word per particle that every field passes through, 8 bytes per particle.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct SortScratch {
     counts: Vec<u32>,
     order: Vec<u32>,
-    f32s: Vec<f32>,
-    bytes: Vec<u8>,
     words: Vec<u32>,
 }
 
 impl SortScratch {
     /// Bytes held.
     pub(crate) fn bytes(&self) -> usize {
-        (self.counts.capacity() + self.order.capacity() + self.words.capacity() + self.f32s.capacity()) * 4
-            + self.bytes.capacity()
+        (self.counts.capacity() + self.order.capacity() + self.words.capacity()) * 4
     }
 }
 
-/// `v = [v[order[0]], v[order[1]], ...]`, through `tmp` (the two swap buffers, so neither
-/// allocates once both have grown to the particle count).
-fn permute<T: Copy>(v: &mut Vec<T>, order: &[u32], tmp: &mut Vec<T>) {
+/// `v = [v[order[0]], v[order[1]], ...]`, through the words of `tmp` (`to` and `from` convert a
+/// value to a word and back without loss).
+fn permute<T: Copy>(v: &mut [T], order: &[u32], tmp: &mut Vec<u32>, to: fn(T) -> u32, from: fn(u32) -> T) {
     tmp.clear();
-    tmp.extend(order.iter().map(|&i| v[i as usize]));
-    std::mem::swap(v, tmp);
+    tmp.extend(order.iter().map(|&i| to(v[i as usize])));
+    for (d, &w) in v.iter_mut().zip(tmp.iter()) {
+        *d = from(w);
+    }
 }
