@@ -2,6 +2,9 @@
 //! the fields it needs and its inner loops vectorise. Owns the stable ids the game holds (a slot
 //! table with generations, so a freed id never aliases a new particle). Knows nothing of jobs.
 
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
 use glam::Vec2;
 
 use super::error::{FluidError, finite, in_range};
@@ -77,7 +80,8 @@ pub struct Particles {
     temp_on: bool,
     slot_index: Vec<u32>,
     slot_gen: Vec<u8>,
-    free_slots: Vec<u32>,
+    /// Free id slots, lowest first out (so ids do not depend on the order of deletions).
+    free_slots: BinaryHeap<Reverse<u32>>,
 }
 
 impl Particles {
@@ -174,7 +178,7 @@ impl Particles {
             return Err(FluidError::Full { cap });
         }
         let slot = match self.free_slots.pop() {
-            Some(s) => s,
+            Some(Reverse(s)) => s,
             None => {
                 if self.slot_index.len() >= 0x00FF_FFFF {
                     return Err(FluidError::Full { cap: 0x00FF_FFFF });
@@ -216,7 +220,8 @@ impl Particles {
     pub(crate) fn compact(&mut self, counts: &mut [u32]) -> usize {
         let n = self.len();
         let mut w = 0;
-        for r in 0..n {
+        let mut r = 0;
+        while r < n {
             if self.flags[r] & FLAG_DELETE != 0 {
                 if let Some(c) = counts.get_mut(self.material[r] as usize) {
                     *c = c.saturating_sub(1);
@@ -224,28 +229,33 @@ impl Particles {
                 let slot = (self.id[r] & 0x00FF_FFFF) as usize;
                 self.slot_index[slot] = NO_INDEX;
                 self.slot_gen[slot] = self.slot_gen[slot].wrapping_add(1);
-                self.free_slots.push(slot as u32);
+                self.free_slots.push(Reverse(slot as u32));
+                r += 1;
                 continue;
             }
+            // A run of survivors moves down in one block per field.
+            let end = r + self.flags[r..].iter().position(|&f| f & FLAG_DELETE != 0).unwrap_or(n - r);
             if w != r {
-                self.x[w] = self.x[r];
-                self.y[w] = self.y[r];
-                self.px[w] = self.px[r];
-                self.py[w] = self.py[r];
-                self.bias[w] = self.bias[r];
-                self.material[w] = self.material[r];
-                self.flags[w] = self.flags[r];
-                self.id[w] = self.id[r];
-                self.key[w] = self.key[r];
+                let run = r..end;
+                for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
+                    v.copy_within(run.clone(), w);
+                }
+                self.material.copy_within(run.clone(), w);
+                self.flags.copy_within(run.clone(), w);
+                self.id.copy_within(run.clone(), w);
+                self.key.copy_within(run.clone(), w);
                 if !self.owner.is_empty() {
-                    self.owner[w] = self.owner[r];
+                    self.owner.copy_within(run.clone(), w);
                 }
                 if self.temp_on {
-                    self.temp[w] = self.temp[r];
+                    self.temp.copy_within(run.clone(), w);
                 }
-                self.slot_index[(self.id[w] & 0x00FF_FFFF) as usize] = w as u32;
+                for k in w..w + (end - r) {
+                    self.slot_index[(self.id[k] & 0x00FF_FFFF) as usize] = k as u32;
+                }
             }
-            w += 1;
+            w += end - r;
+            r = end;
         }
         for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
             v.truncate(w);
@@ -259,10 +269,6 @@ impl Particles {
         }
         if self.temp_on {
             self.temp.truncate(w);
-        }
-        // Freed slots are reused lowest first, so ids do not depend on deletion order.
-        if n != w {
-            self.free_slots.sort_unstable_by(|a, b| b.cmp(a));
         }
         n - w
     }

@@ -513,6 +513,8 @@ impl Sim {
                 }
                 p.x[i] += delta.x;
                 p.y[i] += delta.y;
+                let r = self.mat.radius[p.material[i] as usize] + self.settings.effective_margin();
+                p.key[i] = self.shape.key(p.x[i], p.y[i], r).0;
             }
         }
         self.grid_dirty = true;
@@ -594,6 +596,8 @@ impl Sim {
                 super::error::finite("position x", p.x)?;
                 super::error::finite("position y", p.y)?;
                 self.particles.set_pos(i, *p);
+                let r = self.mat.radius[self.particles.material[i] as usize] + self.settings.effective_margin();
+                self.particles.key[i] = self.shape.key(p.x, p.y, r).0;
                 self.grid_dirty = true;
             }
             Command::MoveGroup { owner, delta } => {
@@ -607,8 +611,9 @@ impl Sim {
 
     /// Runs one substep; returns how many particles were deleted.
     fn substep(&mut self, dt: f32, last: bool) -> usize {
+        // Every change between frames keeps the keys current (spawns, moves and deletions set or
+        // carry them), so only the grid is rebuilt.
         if self.grid_dirty {
-            self.all_keys();
             self.build_grid();
         }
         self.size_effect_buffers();
@@ -625,14 +630,6 @@ impl Sim {
         self.build_grid();
         self.dt_prev = dt;
         deleted
-    }
-
-    fn all_keys(&mut self) {
-        let p = &mut self.particles;
-        for i in 0..p.len() {
-            let r = self.mat.radius[p.material[i] as usize] + self.settings.effective_margin();
-            p.key[i] = self.shape.key(p.x[i], p.y[i], r).0;
-        }
     }
 
     /// Index-range packet bounds for `n` items of `bytes` each.
@@ -1196,7 +1193,7 @@ mod tests {
             let y = 8.0 + (s % 4800) as f32 / 100.0;
             sim.spawn(NewParticle::at(Vec2::new(x, y), WATER)).unwrap();
         }
-        sim.all_keys();
+        // Spawning sets each particle's key.
         sim.build_grid();
         let before: Vec<(f32, f32)> =
             (0..sim.particles.len()).map(|i| (sim.particles.x[i], sim.particles.y[i])).collect();
