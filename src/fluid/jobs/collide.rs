@@ -113,22 +113,19 @@ impl LocalStore {
         for v in [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id] {
             v.clear();
         }
-        for &i in list {
-            let i = i as usize;
-            let mat = inp.material[i];
-            let key = Key(inp.key[i]);
-            self.x.push(inp.x[i]);
-            self.y.push(inp.y[i]);
-            self.vx.push(inp.x[i] - inp.px[i]);
-            self.vy.push(inp.y[i] - inp.py[i]);
-            self.r.push(p.radius[mat as usize]);
-            self.b.push(inp.bias[i]);
-            self.m.push(p.inv_mass[mat as usize]);
-            self.mat.push(mat as u32);
-            self.cx0.push(key.cx0() as u32);
-            self.cy0.push(key.cy0() as u32);
-            self.id.push(inp.id[i]);
-        }
+        // One gather per field (each a tight loop the compiler turns into vector gathers).
+        let at = |v: &[f32], i: u32| v[i as usize];
+        self.x.extend(list.iter().map(|&i| at(inp.x, i)));
+        self.y.extend(list.iter().map(|&i| at(inp.y, i)));
+        self.vx.extend(list.iter().map(|&i| at(inp.x, i) - at(inp.px, i)));
+        self.vy.extend(list.iter().map(|&i| at(inp.y, i) - at(inp.py, i)));
+        self.b.extend(list.iter().map(|&i| at(inp.bias, i)));
+        self.mat.extend(list.iter().map(|&i| inp.material[i as usize] as u32));
+        self.r.extend(self.mat.iter().map(|&m| p.radius[m as usize]));
+        self.m.extend(self.mat.iter().map(|&m| p.inv_mass[m as usize]));
+        self.cx0.extend(list.iter().map(|&i| Key(inp.key[i as usize]).cx0() as u32));
+        self.cy0.extend(list.iter().map(|&i| Key(inp.key[i as usize]).cy0() as u32));
+        self.id.extend(list.iter().map(|&i| inp.id[i as usize]));
         for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq] {
             v.clear();
             v.resize(n, 0.0);
@@ -137,12 +134,13 @@ impl LocalStore {
             for v in [&mut self.t, &mut self.hc, &mut self.k] {
                 v.clear();
             }
-            for &i in list {
-                let mat = inp.material[i as usize] as usize;
-                self.t.push(inp.temp.get(i as usize).copied().unwrap_or(0.0));
-                self.hc.push(p.heat_cap[mat]);
-                self.k.push(p.conductivity[mat]);
+            if inp.temp.is_empty() {
+                self.t.resize(n, 0.0);
+            } else {
+                self.t.extend(list.iter().map(|&i| inp.temp[i as usize]));
             }
+            self.hc.extend(self.mat.iter().map(|&m| p.heat_cap[m as usize]));
+            self.k.extend(self.mat.iter().map(|&m| p.conductivity[m as usize]));
             self.oh.clear();
             self.oh.resize(n, 0.0);
             self.ot.clear();
