@@ -25,6 +25,10 @@ pub(crate) struct MaterialArrays {
     pub reports: Vec<bool>,
     /// `n × n` repulsion multipliers.
     pub repulsion: Vec<f32>,
+    /// `n × n`, per pair (a, b): the repulsion multiplier and the share of a push each side takes
+    /// (in proportion to its inverse mass; two solids take nothing). A collision reads one entry
+    /// instead of dividing per pair.
+    pub pair: Vec<[f32; 4]>,
 }
 
 impl MaterialArrays {
@@ -46,7 +50,22 @@ impl MaterialArrays {
             fade: col(&|x| x.lifetime.map_or(0.0, |l| 1.0 / (l * substeps as f32))),
             reports: m.iter().map(|(_, x)| x.reports_contacts).collect(),
             repulsion: (0..n * n).map(|k| m.repulsion((k / n) as u8, (k % n) as u8)).collect(),
+            pair: Vec::new(),
         }
+        .with_pairs()
+    }
+
+    fn with_pairs(mut self) -> Self {
+        let n = self.len();
+        self.pair = (0..n * n)
+            .map(|k| {
+                let (ia, ib) = (self.inv_mass[k / n], self.inv_mass[k % n]);
+                let s = ia + ib;
+                let (wa, wb) = if s > 0.0 { (ia / s, ib / s) } else { (0.0, 0.0) };
+                [self.repulsion[k], wa, wb, 0.0]
+            })
+            .collect();
+        self
     }
 
     pub(crate) fn len(&self) -> usize {

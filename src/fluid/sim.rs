@@ -707,11 +707,10 @@ impl Sim {
             soft: self.settings.soft_overlap,
             hard: self.settings.hard_core,
             radius: &self.mat.radius,
-            inv_mass: &self.mat.inv_mass,
             heat_cap: &self.mat.heat_cap,
             conductivity: &self.mat.conductivity,
             heat_scale: dt / FRAME_DT,
-            repulsion: &self.mat.repulsion,
+            pair: &self.mat.pair,
             materials: self.mat.len(),
         };
         let (grid, shape, cells, bounds) = (&self.grid, &self.shape, &self.bounds.collide_cells, &self.bounds.collide);

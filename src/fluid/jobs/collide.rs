@@ -15,16 +15,16 @@ pub(crate) struct PairParams<'a> {
     /// fraction of the excess shifted per step.
     pub soft: f32,
     pub hard: f32,
-    /// Per material: natural radius and inverse mass (0 for solids, which do not give way).
+    /// Per material: natural radius.
     pub radius: &'a [f32],
-    pub inv_mass: &'a [f32],
     /// Per material, for heat: heat capacity of one particle (mass × specific heat) and
     /// conductivity; and the step's share of a frame.
     pub heat_cap: &'a [f32],
     pub conductivity: &'a [f32],
     pub heat_scale: f32,
     /// Repulsion multipliers, `n × n`.
-    pub repulsion: &'a [f32],
+    /// Per material pair: repulsion and each side's share (see `MaterialArrays::pair`).
+    pub pair: &'a [[f32; 4]],
     pub materials: usize,
 }
 
@@ -52,7 +52,6 @@ pub(crate) struct LocalStore {
     vy: Vec<f32>,
     r: Vec<f32>,
     b: Vec<f32>,
-    m: Vec<f32>,
     mat: Vec<u32>,
     cx0: Vec<u32>,
     cy0: Vec<u32>,
@@ -86,7 +85,6 @@ impl LocalStore {
             &mut self.vy,
             &mut self.r,
             &mut self.b,
-            &mut self.m,
             &mut self.ofx,
             &mut self.ofy,
             &mut self.osx,
@@ -107,7 +105,7 @@ impl LocalStore {
 
     fn load<const FX: bool>(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
         let n = list.len();
-        for v in [&mut self.x, &mut self.y, &mut self.vx, &mut self.vy, &mut self.r, &mut self.b, &mut self.m] {
+        for v in [&mut self.x, &mut self.y, &mut self.vx, &mut self.vy, &mut self.r, &mut self.b] {
             v.clear();
         }
         for v in [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id] {
@@ -122,7 +120,6 @@ impl LocalStore {
         self.b.extend(list.iter().map(|&i| at(inp.bias, i)));
         self.mat.extend(list.iter().map(|&i| inp.material[i as usize] as u32));
         self.r.extend(self.mat.iter().map(|&m| p.radius[m as usize]));
-        self.m.extend(self.mat.iter().map(|&m| p.inv_mass[m as usize]));
         self.cx0.extend(list.iter().map(|&i| Key(inp.key[i as usize]).cx0() as u32));
         self.cy0.extend(list.iter().map(|&i| Key(inp.key[i as usize]).cy0() as u32));
         self.id.extend(list.iter().map(|&i| inp.id[i as usize]));
@@ -337,14 +334,10 @@ fn pair<const FX: bool>(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &
     let reach = rsum + ls.b[a] + ls.b[b];
     let (nx, ny) = if d > 1e-6 { (dx / d, dy / d) } else { fallback_normal(ls.id[a], ls.id[b]) };
     let overlap = (rsum - d).max(0.0);
-    let kk = p.repulsion[ls.mat[a] as usize * nm + ls.mat[b] as usize];
+    let [kk, wa, wb, _] = p.pair[ls.mat[a] as usize * nm + ls.mat[b] as usize];
     let vn = (ls.vx[b] - ls.vx[a]) * nx + (ls.vy[b] - ls.vy[a]) * ny;
     let imp = (kk * p.stiffness * (reach - d) - p.damping * vn).max(0.0);
     let shift = kk * p.hard * (overlap - p.soft).max(0.0);
-    // Each side gives way in proportion to its inverse mass; two solids give nothing.
-    let (ia, ib) = (ls.m[a], ls.m[b]);
-    let s = ia + ib;
-    let (wa, wb) = if s > 0.0 { (ia / s, ib / s) } else { (0.0, 0.0) };
     ls.ofx[a] -= nx * imp * wa;
     ls.ofy[a] -= ny * imp * wa;
     ls.osx[a] -= nx * shift * wa;
