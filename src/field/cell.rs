@@ -15,7 +15,7 @@ pub(crate) trait Cell: Copy + PartialEq + PartialOrd + Send + Sync + 'static {
     /// The value as f32 (`INF` need not map to infinity; callers test `== INF`).
     fn as_f32(self) -> f32;
     /// Integer cells: sums do not depend on the order of the sweeps (see `chamfer::sweep`).
-    const SEED_BY_WEIGHT: bool;
+    const EXACT_SUMS: bool;
     /// Writes the seeds of a window into the kernel's cells (see `chamfer::write_seeds`).
     fn write_seeds(bits: &SeedBits, weights: &[Self], ww: usize, wh: usize, d: &mut [Self], stride: usize) {
         super::chamfer::write_seeds(bits, weights, ww, wh, d, stride)
@@ -140,7 +140,7 @@ fn ramp<C: Cell>(h: C) -> [C; L] {
 
 impl Cell for u16 {
     const INF: u16 = u16::MAX;
-    const SEED_BY_WEIGHT: bool = true;
+    const EXACT_SUMS: bool = true;
     fn write_seeds(bits: &SeedBits, weights: &[u16], ww: usize, wh: usize, d: &mut [u16], stride: usize) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx512bw") {
@@ -202,7 +202,7 @@ const U32_INF: u32 = 1 << 30;
 
 impl Cell for u32 {
     const INF: u32 = U32_INF;
-    const SEED_BY_WEIGHT: bool = true;
+    const EXACT_SUMS: bool = true;
     fn from_weight(w: u32) -> u32 {
         w.min(U32_INF)
     }
@@ -231,7 +231,7 @@ impl Cell for u32 {
 
 impl Cell for f32 {
     const INF: f32 = f32::INFINITY;
-    const SEED_BY_WEIGHT: bool = false;
+    const EXACT_SUMS: bool = false;
     fn from_weight(w: u32) -> f32 {
         w as f32
     }

@@ -197,7 +197,7 @@ fn sweep_n<C: Cell, const N: usize>(
     horizontal: C,
     tmp: &mut [C],
 ) {
-    let raster = !C::SEED_BY_WEIGHT;
+    let raster = !C::EXACT_SUMS;
     let width = round_up(ww, CHUNK);
     assert!(forward.len() <= N, "at most N taps");
     let mut offs = [0isize; N];
