@@ -24,8 +24,10 @@ pub(crate) struct ExactScratch {
     gw16: Vec<u16>,
     cls: Vec<u8>,
     gf16: Vec<u16>,
-    dw: Vec<u16>,
-    df: Vec<u16>,
+    /// Each pixel's best squared distance so far, to its own other class.
+    best: Vec<u16>,
+    /// One row's classes padded to whole chunks (banded search).
+    row_cls: Vec<u8>,
 }
 
 const NONE: u32 = u32::MAX;
@@ -65,8 +67,7 @@ pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactS
     s.gw16.resize(w + 2 * pad, FAR);
     s.gf16.clear();
     s.gf16.resize(w + 2 * pad, FAR);
-    s.dw.resize(w, FAR);
-    s.df.resize(w, FAR);
+    s.best.resize(w, FAR);
     envelope_rows(wall, pad, s);
     to_values(wall.cells(), &s.d2, sat, out);
 }
@@ -82,18 +83,17 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch) {
         let (gw, gf) = (&s.g_wall[y * w..(y + 1) * w], &s.g_free[y * w..(y + 1) * w]);
         square_u16(gw, &mut s.gw16[pad..pad + w]);
         square_u16(gf, &mut s.gf16[pad..pad + w]);
-        s.dw.fill(FAR);
-        s.df.fill(FAR);
+        s.best.fill(FAR);
         let mut fallback = false;
         // Segments of the row get their own reach: one far pixel does not widen the search for
         // the whole row.
         for x0 in (0..w).step_by(SEGMENT) {
             let x1 = (x0 + SEGMENT).min(w);
-            let (dw, df, seg) = (&mut s.dw[x0..x1], &mut s.df[x0..x1], &row[x0..x1]);
+            let (best, seg) = (&mut s.best[x0..x1], &row[x0..x1]);
             let mut done = FIRST_REACH;
-            search(&s.gw16, &s.gf16, pad + x0, 0, done, dw, df);
+            search(&s.gw16, &s.gf16, seg, pad + x0, 0, done, best);
             loop {
-                let worst = worst_bound(seg, dw, df);
+                let worst = worst_bound(best);
                 // FAR: some pixel has found nothing yet (its column's other class is far off):
                 // widen anyway, and give up on the row only at the largest reach.
                 let next = if worst == FAR {
@@ -114,7 +114,7 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch) {
                     // Widen in steps: what the wider search finds tightens the bound again.
                     reach.min(2 * done)
                 };
-                search(&s.gw16, &s.gf16, pad + x0, done + 1, next, dw, df);
+                search(&s.gw16, &s.gf16, seg, pad + x0, done + 1, next, best);
                 done = next;
             }
             if fallback {
@@ -126,7 +126,9 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch) {
             row_envelope(gw, row, false, d2, &mut s.v, &mut s.z);
             row_envelope(gf, row, true, d2, &mut s.v, &mut s.z);
         } else {
-            select_d2(row, &s.dw, &s.df, d2);
+            for (o, &b) in d2.iter_mut().zip(&s.best) {
+                *o = b as u32;
+            }
         }
     }
 }
@@ -140,31 +142,20 @@ fn square_u16(g: &[u32], out: &mut [u16]) {
     }
 }
 
-/// The largest squared-distance bound over the row's pixels (each against its own other class).
+/// The largest squared-distance bound over the pixels (each against its own other class).
 #[inline(always)]
-fn worst_bound(row: &[u8], dw: &[u16], df: &[u16]) -> u16 {
+fn worst_bound(best: &[u16]) -> u16 {
     const C: usize = 32;
-    let n = row.len();
+    let n = best.len();
     let whole = n - n % C;
     let mut m = [0u16; C];
     for x0 in (0..whole).step_by(C) {
-        let (r, a, b) = (&row[x0..x0 + C], &dw[x0..x0 + C], &df[x0..x0 + C]);
-        for i in 0..C {
-            m[i] = m[i].max(if r[i] != 0 { b[i] } else { a[i] });
+        for (m, &b) in m.iter_mut().zip(&best[x0..x0 + C]) {
+            *m = (*m).max(b);
         }
     }
-    let mut worst = m.iter().copied().max().unwrap_or(0);
-    for x in whole..n {
-        worst = worst.max(if row[x] != 0 { df[x] } else { dw[x] });
-    }
-    worst
-}
-
-#[inline(always)]
-fn select_d2(row: &[u8], dw: &[u16], df: &[u16], d2: &mut [u32]) {
-    for (((o, &c), &a), &b) in d2.iter_mut().zip(row).zip(dw).zip(df) {
-        *o = if c != 0 { b as u32 } else { a as u32 };
-    }
+    let worst = m.iter().copied().max().unwrap_or(0);
+    best[whole..].iter().fold(worst, |w, &b| w.max(b))
 }
 
 #[multiversion(targets = "simd")]
@@ -197,36 +188,41 @@ pub(crate) fn sqrt_d2(q: u32) -> f32 {
     }
 }
 
-/// For every x: `dw[x] = min(dw[x], min over from <= |j| <= to of j² + gw[pad + x + j])`, and the
-/// same for the free plane: the exact search along the row, vectorised across x, one pass per
-/// offset. `pad` >= `to`, and the planes hold [`FAR`] where there is no map.
+/// For every x: `best[x] = min(best[x], min over from <= |j| <= to of j² + g[pad + x + j])`, where
+/// `g` is the squared vertical distance plane of x's other class (`gf` for a wall pixel, `gw` for
+/// a free one; `cls` holds the classes, at least as many as `best`).
 #[inline(always)]
-fn search(gw: &[u16], gf: &[u16], pad: usize, from: usize, to: usize, dw: &mut [u16], df: &mut [u16]) {
+fn search(gw: &[u16], gf: &[u16], cls: &[u8], pad: usize, from: usize, to: usize, best: &mut [u16]) {
     const C: usize = 32;
-    let n = dw.len();
+    let n = best.len();
     let whole = n - n % C;
-    // Whole chunks keep their 32 results in registers across all offsets.
+    // Whole chunks keep their 32 results in registers across all offsets; each lane picks its
+    // plane once per load, so one plane's work is done instead of two.
     for x0 in (0..whole).step_by(C) {
-        let mut a: [u16; C] = dw[x0..x0 + C].try_into().unwrap_or([FAR; C]);
-        let mut b: [u16; C] = df[x0..x0 + C].try_into().unwrap_or([FAR; C]);
+        let mut a: [u16; C] = best[x0..x0 + C].try_into().unwrap_or([FAR; C]);
+        // All ones for a wall lane (it reads `gf`), zero for a free one (it reads `gw`).
+        let mut m = [0u16; C];
+        for (m, &c) in m.iter_mut().zip(&cls[x0..x0 + C]) {
+            *m = 0u16.wrapping_sub((c != 0) as u16);
+        }
         for j in from..=to {
             let sq = (j * j).min(FAR as usize) as u16;
             let (l, r) = (pad + x0 - j, pad + x0 + j);
             let (lw, rw, lf, rf) = (&gw[l..l + C], &gw[r..r + C], &gf[l..l + C], &gf[r..r + C]);
             for i in 0..C {
-                a[i] = a[i].min(lw[i].saturating_add(sq)).min(rw[i].saturating_add(sq));
-                b[i] = b[i].min(lf[i].saturating_add(sq)).min(rf[i].saturating_add(sq));
+                let lv = (lf[i] & m[i]) | (lw[i] & !m[i]);
+                let rv = (rf[i] & m[i]) | (rw[i] & !m[i]);
+                a[i] = a[i].min(lv.saturating_add(sq)).min(rv.saturating_add(sq));
             }
         }
-        dw[x0..x0 + C].copy_from_slice(&a);
-        df[x0..x0 + C].copy_from_slice(&b);
+        best[x0..x0 + C].copy_from_slice(&a);
     }
     for x in whole..n {
+        let g = if cls[x] != 0 { gf } else { gw };
         for j in from..=to {
             let sq = (j * j).min(FAR as usize) as u16;
             let (l, r) = (pad + x - j, pad + x + j);
-            dw[x] = dw[x].min(gw[l].saturating_add(sq)).min(gw[r].saturating_add(sq));
-            df[x] = df[x].min(gf[l].saturating_add(sq)).min(gf[r].saturating_add(sq));
+            best[x] = best[x].min(g[l].saturating_add(sq)).min(g[r].saturating_add(sq));
         }
     }
 }
@@ -344,36 +340,36 @@ pub(crate) fn banded(wall: &WallMap, out_rect: Rect, k: usize, values: &mut [f32
             *g = if *g >= cap { capsq } else { *g * *g };
         }
     }
-    s.dw.resize(ow32, 0);
-    s.df.resize(ow32, 0);
+    s.best.resize(ow32, 0);
+    s.row_cls.resize(ow32, 0);
     for y in out_rect.y0..out_rect.y1 {
         let gr = (y - ry0) * cols;
-        s.dw.fill(capsq);
-        s.df.fill(capsq);
+        s.best.fill(capsq);
         let (gw, gf) = (&s.gw16[gr..gr + cols], &s.gf16[gr..gr + cols]);
         let row = &wall.row(y)[out_rect.x0..out_rect.x1];
+        // The classes padded to whole chunks (the padding's results are ignored).
+        s.row_cls[..ow].copy_from_slice(row);
         for x0 in (0..ow32).step_by(SEGMENT) {
             let x1 = (x0 + SEGMENT).min(ow32);
-            let (dw, df) = (&mut s.dw[x0..x1], &mut s.df[x0..x1]);
-            let seg = &row[x0.min(ow)..x1.min(ow)];
+            let (best, cls) = (&mut s.best[x0..x1], &s.row_cls[x0..x1]);
+            let live = x1.min(ow).saturating_sub(x0);
             // As in `envelope`: widen while the segment's bound says a closer pixel may exist,
             // up to the band's reach (beyond it every value clamps anyway).
             let mut done = FIRST_REACH.min(k);
-            search(gw, gf, k + x0, 0, done, dw, df);
+            search(gw, gf, cls, k + x0, 0, done, best);
             while done < k {
-                let worst = worst_bound(seg, &dw[..seg.len()], &df[..seg.len()]);
+                let worst = worst_bound(&best[..live]);
                 let reach = if worst >= capsq { k } else { ((worst as f64).sqrt() as usize).min(k) };
                 if reach <= done {
                     break;
                 }
                 let next = reach.min(2 * done);
-                search(gw, gf, k + x0, done + 1, next, dw, df);
+                search(gw, gf, cls, k + x0, done + 1, next, best);
                 done = next;
             }
         }
         let vrow = &mut values[y * w + out_rect.x0..y * w + out_rect.x1];
-        for (((v, &c), &a), &b) in vrow.iter_mut().zip(row).zip(&s.dw[..ow]).zip(&s.df[..ow]) {
-            let d2 = if c != 0 { b } else { a };
+        for ((v, &c), &d2) in vrow.iter_mut().zip(row).zip(&s.best[..ow]) {
             // d2 < 2¹⁶: the f32 square root is exact-rounded, as `sqrt_d2` does.
             let d = if d2 >= capsq { f32::INFINITY } else { (d2 as f32).sqrt() };
             *v = signed_value(c != 0, d, sat);
