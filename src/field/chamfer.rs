@@ -224,7 +224,10 @@ fn sweep_n<C: Cell, const N: usize>(
         }
     }
     if !raster {
-        C::chain_rows(d, PAD * stride + COLPAD, stride, wh, ww, horizontal, tmp);
+        // The chains run over whole chunks: the cells past the window's width (seeded "no path")
+        // only offer paths through pixels beside the window, never shorter than one inside it,
+        // and whole chunks let every window take the transposed chains.
+        C::chain_rows(d, PAD * stride + COLPAD, stride, wh, width, horizontal, tmp);
     }
 }
 
