@@ -14,7 +14,7 @@ pub(crate) trait Cell: Copy + PartialEq + PartialOrd + Send + Sync + 'static {
     fn min_of(self, other: Self) -> Self;
     /// The value as f32 (`INF` need not map to infinity; callers test `== INF`).
     fn as_f32(self) -> f32;
-    /// Integer cells: sums do not depend on the order of the sweeps (see `chamfer::sweep`).
+    /// Integer cells: sums do not depend on the order of the sweeps (see `chamfer::sweep_n`).
     const EXACT_SUMS: bool;
     /// Writes the seeds of a window into the kernel's cells (see `chamfer::write_seeds`).
     fn write_seeds(bits: &SeedBits, weights: &[Self], ww: usize, wh: usize, d: &mut [Self], stride: usize) {

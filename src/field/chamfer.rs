@@ -129,7 +129,13 @@ pub(crate) fn transform<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &
     }
     b.bits.compute(wall, win, &taps.steps);
     C::write_seeds(&b.bits, &taps.weights, ww, wh, d, b.stride);
-    sweep(d, b.stride, ww, wh, &taps.forward, taps.horizontal, &mut b.tmp);
+    let (f, h, t, st) = (&taps.forward[..], taps.horizontal, &mut b.tmp[..], b.stride);
+    match f.len() {
+        0 | 1 => sweep_n::<C, 1>(d, st, ww, wh, f, h, t),
+        2..=4 => sweep_n::<C, 4>(d, st, ww, wh, f, h, t),
+        5..=8 => sweep_n::<C, 8>(d, st, ww, wh, f, h, t),
+        _ => sweep_n::<C, 16>(d, st, ww, wh, f, h, t),
+    }
 }
 
 /// Seeds every window pixel (and the cells up to the next whole chunk) from the seed bits: the
@@ -166,26 +172,9 @@ pub(crate) fn write_seeds<C: Cell>(bits: &SeedBits, weights: &[C], ww: usize, wh
 /// rectangle spanned by its ends. Integer sums do not depend on the order, so this is exactly the
 /// textbook two-pass result. f32 cells keep the textbook raster order (chain inside each row), so
 /// that their rounding is the textbook's too.
-#[allow(clippy::too_many_arguments)]
-fn sweep<C: Cell>(
-    d: &mut [C],
-    stride: usize,
-    ww: usize,
-    wh: usize,
-    forward: &[(i32, i32, C)],
-    horizontal: C,
-    tmp: &mut [C],
-) {
-    // A fixed tap count unrolls the tap loop (the shipped masks have 1, 3, 7 and 15 taps).
-    match forward.len() {
-        0 | 1 => sweep_n::<C, 1>(d, stride, ww, wh, forward, horizontal, tmp),
-        2..=4 => sweep_n::<C, 4>(d, stride, ww, wh, forward, horizontal, tmp),
-        5..=8 => sweep_n::<C, 8>(d, stride, ww, wh, forward, horizontal, tmp),
-        _ => sweep_n::<C, 16>(d, stride, ww, wh, forward, horizontal, tmp),
-    }
-}
-
-/// [`sweep`] with the taps padded to `N` by taps of weight "no path", which change no minimum.
+///
+/// The taps are padded to `N` by taps of weight "no path", which change no minimum: a fixed tap
+/// count unrolls the tap loop (the shipped masks have 1, 3, 7 and 15 taps).
 #[allow(clippy::too_many_arguments)]
 #[multiversion(targets = "simd")]
 fn sweep_n<C: Cell, const N: usize>(
