@@ -58,8 +58,9 @@ pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactS
     s.g_free.clear();
     s.g_free.resize(w * h, NONE);
     column_pass(wall, &mut s.g_wall, &mut s.g_free);
+    // One row of squared distances: each row is turned into values as soon as it is done.
     s.d2.clear();
-    s.d2.resize(w * h, NONE);
+    s.d2.resize(w, NONE);
     s.v.resize(w, 0);
     s.z.resize(w + 1, 0.0);
     let pad = MAX_ROW_REACH;
@@ -68,18 +69,17 @@ pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactS
     s.gf16.clear();
     s.gf16.resize(w + 2 * pad, FAR);
     s.best.resize(w, FAR);
-    envelope_rows(wall, pad, s);
-    to_values(wall.cells(), &s.d2, sat, out);
+    envelope_rows(wall, pad, s, out, sat);
 }
 
 /// The per-row work of [`envelope`], in one function so that the vectorised helpers inline into
 /// one instruction-set version (no dispatch per segment).
 #[multiversion(targets = "simd")]
-fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch) {
+fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch, out: &mut [f32], sat: f32) {
     let (w, h) = (wall.width(), wall.height());
     for y in 0..h {
         let row = wall.row(y);
-        let d2 = &mut s.d2[y * w..(y + 1) * w];
+        let d2 = &mut s.d2[..w];
         let (gw, gf) = (&s.g_wall[y * w..(y + 1) * w], &s.g_free[y * w..(y + 1) * w]);
         square_u16(gw, &mut s.gw16[pad..pad + w]);
         square_u16(gf, &mut s.gf16[pad..pad + w]);
@@ -130,6 +130,7 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch) {
                 *o = b as u32;
             }
         }
+        to_values(row, d2, sat, &mut out[y * w..(y + 1) * w]);
     }
 }
 
