@@ -151,7 +151,7 @@ pub(crate) fn write_seeds<C: Cell>(bits: &SeedBits, weights: &[C], ww: usize, wh
             let mut v = [C::INF; CHUNK];
             // Dearest first, so the cheapest step's weight is the one left.
             for (c, &w) in weights.iter().enumerate().rev() {
-                let m = (bits.row(c, wy)[x0 / 64] >> (x0 % 64)) as u32 & keep;
+                let m = (bits.word(c, wy, x0 / 64) >> (x0 % 64)) as u32 & keep;
                 for (i, v) in v.iter_mut().enumerate() {
                     if (m >> i) & 1 != 0 {
                         *v = w;

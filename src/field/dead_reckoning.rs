@@ -162,10 +162,7 @@ impl DrState {
             for ((v, &c), &d) in
                 values[y * w..(y + 1) * w].iter_mut().zip(&self.cls[r..r + w]).zip(&self.fin.d[r..r + w])
             {
-                // `signed_value` without its NaN handling (distances are never NaN).
-                let m = d - 0.5;
-                let m = if m < sat { m } else { sat };
-                *v = if c == 1 { m } else { -m };
+                *v = signed_value(c == 1, d, sat);
             }
         }
     }

@@ -70,7 +70,10 @@ impl FieldSettings {
 /// `d` (distance to the nearest other-class pixel, px, may be infinite) → the stored value.
 #[inline(always)]
 pub(crate) fn signed_value(is_wall: bool, d: f32, sat: f32) -> f32 {
-    let v = (d - 0.5).min(sat);
+    // `(d - 0.5).min(sat)`, NaN included (NaN < sat is false, so NaN gives `sat` as `min` does),
+    // written as a compare so that it is one vector min instead of a min and a NaN fix-up.
+    let v = d - 0.5;
+    let v = if v < sat { v } else { sat };
     if is_wall { v } else { -v }
 }
 
@@ -254,10 +257,7 @@ fn write_region<C: cell::Cell>(
 #[multiversion::multiversion(targets = "simd")]
 fn convert_row<C: cell::Cell>(cells: &[C], class: &[u8], out: &mut [f32], inv_scale: f32, sat: f32) {
     for ((o, &c), &k) in out.iter_mut().zip(cells).zip(class) {
-        // `signed_value` without its NaN handling (cells are never NaN): one vector min.
-        let v = c.as_f32() * inv_scale - 0.5;
-        let v = if v < sat { v } else { sat };
-        *o = if k != 0 { v } else { -v };
+        *o = signed_value(k != 0, c.as_f32() * inv_scale, sat);
     }
 }
 

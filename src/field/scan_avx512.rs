@@ -169,26 +169,18 @@ fn transpose_32x32(r: &mut [__m512i; L]) {
     let mut c = [_mm512_setzero_si512(); L];
     for g in 0..4 {
         let q = &r[8 * g..8 * g + 8];
-        let a = [
-            _mm512_unpacklo_epi16(q[0], q[1]),
-            _mm512_unpackhi_epi16(q[0], q[1]),
-            _mm512_unpacklo_epi16(q[2], q[3]),
-            _mm512_unpackhi_epi16(q[2], q[3]),
-            _mm512_unpacklo_epi16(q[4], q[5]),
-            _mm512_unpackhi_epi16(q[4], q[5]),
-            _mm512_unpacklo_epi16(q[6], q[7]),
-            _mm512_unpackhi_epi16(q[6], q[7]),
-        ];
-        let b = [
-            _mm512_unpacklo_epi32(a[0], a[2]),
-            _mm512_unpackhi_epi32(a[0], a[2]),
-            _mm512_unpacklo_epi32(a[1], a[3]),
-            _mm512_unpackhi_epi32(a[1], a[3]),
-            _mm512_unpacklo_epi32(a[4], a[6]),
-            _mm512_unpackhi_epi32(a[4], a[6]),
-            _mm512_unpacklo_epi32(a[5], a[7]),
-            _mm512_unpackhi_epi32(a[5], a[7]),
-        ];
+        // a[2m], a[2m + 1]: rows 2m and 2m + 1 interleaved by 16 bits (low and high halves).
+        let mut a = [_mm512_setzero_si512(); 8];
+        for m in 0..4 {
+            a[2 * m] = _mm512_unpacklo_epi16(q[2 * m], q[2 * m + 1]);
+            a[2 * m + 1] = _mm512_unpackhi_epi16(q[2 * m], q[2 * m + 1]);
+        }
+        // Then pairs of those by 32 bits: (a0, a2), (a1, a3), (a4, a6), (a5, a7).
+        let mut b = [_mm512_setzero_si512(); 8];
+        for (m, (x, y)) in [(0, 2), (1, 3), (4, 6), (5, 7)].into_iter().enumerate() {
+            b[2 * m] = _mm512_unpacklo_epi32(a[x], a[y]);
+            b[2 * m + 1] = _mm512_unpackhi_epi32(a[x], a[y]);
+        }
         // c[8g + j], lane L: rows 8g..8g+8 of column 8L + j.
         for k in 0..4 {
             c[8 * g + 2 * k] = _mm512_unpacklo_epi64(b[k], b[k + 4]);

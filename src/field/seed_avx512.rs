@@ -1,7 +1,6 @@
 //! The chamfer seeds with AVX-512BW: wall bytes to bits (one test per 64 bytes), and writing the
-//! seeds of u16 cells: a category's 32 seed bits are the write
-//! mask of one masked move, dearest category first. Gives the bits of the portable
-//! `chamfer::write_seeds`. Only called after
+//! seeds of u16 cells (a category's 32 seed bits are the write mask of one masked move, dearest
+//! category first). Gives the bits of the portable `chamfer::write_seeds`. Only called after
 //! `is_x86_feature_detected!("avx512bw")`.
 
 #![cfg(target_arch = "x86_64")]

@@ -121,13 +121,6 @@ impl SeedBits {
     pub fn word(&self, cat: usize, wy: usize, k: usize) -> u64 {
         self.cats[(cat * self.wh + wy) * (self.nw + 2) + 1 + k]
     }
-
-    /// The bits of category `cat` in window row `wy`.
-    pub fn row(&self, cat: usize, wy: usize) -> &[u64] {
-        let rw = self.nw + 2;
-        let o = (cat * self.wh + wy) * rw + 1;
-        &self.cats[o..o + self.nw]
-    }
 }
 
 /// `out |= (p & free_q) | (!p & wall_q)`: the pixels whose neighbour q is of the other class
