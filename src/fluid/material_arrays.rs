@@ -8,8 +8,6 @@ use super::materials::{Category, MaterialTable, Transition};
 pub(crate) struct MaterialArrays {
     pub radius: Vec<f32>,
     pub mass: Vec<f32>,
-    /// 1 / mass, or 0 for solids (they do not give way in a collision).
-    pub inv_mass: Vec<f32>,
     pub gravity: Vec<f32>,
     pub damping: Vec<f32>,
     /// Heat capacity of one particle: mass × specific heat.
@@ -23,11 +21,9 @@ pub(crate) struct MaterialArrays {
     /// Chance per substep of fading (0: never).
     pub fade: Vec<f32>,
     pub reports: Vec<bool>,
-    /// `n × n` repulsion multipliers.
-    pub repulsion: Vec<f32>,
     /// `n × n`, per pair (a, b): the repulsion multiplier and the share of a push each side takes
-    /// (in proportion to its inverse mass; two solids take nothing). A collision reads one entry
-    /// instead of dividing per pair.
+    /// (in proportion to its inverse mass, 0 for solids; two solids take nothing). A collision
+    /// reads one entry instead of dividing per pair.
     pub pair: Vec<[f32; 4]>,
 }
 
@@ -35,10 +31,19 @@ impl MaterialArrays {
     pub(crate) fn new(m: &MaterialTable, substeps: u32) -> Self {
         let col = |f: &dyn Fn(&super::materials::Material) -> f32| m.iter().map(|(_, x)| f(x)).collect::<Vec<f32>>();
         let n = m.len();
+        // Solids do not give way in a collision.
+        let inv_mass = col(&|x| if x.category == Category::Solid { 0.0 } else { 1.0 / x.mass });
+        let pair = (0..n * n)
+            .map(|k| {
+                let (ia, ib) = (inv_mass[k / n], inv_mass[k % n]);
+                let s = ia + ib;
+                let (wa, wb) = if s > 0.0 { (ia / s, ib / s) } else { (0.0, 0.0) };
+                [m.repulsion((k / n) as u8, (k % n) as u8), wa, wb, 0.0]
+            })
+            .collect();
         MaterialArrays {
             radius: col(&|x| x.radius),
             mass: col(&|x| x.mass),
-            inv_mass: col(&|x| if x.category == Category::Solid { 0.0 } else { 1.0 / x.mass }),
             gravity: col(&|x| x.gravity_scale),
             damping: col(&|x| x.damping),
             heat_cap: col(&|x| x.mass * x.heat_capacity),
@@ -49,23 +54,8 @@ impl MaterialArrays {
             liquid: m.iter().map(|(_, x)| x.category == Category::Liquid).collect(),
             fade: col(&|x| x.lifetime.map_or(0.0, |l| 1.0 / (l * substeps as f32))),
             reports: m.iter().map(|(_, x)| x.reports_contacts).collect(),
-            repulsion: (0..n * n).map(|k| m.repulsion((k / n) as u8, (k % n) as u8)).collect(),
-            pair: Vec::new(),
+            pair,
         }
-        .with_pairs()
-    }
-
-    fn with_pairs(mut self) -> Self {
-        let n = self.len();
-        self.pair = (0..n * n)
-            .map(|k| {
-                let (ia, ib) = (self.inv_mass[k / n], self.inv_mass[k % n]);
-                let s = ia + ib;
-                let (wa, wb) = if s > 0.0 { (ia / s, ib / s) } else { (0.0, 0.0) };
-                [self.repulsion[k], wa, wb, 0.0]
-            })
-            .collect();
-        self
     }
 
     pub(crate) fn len(&self) -> usize {

@@ -226,7 +226,7 @@ impl Particles {
                 if let Some(c) = counts.get_mut(self.material[r] as usize) {
                     *c = c.saturating_sub(1);
                 }
-                let slot = (self.id[r] & 0x00FF_FFFF) as usize;
+                let slot = ParticleId(self.id[r]).slot();
                 self.slot_index[slot] = NO_INDEX;
                 self.slot_gen[slot] = self.slot_gen[slot].wrapping_add(1);
                 self.free_slots.push(Reverse(slot as u32));
@@ -251,7 +251,7 @@ impl Particles {
                     self.temp.copy_within(run.clone(), w);
                 }
                 for k in w..w + (end - r) {
-                    self.slot_index[(self.id[k] & 0x00FF_FFFF) as usize] = k as u32;
+                    self.slot_index[ParticleId(self.id[k]).slot()] = k as u32;
                 }
             }
             w += end - r;
@@ -319,7 +319,7 @@ impl Particles {
             permute(&mut self.owner, o, t, |w| w, |w| w);
         }
         for (k, &id) in self.id.iter().enumerate() {
-            self.slot_index[(id & 0x00FF_FFFF) as usize] = k as u32;
+            self.slot_index[ParticleId(id).slot()] = k as u32;
         }
         true
     }

@@ -388,9 +388,7 @@ impl Sim {
             self.particles.keep_temperatures(&self.mat.temperature);
         }
         let id = self.particles.push(p, self.settings.max_particles, self.mat.temperature[p.material as usize])?;
-        let i = self.particles.len() - 1;
-        let r = self.mat.radius[p.material as usize] + self.settings.effective_margin();
-        self.particles.key[i] = self.shape.key(p.pos.x, p.pos.y, r).0;
+        self.rekey(self.particles.len() - 1);
         self.counts[p.material as usize] += 1;
         self.grid_dirty = true;
         self.plan_dirty = true;
@@ -501,23 +499,30 @@ impl Sim {
         if owner == 0 || self.particles.owner.is_empty() {
             return;
         }
-        let p = &mut self.particles;
-        for i in 0..p.len() {
-            if p.owner[i] == owner {
-                if self.mat.mobile[p.material[i] as usize] {
-                    p.px[i] += delta.x;
-                    p.py[i] += delta.y;
-                } else {
-                    p.px[i] = p.x[i];
-                    p.py[i] = p.y[i];
-                }
-                p.x[i] += delta.x;
-                p.y[i] += delta.y;
-                let r = self.mat.radius[p.material[i] as usize] + self.settings.effective_margin();
-                p.key[i] = self.shape.key(p.x[i], p.y[i], r).0;
+        for i in 0..self.particles.len() {
+            if self.particles.owner[i] != owner {
+                continue;
             }
+            let p = &mut self.particles;
+            if self.mat.mobile[p.material[i] as usize] {
+                p.px[i] += delta.x;
+                p.py[i] += delta.y;
+            } else {
+                p.px[i] = p.x[i];
+                p.py[i] = p.y[i];
+            }
+            p.x[i] += delta.x;
+            p.y[i] += delta.y;
+            self.rekey(i);
         }
         self.grid_dirty = true;
+    }
+
+    /// Sets particle `i`'s grid key from where it is now (the cells its contact disc touches).
+    fn rekey(&mut self, i: usize) {
+        let p = &mut self.particles;
+        let r = self.mat.radius[p.material[i] as usize] + self.settings.effective_margin();
+        p.key[i] = self.shape.key(p.x[i], p.y[i], r).0;
     }
 
     /// Moves the particles of a game object every frame from now on (a zero velocity stops
@@ -596,8 +601,7 @@ impl Sim {
                 super::error::finite("position x", p.x)?;
                 super::error::finite("position y", p.y)?;
                 self.particles.set_pos(i, *p);
-                let r = self.mat.radius[self.particles.material[i] as usize] + self.settings.effective_margin();
-                self.particles.key[i] = self.shape.key(p.x, p.y, r).0;
+                self.rekey(i);
                 self.grid_dirty = true;
             }
             Command::MoveGroup { owner, delta } => {
