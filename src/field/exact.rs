@@ -1,9 +1,10 @@
-//! Exact Euclidean distance, the reference every other algorithm is measured against.
-//! Unbanded: Felzenszwalb–Huttenlocher (a column pass, then the lower envelope of parabolas along
-//! each row), once per class. Inside a band of R px: a windowed exact search (vertical distance
-//! per column, then the minimum of dx² + dy² over |dx| <= R + 1), which is vectorised and local, so
-//! it also serves the incremental update. Both give the exact squared distance wherever it is
-//! inside the band, so they agree bit for bit there.
+//! Exact Euclidean distance, the reference every other algorithm is measured against. A column
+//! pass gives each pixel's vertical distance to the other class; a row search then takes the
+//! minimum of dx² + dy² outwards from each column, vectorised over chunks of 32 pixels, each chunk
+//! stopping once no farther column can offer less. Unbanded, rows where that would reach beyond
+//! 255 px take Felzenszwalb–Huttenlocher (the lower envelope of parabolas); inside a band of R px
+//! the search stops at the band, which makes it local, so it also serves the incremental update.
+//! All give the exact squared distance wherever it is inside the band, so they agree bit for bit.
 
 use multiversion::multiversion;
 
@@ -37,20 +38,16 @@ pub(crate) fn reach(band: f32) -> usize {
     (band + 0.5).ceil() as usize + 1
 }
 
-/// Half-width of the first, cheap search of the unbanded field.
-const FIRST_REACH: usize = 8;
 /// Largest half-width searched along a row before falling back to the envelope for that row.
 const MAX_ROW_REACH: usize = 255;
-/// Pixels of a row searched with one reach.
-const SEGMENT: usize = 64;
 /// "Nothing within reach" in the u16 search planes.
 const FAR: u16 = u16::MAX;
 
-/// Full field, no band or a wide one. Per row: a vectorised exact search over |dx| <= 8 gives an
-/// upper bound of every pixel's squared distance; its largest value bounds how far the row must be
-/// searched, and the search goes on to that reach. Rows that would need more than
-/// [`MAX_ROW_REACH`] (or have a pixel with nothing found yet) take Felzenszwalb–Huttenlocher
-/// instead. Both give the exact integer squared distance, so the mix changes no bit.
+/// Full field, no band or a wide one. Per row: a vectorised exact search outwards from each
+/// pixel's column, each chunk of 32 pixels going only as far as its own farthest pixel needs
+/// ([`search_adaptive`]). Rows with a pixel that finds nothing within [`MAX_ROW_REACH`] take
+/// Felzenszwalb–Huttenlocher instead. Both give the exact integer squared distance, so the mix
+/// changes no bit.
 pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactScratch) {
     let (w, h) = (wall.width(), wall.height());
     s.g_wall.clear();
@@ -84,43 +81,8 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch, out: &mut [f3
         square_u16(gw, &mut s.gw16[pad..pad + w]);
         square_u16(gf, &mut s.gf16[pad..pad + w]);
         s.best.fill(FAR);
-        let mut fallback = false;
-        // Segments of the row get their own reach: one far pixel does not widen the search for
-        // the whole row.
-        for x0 in (0..w).step_by(SEGMENT) {
-            let x1 = (x0 + SEGMENT).min(w);
-            let (best, seg) = (&mut s.best[x0..x1], &row[x0..x1]);
-            let mut done = FIRST_REACH;
-            search(&s.gw16, &s.gf16, seg, pad + x0, 0, done, best);
-            loop {
-                let worst = worst_bound(best);
-                // FAR: some pixel has found nothing yet (its column's other class is far off):
-                // widen anyway, and give up on the row only at the largest reach.
-                let next = if worst == FAR {
-                    if done >= MAX_ROW_REACH {
-                        fallback = true;
-                        break;
-                    }
-                    (2 * done).min(MAX_ROW_REACH)
-                } else {
-                    let reach = (worst as f64).sqrt() as usize;
-                    if reach <= done {
-                        break;
-                    }
-                    if reach > MAX_ROW_REACH {
-                        fallback = true;
-                        break;
-                    }
-                    // Widen in steps: what the wider search finds tightens the bound again.
-                    reach.min(2 * done)
-                };
-                search(&s.gw16, &s.gf16, seg, pad + x0, done + 1, next, best);
-                done = next;
-            }
-            if fallback {
-                break;
-            }
-        }
+        // Each chunk of the row searches outwards until no pixel of it can still improve.
+        let fallback = !search_adaptive(&s.gw16, &s.gf16, row, pad, &mut s.best[..w], MAX_ROW_REACH, FAR);
         if fallback {
             // Free pixels measure to walls, wall pixels to free space.
             row_envelope(gw, row, false, d2, &mut s.v, &mut s.z);
@@ -141,22 +103,6 @@ fn square_u16(g: &[u32], out: &mut [u16]) {
         let sq = (v.min(256) * v.min(256)).min(FAR as u32);
         *o = sq as u16;
     }
-}
-
-/// The largest squared-distance bound over the pixels (each against its own other class).
-#[inline(always)]
-fn worst_bound(best: &[u16]) -> u16 {
-    const C: usize = 32;
-    let n = best.len();
-    let whole = n - n % C;
-    let mut m = [0u16; C];
-    for x0 in (0..whole).step_by(C) {
-        for (m, &b) in m.iter_mut().zip(&best[x0..x0 + C]) {
-            *m = (*m).max(b);
-        }
-    }
-    let worst = m.iter().copied().max().unwrap_or(0);
-    best[whole..].iter().fold(worst, |w, &b| w.max(b))
 }
 
 #[multiversion(targets = "simd")]
@@ -189,43 +135,71 @@ pub(crate) fn sqrt_d2(q: u32) -> f32 {
     }
 }
 
-/// For every x: `best[x] = min(best[x], min over from <= |j| <= to of j² + g[pad + x + j])`, where
+/// For every x: `best[x]` = min(`none`, min over |j| <= `max_reach` of j² + g[pad + x + j]), where
 /// `g` is the squared vertical distance plane of x's other class (`gf` for a wall pixel, `gw` for
-/// a free one; `cls` holds the classes, at least as many as `best`).
+/// a free one; `cls` holds the classes). Each lane picks its plane once per load, so one plane's
+/// work is done instead of two. Each chunk of 32 pixels stopping as soon as j² for the next offset j is at
+/// least its worst pixel's best (no farther column can offer less), which makes a chunk's cost
+/// its own farthest pixel's distance. False when some pixel found nothing below `none`.
 #[inline(always)]
-fn search(gw: &[u16], gf: &[u16], cls: &[u8], pad: usize, from: usize, to: usize, best: &mut [u16]) {
+fn search_adaptive(
+    gw: &[u16],
+    gf: &[u16],
+    cls: &[u8],
+    pad: usize,
+    best: &mut [u16],
+    max_reach: usize,
+    none: u16,
+) -> bool {
     const C: usize = 32;
+    /// Offsets searched between two checks of the stopping rule.
+    const STEP: usize = 4;
     let n = best.len();
     let whole = n - n % C;
-    // Whole chunks keep their 32 results in registers across all offsets; each lane picks its
-    // plane once per load, so one plane's work is done instead of two.
+    let mut found = true;
     for x0 in (0..whole).step_by(C) {
-        let mut a: [u16; C] = best[x0..x0 + C].try_into().unwrap_or([FAR; C]);
-        // All ones for a wall lane (it reads `gf`), zero for a free one (it reads `gw`).
+        let mut a = [none; C];
         let mut m = [0u16; C];
         for (m, &c) in m.iter_mut().zip(&cls[x0..x0 + C]) {
             *m = 0u16.wrapping_sub((c != 0) as u16);
         }
-        for j in from..=to {
-            let sq = (j * j).min(FAR as usize) as u16;
-            let (l, r) = (pad + x0 - j, pad + x0 + j);
-            let (lw, rw, lf, rf) = (&gw[l..l + C], &gw[r..r + C], &gf[l..l + C], &gf[r..r + C]);
-            for i in 0..C {
-                let lv = (lf[i] & m[i]) | (lw[i] & !m[i]);
-                let rv = (rf[i] & m[i]) | (rw[i] & !m[i]);
-                a[i] = a[i].min(lv.saturating_add(sq)).min(rv.saturating_add(sq));
+        let mut j0 = 0;
+        let worst = loop {
+            let j1 = (j0 + STEP).min(max_reach + 1);
+            for j in j0..j1 {
+                let sq = (j * j).min(FAR as usize) as u16;
+                let (l, r) = (pad + x0 - j, pad + x0 + j);
+                let (lw, rw, lf, rf) = (&gw[l..l + C], &gw[r..r + C], &gf[l..l + C], &gf[r..r + C]);
+                for i in 0..C {
+                    let lv = (lf[i] & m[i]) | (lw[i] & !m[i]);
+                    let rv = (rf[i] & m[i]) | (rw[i] & !m[i]);
+                    a[i] = a[i].min(lv.saturating_add(sq)).min(rv.saturating_add(sq));
+                }
             }
-        }
+            j0 = j1;
+            let worst = a.iter().copied().fold(0, u16::max);
+            if (worst != none && (worst as usize) <= j0 * j0) || j0 > max_reach {
+                break worst;
+            }
+        };
+        found &= worst != none;
         best[x0..x0 + C].copy_from_slice(&a);
     }
     for x in whole..n {
         let g = if cls[x] != 0 { gf } else { gw };
-        for j in from..=to {
+        let mut b = none;
+        for j in 0..=max_reach {
+            if b != none && b as usize <= j * j {
+                break;
+            }
             let sq = (j * j).min(FAR as usize) as u16;
             let (l, r) = (pad + x - j, pad + x + j);
-            best[x] = best[x].min(g[l].saturating_add(sq)).min(g[r].saturating_add(sq));
+            b = b.min(g[l].saturating_add(sq)).min(g[r].saturating_add(sq));
         }
+        found &= b != none;
+        best[x] = b;
     }
+    found
 }
 
 /// Vertical distance to the nearest wall / free pixel in the same column (NONE if the column has
@@ -350,25 +324,8 @@ pub(crate) fn banded(wall: &WallMap, out_rect: Rect, k: usize, values: &mut [f32
         let row = &wall.row(y)[out_rect.x0..out_rect.x1];
         // The classes padded to whole chunks (the padding's results are ignored).
         s.row_cls[..ow].copy_from_slice(row);
-        for x0 in (0..ow32).step_by(SEGMENT) {
-            let x1 = (x0 + SEGMENT).min(ow32);
-            let (best, cls) = (&mut s.best[x0..x1], &s.row_cls[x0..x1]);
-            let live = x1.min(ow).saturating_sub(x0);
-            // As in `envelope`: widen while the segment's bound says a closer pixel may exist,
-            // up to the band's reach (beyond it every value clamps anyway).
-            let mut done = FIRST_REACH.min(k);
-            search(gw, gf, cls, k + x0, 0, done, best);
-            while done < k {
-                let worst = worst_bound(&best[..live]);
-                let reach = if worst >= capsq { k } else { ((worst as f64).sqrt() as usize).min(k) };
-                if reach <= done {
-                    break;
-                }
-                let next = reach.min(2 * done);
-                search(gw, gf, cls, k + x0, done + 1, next, best);
-                done = next;
-            }
-        }
+        // As in `envelope`, up to the band's reach (beyond it every value clamps anyway).
+        search_adaptive(gw, gf, &s.row_cls, k, &mut s.best[..ow32], k, capsq);
         let vrow = &mut values[y * w + out_rect.x0..y * w + out_rect.x1];
         for ((v, &c), &d2) in vrow.iter_mut().zip(row).zip(&s.best[..ow]) {
             // d2 < 2¹⁶: the f32 square root is exact-rounded, as `sqrt_d2` does.
