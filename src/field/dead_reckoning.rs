@@ -17,15 +17,28 @@ use crate::terrain::{Rect, WallMap};
 
 /// "No point": far away, and small enough that squared distances stay inside i32.
 const NONE: i32 = -16384;
+/// [`NONE`] for both coordinates, packed.
+const NONE_P: u32 = pack(NONE, NONE);
 const S2: f32 = std::f32::consts::SQRT_2;
 /// Class of the padding ring: a pixel of neither class.
 const OUTSIDE: u8 = 2;
 
+/// A point as one word: x in the low half, y in the high half, each as i16 (maps are at most
+/// 8192 px across and [`NONE`] is -16384), so that a step moves one word instead of two.
+#[inline(always)]
+const fn pack(x: i32, y: i32) -> u32 {
+    (x as u32 & 0xFFFF) | ((y as u32) << 16)
+}
+
+#[inline(always)]
+const fn unpack(p: u32) -> (i32, i32) {
+    (((p << 16) as i32) >> 16, (p as i32) >> 16)
+}
+
 /// One plane of points and distances, padded by one pixel on every side.
 #[derive(Default)]
 struct Plane {
-    x: Vec<i32>,
-    y: Vec<i32>,
+    p: Vec<u32>,
     d: Vec<f32>,
 }
 
@@ -39,10 +52,8 @@ impl Plane {
     }
 
     fn reset(&mut self, n: usize) {
-        self.x.clear();
-        self.x.resize(n, NONE);
-        self.y.clear();
-        self.y.resize(n, NONE);
+        self.p.clear();
+        self.p.resize(n, NONE_P);
         self.d.clear();
         self.d.resize(n, f32::INFINITY);
     }
@@ -63,7 +74,8 @@ pub(crate) struct DrState {
 /// The distance from pixel (x, y) to point (px, py), the same f32 operations everywhere (scalar
 /// and vector), so that every path through the code gives the same bits.
 #[inline(always)]
-fn dist(x: i32, y: i32, px: i32, py: i32) -> f32 {
+fn dist(x: i32, y: i32, p: u32) -> f32 {
+    let (px, py) = unpack(p);
     let (dx, dy) = (x - px, y - py);
     ((dx * dx + dy * dy) as f32).sqrt()
 }
@@ -71,8 +83,8 @@ fn dist(x: i32, y: i32, px: i32, py: i32) -> f32 {
 /// The offer of neighbour `n` to a pixel of class `c`, in plane `p`: itself when it is of the
 /// other class, else what it carries.
 #[inline(always)]
-fn offer(cls: &[u8], p: &Plane, c: u8, n: usize, nx: i32, ny: i32) -> (f32, i32, i32) {
-    if cls[n] ^ c == 1 { (0.0, nx, ny) } else { (p.d[n], p.x[n], p.y[n]) }
+fn offer(cls: &[u8], p: &Plane, c: u8, n: usize, nx: i32, ny: i32) -> (f32, u32) {
+    if cls[n] ^ c == 1 { (0.0, pack(nx, ny)) } else { (p.d[n], p.p[n]) }
 }
 
 impl DrState {
@@ -86,19 +98,19 @@ impl DrState {
     }
 
     /// One forward step at (x, y), as the row sweep does it: the three taps above, then the left.
-    fn forward_at(&self, x: usize, y: usize) -> (f32, i32, i32) {
+    fn forward_at(&self, x: usize, y: usize) -> (f32, u32) {
         let pw = (self.w + 2) as isize;
         let i = self.idx(x, y);
         let c = self.cls[i];
         let (xi, yi) = (x as i32, y as i32);
-        let mut best = (f32::INFINITY, NONE, NONE);
+        let mut best = (f32::INFINITY, NONE_P);
         for (dx, dy, wt) in [(-1isize, -1isize, S2), (0, -1, 1.0), (1, -1, S2), (-1, 0, 1.0)] {
             let n = (i as isize + dy * pw + dx) as usize;
-            let (nd, px, py) = offer(&self.cls, &self.fwd, c, n, xi + dx as i32, yi + dy as i32);
+            let (nd, q) = offer(&self.cls, &self.fwd, c, n, xi + dx as i32, yi + dy as i32);
             if nd + wt < best.0 {
-                let e = dist(xi, yi, px, py);
+                let e = dist(xi, yi, q);
                 if e <= self.cutoff {
-                    best = (e, px, py);
+                    best = (e, q);
                 }
             }
         }
@@ -106,30 +118,29 @@ impl DrState {
     }
 
     /// One backward step at (x, y), from its forward state: the three taps below, then the right.
-    fn backward_at(&self, x: usize, y: usize) -> (f32, i32, i32) {
+    fn backward_at(&self, x: usize, y: usize) -> (f32, u32) {
         let pw = (self.w + 2) as isize;
         let i = self.idx(x, y);
         let c = self.cls[i];
         let (xi, yi) = (x as i32, y as i32);
-        let mut best = (self.fwd.d[i], self.fwd.x[i], self.fwd.y[i]);
+        let mut best = (self.fwd.d[i], self.fwd.p[i]);
         for (dx, dy, wt) in [(-1isize, 1isize, S2), (0, 1, 1.0), (1, 1, S2), (1, 0, 1.0)] {
             let n = (i as isize + dy * pw + dx) as usize;
-            let (nd, px, py) = offer(&self.cls, &self.fin, c, n, xi + dx as i32, yi + dy as i32);
+            let (nd, q) = offer(&self.cls, &self.fin, c, n, xi + dx as i32, yi + dy as i32);
             if nd + wt < best.0 {
-                let e = dist(xi, yi, px, py);
+                let e = dist(xi, yi, q);
                 if e <= self.cutoff {
-                    best = (e, px, py);
+                    best = (e, q);
                 }
             }
         }
         best
     }
 
-    fn store(plane: &mut Plane, i: usize, v: (f32, i32, i32)) -> bool {
-        let changed = plane.d[i].to_bits() != v.0.to_bits() || plane.x[i] != v.1 || plane.y[i] != v.2;
+    fn store(plane: &mut Plane, i: usize, v: (f32, u32)) -> bool {
+        let changed = plane.d[i].to_bits() != v.0.to_bits() || plane.p[i] != v.1;
         plane.d[i] = v.0;
-        plane.x[i] = v.1;
-        plane.y[i] = v.2;
+        plane.p[i] = v.1;
         changed
     }
 
@@ -272,14 +283,12 @@ impl DrState {
 /// One padded row (w + 2 entries) of a plane, borrowed.
 struct Row<'a> {
     d: &'a [f32],
-    x: &'a [i32],
-    y: &'a [i32],
+    p: &'a [u32],
 }
 
 struct RowMut<'a> {
     d: &'a mut [f32],
-    x: &'a mut [i32],
-    y: &'a mut [i32],
+    p: &'a mut [u32],
 }
 
 /// Splits padded rows `cur` (mutable) and `adj` (shared) out of a plane.
@@ -295,9 +304,8 @@ fn split_rows(p: &mut Plane, pw: usize, cur: usize, adj: usize) -> (RowMut<'_>, 
         }
     }
     let (dm, ds) = two(&mut p.d, pw, cur, adj);
-    let (xm, xs) = two(&mut p.x, pw, cur, adj);
-    let (ym, ys) = two(&mut p.y, pw, cur, adj);
-    (RowMut { d: dm, x: xm, y: ym }, Row { d: ds, x: xs, y: ys })
+    let (pm, ps) = two(&mut p.p, pw, cur, adj);
+    (RowMut { d: dm, p: pm }, Row { d: ds, p: ps })
 }
 
 /// Where a row's first tap finds the pixels' best so far.
@@ -325,15 +333,13 @@ fn row_taps(cls: &[u8], p: &mut Plane, w: usize, y: usize, dy: isize, cutoff: f3
     let r = cur * pw + 1;
     for (k, (dx, wt)) in [(-1isize, S2), (0, 1.0), (1, S2)].into_iter().enumerate() {
         let n0 = (1 + dx) as usize;
-        let offer = (&cadj[n0..n0 + w], &src.d[n0..n0 + w], &src.x[n0..n0 + w], &src.y[n0..n0 + w]);
-        let out = (&mut dst.d[1..1 + w], &mut dst.x[1..1 + w], &mut dst.y[1..1 + w]);
+        let offer = (&cadj[n0..n0 + w], &src.d[n0..n0 + w], &src.p[n0..n0 + w]);
+        let out = (&mut dst.d[1..1 + w], &mut dst.p[1..1 + w]);
         let tap = (dx as i32, wt, yi, ny, cutoff);
         match (k, start) {
-            (0, Start::Fresh) => tap_pass::<FRESH>(c, offer, (&[], &[], &[]), out, tap),
-            (0, Start::From(q)) => {
-                tap_pass::<FROM>(c, offer, (&q.d[r..r + w], &q.x[r..r + w], &q.y[r..r + w]), out, tap)
-            }
-            _ => tap_pass::<IN_PLACE>(c, offer, (&[], &[], &[]), out, tap),
+            (0, Start::Fresh) => tap_pass::<FRESH>(c, offer, (&[], &[]), out, tap),
+            (0, Start::From(q)) => tap_pass::<FROM>(c, offer, (&q.d[r..r + w], &q.p[r..r + w]), out, tap),
+            _ => tap_pass::<IN_PLACE>(c, offer, (&[], &[]), out, tap),
         }
     }
 }
@@ -348,29 +354,28 @@ const FROM: u8 = 2;
 #[allow(clippy::type_complexity)]
 fn tap_pass<const MODE: u8>(
     c: &[u8],
-    (cn, sd, sx, sy): (&[u8], &[f32], &[i32], &[i32]),
-    (id, ix, iy): (&[f32], &[i32], &[i32]),
-    (dd, ddx, ddy): (&mut [f32], &mut [i32], &mut [i32]),
+    (cn, sd, sp): (&[u8], &[f32], &[u32]),
+    (id, ip): (&[f32], &[u32]),
+    (dd, dp): (&mut [f32], &mut [u32]),
     (dx, wt, yi, ny, cutoff): (i32, f32, i32, i32, f32),
 ) {
     let w = c.len();
-    let (cn, sd, sx, sy) = (&cn[..w], &sd[..w], &sx[..w], &sy[..w]);
-    let (dd, ddx, ddy) = (&mut dd[..w], &mut ddx[..w], &mut ddy[..w]);
-    let (id, ix, iy) = if MODE == FROM { (&id[..w], &ix[..w], &iy[..w]) } else { (id, ix, iy) };
+    let (cn, sd, sp) = (&cn[..w], &sd[..w], &sp[..w]);
+    let (dd, dp) = (&mut dd[..w], &mut dp[..w]);
+    let (id, ip) = if MODE == FROM { (&id[..w], &ip[..w]) } else { (id, ip) };
     for i in 0..w {
-        let (bd, bx, by) = match MODE {
-            FRESH => (f32::INFINITY, NONE, NONE),
-            FROM => (id[i], ix[i], iy[i]),
-            _ => (dd[i], ddx[i], ddy[i]),
+        let (bd, bp) = match MODE {
+            FRESH => (f32::INFINITY, NONE_P),
+            FROM => (id[i], ip[i]),
+            _ => (dd[i], dp[i]),
         };
         let xi = i as i32;
         let opp = (cn[i] ^ c[i]) == 1;
-        let (nd, px, py) = if opp { (0.0, xi + dx, ny) } else { (sd[i], sx[i], sy[i]) };
-        let e = dist(xi, yi, px, py);
+        let (nd, q) = if opp { (0.0, pack(xi + dx, ny)) } else { (sd[i], sp[i]) };
+        let e = dist(xi, yi, q);
         let take = nd + wt < bd && e <= cutoff;
         dd[i] = if take { e } else { bd };
-        ddx[i] = if take { px } else { bx };
-        ddy[i] = if take { py } else { by };
+        dp[i] = if take { q } else { bp };
     }
 }
 
@@ -385,7 +390,7 @@ fn row_chain(cls: &[u8], p: &mut Plane, w: usize, y: usize, forward: bool, cutof
     let r = (y + 1) * (w + 2) + 1;
     let yi = y as i32;
     let c = &cls[r..r + w];
-    let (d, px, py) = (&mut p.d[r..r + w], &mut p.x[r..r + w], &mut p.y[r..r + w]);
+    let (d, pp) = (&mut p.d[r..r + w], &mut p.p[r..r + w]);
     // x = 0's (or w - 1's) neighbour is padding: it offers nothing.
     let (first, step): (usize, isize) = if forward { (0, 1) } else { (w - 1, -1) };
     let (mut prev_c, mut prev_d) = (c[first], d[first]);
@@ -397,12 +402,11 @@ fn row_chain(cls: &[u8], p: &mut Plane, w: usize, y: usize, forward: bool, cutof
         let nd = if opp { 0.0 } else { prev_d };
         let mut out = di;
         if nd + 1.0 < di {
-            let (qx, qy) = if opp { (j as i32, yi) } else { (px[j], py[j]) };
-            let e = dist(i as i32, yi, qx, qy);
+            let q = if opp { pack(j as i32, yi) } else { pp[j] };
+            let e = dist(i as i32, yi, q);
             if e <= cutoff {
                 d[i] = e;
-                px[i] = qx;
-                py[i] = qy;
+                pp[i] = q;
                 out = e;
             }
         }
