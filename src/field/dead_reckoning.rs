@@ -8,7 +8,9 @@
 //! one beside it is a chain and runs in sequence. The incremental update re-runs exactly the steps
 //! whose inputs changed (it keeps the state after the forward sweep, re-sweeps forward from the
 //! edit while anything changes, then backward), so its result is the full sweep's, bit for bit,
-//! without assuming anything about the metric.
+//! without assuming anything about the metric. Each row's range is re-swept with the full sweep's
+//! own vectorised taps and chain; only a change that runs past the range's end continues pixel
+//! by pixel.
 
 use multiversion::multiversion;
 
@@ -69,6 +71,9 @@ pub(crate) struct DrState {
     fwd: Plane,
     fin: Plane,
     fwd_changed: Vec<(usize, usize)>,
+    /// One row's state before an update re-sweeps it, to find what changed.
+    old_d: Vec<f32>,
+    old_p: Vec<u32>,
 }
 
 /// The distance from pixel (x, y) to point (px, py), the same f32 operations everywhere (scalar
@@ -144,6 +149,25 @@ impl DrState {
         changed
     }
 
+    /// Re-runs row `y`'s steps for pixels `lo..hi` of the forward (or backward) plane, as the full
+    /// sweep does (the row's taps vectorised, then its chain), and returns the range of pixels
+    /// whose state changed (first, last + 1).
+    fn resweep(&mut self, y: usize, lo: usize, hi: usize, forward: bool) -> Option<(usize, usize)> {
+        let (w, r) = (self.w, self.idx(0, y));
+        let plane = if forward { &self.fwd } else { &self.fin };
+        self.old_d.clear();
+        self.old_d.extend_from_slice(&plane.d[r + lo..r + hi]);
+        self.old_p.clear();
+        self.old_p.extend_from_slice(&plane.p[r + lo..r + hi]);
+        resweep_row(&self.cls, &mut self.fwd, &mut self.fin, w, y, (lo, hi), forward, self.cutoff);
+        let plane = if forward { &self.fwd } else { &self.fin };
+        let (d, p) = (&plane.d[r + lo..r + hi], &plane.p[r + lo..r + hi]);
+        let same = |k: usize| d[k].to_bits() == self.old_d[k].to_bits() && p[k] == self.old_p[k];
+        let first = (0..hi - lo).find(|&k| !same(k))?;
+        let last = (0..hi - lo).rev().find(|&k| !same(k)).unwrap_or(first);
+        Some((lo + first, lo + last + 1))
+    }
+
     /// Full compute; leaves the state ready for [`DrState::update`].
     pub fn compute(&mut self, wall: &WallMap, band: Option<f32>, values: &mut [f32], sat: f32) {
         let (w, h) = (wall.width(), wall.height());
@@ -206,15 +230,14 @@ impl DrState {
                 lo = lo.min(a.saturating_sub(1));
                 hi = hi.max((b + 1).min(w));
             }
-            let mut changed: Option<(usize, usize)> = None;
-            let mut x = lo;
-            let mut end = hi;
-            while x < end {
+            let mut changed = if lo < hi { self.resweep(y, lo, hi, true) } else { None };
+            // A change at the range's end reaches the next pixel through the row's chain.
+            let mut x = hi;
+            while x < w && changed.is_some_and(|(_, b)| b == x) {
                 let v = self.forward_at(x, y);
                 let i = self.idx(x, y);
                 if Self::store(&mut self.fwd, i, v) {
-                    changed = Some(changed.map_or((x, x + 1), |(a, _)| (a, x + 1)));
-                    end = end.max((x + 2).min(w));
+                    changed = changed.map(|(a, _)| (a, x + 1));
                 }
                 x += 1;
             }
@@ -252,18 +275,19 @@ impl DrState {
                 }
                 continue;
             }
-            let mut changed: Option<(usize, usize)> = None;
-            let mut x = hi;
-            let mut start = lo;
-            while x > start {
+            let mut changed = self.resweep(y, lo, hi, false);
+            let mut x = lo;
+            while x > 0 && changed.is_some_and(|(a, _)| a == x) {
                 x -= 1;
                 let v = self.backward_at(x, y);
                 let i = self.idx(x, y);
                 if Self::store(&mut self.fin, i, v) {
-                    changed = Some(changed.map_or((x, x + 1), |(_, b)| (x, b)));
-                    out.include(x, y);
-                    start = start.min(x.saturating_sub(1));
+                    changed = changed.map(|(_, b)| (x, b));
                 }
+            }
+            if let Some((a, b)) = changed {
+                out.include(a, y);
+                out.include(b - 1, y);
             }
             below = changed;
             if y < seeds.y0 && below.is_none() {
@@ -324,21 +348,38 @@ enum Start<'a> {
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn row_taps(cls: &[u8], p: &mut Plane, w: usize, y: usize, dy: isize, cutoff: f32, start: Start<'_>) {
+    row_taps_range(cls, p, w, y, dy, cutoff, start, (0, w));
+}
+
+/// [`row_taps`] for pixels `x0..x1` of the row only.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn row_taps_range(
+    cls: &[u8],
+    p: &mut Plane,
+    w: usize,
+    y: usize,
+    dy: isize,
+    cutoff: f32,
+    start: Start<'_>,
+    (x0, x1): (usize, usize),
+) {
     let pw = w + 2;
     let (cur, adj) = (y + 1, (y as isize + 1 + dy) as usize);
-    let c = &cls[cur * pw + 1..cur * pw + 1 + w];
+    let n = x1 - x0;
+    let c = &cls[cur * pw + 1 + x0..cur * pw + 1 + x1];
     let cadj = &cls[adj * pw..(adj + 1) * pw];
     let (dst, src) = split_rows(p, pw, cur, adj);
     let (yi, ny) = (y as i32, y as i32 + dy as i32);
-    let r = cur * pw + 1;
+    let r = cur * pw + 1 + x0;
     for (k, (dx, wt)) in [(-1isize, S2), (0, 1.0), (1, S2)].into_iter().enumerate() {
-        let n0 = (1 + dx) as usize;
-        let offer = (&cadj[n0..n0 + w], &src.d[n0..n0 + w], &src.p[n0..n0 + w]);
-        let out = (&mut dst.d[1..1 + w], &mut dst.p[1..1 + w]);
-        let tap = (dx as i32, wt, yi, ny, cutoff);
+        let n0 = (1 + dx) as usize + x0;
+        let offer = (&cadj[n0..n0 + n], &src.d[n0..n0 + n], &src.p[n0..n0 + n]);
+        let out = (&mut dst.d[1 + x0..1 + x1], &mut dst.p[1 + x0..1 + x1]);
+        let tap = (dx as i32, wt, yi, ny, cutoff, x0 as i32);
         match (k, start) {
             (0, Start::Fresh) => tap_pass::<FRESH>(c, offer, (&[], &[]), out, tap),
-            (0, Start::From(q)) => tap_pass::<FROM>(c, offer, (&q.d[r..r + w], &q.p[r..r + w]), out, tap),
+            (0, Start::From(q)) => tap_pass::<FROM>(c, offer, (&q.d[r..r + n], &q.p[r..r + n]), out, tap),
             _ => tap_pass::<IN_PLACE>(c, offer, (&[], &[]), out, tap),
         }
     }
@@ -357,7 +398,7 @@ fn tap_pass<const MODE: u8>(
     (cn, sd, sp): (&[u8], &[f32], &[u32]),
     (id, ip): (&[f32], &[u32]),
     (dd, dp): (&mut [f32], &mut [u32]),
-    (dx, wt, yi, ny, cutoff): (i32, f32, i32, i32, f32),
+    (dx, wt, yi, ny, cutoff, x0): (i32, f32, i32, i32, f32, i32),
 ) {
     let w = c.len();
     let (cn, sd, sp) = (&cn[..w], &sd[..w], &sp[..w]);
@@ -369,7 +410,7 @@ fn tap_pass<const MODE: u8>(
             FROM => (id[i], ip[i]),
             _ => (dd[i], dp[i]),
         };
-        let xi = i as i32;
+        let xi = x0 + i as i32;
         let opp = (cn[i] ^ c[i]) == 1;
         let (nd, q) = if opp { (0.0, pack(xi + dx, ny)) } else { (sd[i], sp[i]) };
         let e = dist(xi, yi, q);
@@ -384,18 +425,40 @@ fn tap_pass<const MODE: u8>(
 /// taken, so a step that takes nothing depends on nothing stored by the step before.
 #[inline(always)]
 fn row_chain(cls: &[u8], p: &mut Plane, w: usize, y: usize, forward: bool, cutoff: f32) {
-    if w < 2 {
+    row_chain_range(cls, p, w, y, forward, cutoff, (0, w));
+}
+
+/// [`row_chain`] for pixels `x0..x1` of the row: they take from the pixel before them in sweep
+/// order (outside the range, as stored) and from each other in sequence.
+#[inline(always)]
+fn row_chain_range(
+    cls: &[u8],
+    p: &mut Plane,
+    w: usize,
+    y: usize,
+    forward: bool,
+    cutoff: f32,
+    (x0, x1): (usize, usize),
+) {
+    // The sweep's first pixel has no neighbour before it (padding offers nothing).
+    let (first, steps) = if forward {
+        let first = x0.saturating_sub(1);
+        (first, x1.saturating_sub(first + 1))
+    } else {
+        let first = x1.min(w - 1);
+        (first, first.saturating_sub(x0))
+    };
+    if steps == 0 {
         return;
     }
     let r = (y + 1) * (w + 2) + 1;
     let yi = y as i32;
     let c = &cls[r..r + w];
     let (d, pp) = (&mut p.d[r..r + w], &mut p.p[r..r + w]);
-    // x = 0's (or w - 1's) neighbour is padding: it offers nothing.
-    let (first, step): (usize, isize) = if forward { (0, 1) } else { (w - 1, -1) };
+    let step: isize = if forward { 1 } else { -1 };
     let (mut prev_c, mut prev_d) = (c[first], d[first]);
     let mut j = first;
-    for _ in 1..w {
+    for _ in 0..steps {
         let i = (j as isize + step) as usize;
         let (ci, di) = (c[i], d[i]);
         let opp = prev_c ^ ci == 1;
@@ -431,5 +494,29 @@ fn sweep_backward(cls: &[u8], fwd: &Plane, fin: &mut Plane, w: usize, h: usize, 
     for y in (0..h).rev() {
         row_taps(cls, fin, w, y, 1, cutoff, Start::From(fwd));
         row_chain(cls, fin, w, y, false, cutoff);
+    }
+}
+
+/// One row's re-sweep for an update: pixels `lo..hi` of row `y`, forward (taps above, chain to
+/// the right, in `fwd`) or backward (from the forward state, taps below, chain to the left, in
+/// `fin`): the same steps as the full sweeps, so the same bits.
+#[multiversion(targets = "simd")]
+#[allow(clippy::too_many_arguments)]
+fn resweep_row(
+    cls: &[u8],
+    fwd: &mut Plane,
+    fin: &mut Plane,
+    w: usize,
+    y: usize,
+    range: (usize, usize),
+    forward: bool,
+    cutoff: f32,
+) {
+    if forward {
+        row_taps_range(cls, fwd, w, y, -1, cutoff, Start::Fresh, range);
+        row_chain_range(cls, fwd, w, y, true, cutoff, range);
+    } else {
+        row_taps_range(cls, fin, w, y, 1, cutoff, Start::From(&*fwd), range);
+        row_chain_range(cls, fin, w, y, false, cutoff, range);
     }
 }
