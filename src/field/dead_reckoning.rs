@@ -5,7 +5,8 @@
 //!
 //! Each pixel's step looks at its neighbours in a fixed order: the three in the row above (below,
 //! going back), then the one beside it. The row's three taps are vectorised across the row; the
-//! one beside it is a chain and runs in sequence. The incremental update re-runs exactly the steps
+//! one beside it is a chain and runs in sequence, visiting only the pixels that can take from it
+//! (flagged for the whole row at once). The incremental update re-runs exactly the steps
 //! whose inputs changed (it keeps the state after the forward sweep, re-sweeps forward from the
 //! edit while anything changes, then backward), so its result is the full sweep's, bit for bit,
 //! without assuming anything about the metric. Each row's range is re-swept with the full sweep's
@@ -74,6 +75,8 @@ pub(crate) struct DrState {
     /// One row's state before an update re-sweeps it, to find what changed.
     old_d: Vec<f32>,
     old_p: Vec<u32>,
+    /// One row's chain candidates (see [`row_chain_range`]).
+    flags: Vec<u8>,
 }
 
 /// The distance from pixel (x, y) to point (px, py), the same f32 operations everywhere (scalar
@@ -159,7 +162,8 @@ impl DrState {
         self.old_d.extend_from_slice(&plane.d[r + lo..r + hi]);
         self.old_p.clear();
         self.old_p.extend_from_slice(&plane.p[r + lo..r + hi]);
-        resweep_row(&self.cls, &mut self.fwd, &mut self.fin, w, y, (lo, hi), forward, self.cutoff);
+        let planes = (&mut self.fwd, &mut self.fin);
+        resweep_row(&self.cls, planes, w, y, (lo, hi), forward, self.cutoff);
         let plane = if forward { &self.fwd } else { &self.fin };
         let (d, p) = (&plane.d[r + lo..r + hi], &plane.p[r + lo..r + hi]);
         let same = |k: usize| d[k].to_bits() == self.old_d[k].to_bits() && p[k] == self.old_p[k];
@@ -190,15 +194,11 @@ impl DrState {
         self.fin.fit(n);
         self.fwd_changed.clear();
         self.fwd_changed.resize(h, (0, 0));
-        sweep_forward(&self.cls, &mut self.fwd, w, h, self.cutoff);
-        sweep_backward(&self.cls, &self.fwd, &mut self.fin, w, h, self.cutoff);
+        sweep_forward(&self.cls, &mut self.fwd, w, h, self.cutoff, &mut self.flags);
+        sweep_backward(&self.cls, &self.fwd, &mut self.fin, w, h, self.cutoff, &mut self.flags);
         for y in 0..h {
             let r = (y + 1) * pw + 1;
-            for ((v, &c), &d) in
-                values[y * w..(y + 1) * w].iter_mut().zip(&self.cls[r..r + w]).zip(&self.fin.d[r..r + w])
-            {
-                *v = signed_value(c == 1, d, sat);
-            }
+            write_values(&self.cls[r..r + w], &self.fin.d[r..r + w], &mut values[y * w..(y + 1) * w], sat);
         }
     }
 
@@ -295,10 +295,9 @@ impl DrState {
             }
         }
         for y in out.y0..out.y1 {
-            for x in out.x0..out.x1 {
-                let i = self.idx(x, y);
-                values[y * w + x] = signed_value(self.cls[i] == 1, self.fin.d[i], sat);
-            }
+            let r = self.idx(0, y);
+            let (a, b) = (r + out.x0, r + out.x1);
+            write_values(&self.cls[a..b], &self.fin.d[a..b], &mut values[y * w + out.x0..y * w + out.x1], sat);
         }
         out
     }
@@ -420,37 +419,93 @@ fn tap_pass<const MODE: u8>(
     }
 }
 
-/// The tap beside each pixel (the previous pixel in sweep order), in sequence along the row. The
-/// previous pixel's class and final distance stay in registers; its point is read only when it is
-/// taken, so a step that takes nothing depends on nothing stored by the step before.
+/// Where a chain over pixels `x0..x1` of a row starts, in sweep order: the pixel before the
+/// range (whose state is read, not changed; the sweep's first pixel has no neighbour before it,
+/// padding offers nothing), and how many pixels follow it.
 #[inline(always)]
-fn row_chain(cls: &[u8], p: &mut Plane, w: usize, y: usize, forward: bool, cutoff: f32) {
-    row_chain_range(cls, p, w, y, forward, cutoff, (0, w));
+fn chain_span(w: usize, forward: bool, (x0, x1): (usize, usize)) -> (usize, usize) {
+    if forward {
+        let first = x0.saturating_sub(1);
+        (first, x1.saturating_sub(first + 1))
+    } else {
+        let first = x1.min(w - 1);
+        (first, first.saturating_sub(x0))
+    }
 }
 
-/// [`row_chain`] for pixels `x0..x1` of the row: they take from the pixel before them in sweep
-/// order (outside the range, as stored) and from each other in sequence.
+/// The tap beside each pixel (the previous pixel in sweep order), along a whole row. A pixel can
+/// take only if its predecessor offers less than its own distance minus one; while the
+/// predecessor has not taken anything itself, that is decided by the taps' results alone, so it is
+/// flagged for the whole row at once (vectorised) and the chain visits only flagged pixels and the
+/// ones right after a take (about a sixth of a cave's pixels take).
+#[inline(always)]
+fn row_chain(cls: &[u8], p: &mut Plane, w: usize, y: usize, forward: bool, cutoff: f32, flags: &mut Vec<u8>) {
+    let (first, steps) = chain_span(w, forward, (0, w));
+    if steps == 0 {
+        return;
+    }
+    let r = (y + 1) * (w + 2) + 1;
+    let yi = y as i32;
+    let c = &cls[r..r + w];
+    let (d, pp) = (&mut p.d[r..r + w], &mut p.p[r..r + w]);
+    // Pixels a..b take part; flag k is pixel a + k's.
+    let (a, b) = if forward { (first + 1, first + steps + 1) } else { (first - steps, first) };
+    let n = b - a;
+    flags.clear();
+    flags.resize(n, 0);
+    {
+        let pj = if forward { a - 1 } else { a + 1 };
+        let (cj, dj, ci, di) = (&c[pj..pj + n], &d[pj..pj + n], &c[a..b], &d[a..b]);
+        for k in 0..n {
+            let nd = if cj[k] ^ ci[k] == 1 { 0.0 } else { dj[k] };
+            flags[k] = (nd + 1.0 < di[k]) as u8;
+        }
+    }
+    // k counts pixels in sweep order.
+    let mut k = 0;
+    let mut took = false;
+    while k < n {
+        if !took {
+            let next = if forward { next_flag(flags, k) } else { prev_flag(flags, n - 1 - k).map(|t| n - 1 - t) };
+            let Some(next) = next else {
+                break;
+            };
+            k = next;
+        }
+        let i = if forward { a + k } else { b - 1 - k };
+        let j = if forward { i - 1 } else { i + 1 };
+        let (ci, di) = (c[i], d[i]);
+        let opp = c[j] ^ ci == 1;
+        let nd = if opp { 0.0 } else { d[j] };
+        took = false;
+        if nd + 1.0 < di {
+            let q = if opp { pack(j as i32, yi) } else { pp[j] };
+            let e = dist(i as i32, yi, q);
+            if e <= cutoff {
+                d[i] = e;
+                pp[i] = q;
+                took = true;
+            }
+        }
+        k += 1;
+    }
+}
+
+/// [`row_chain`] for pixels `x0..x1` of the row (an update's short ranges, where visiting every
+/// pixel costs less than flagging them first): each takes from the pixel before it in sweep order
+/// (before the range: as stored). The previous pixel's class and final distance stay in
+/// registers; its point is read only when it is taken, so a step that takes nothing depends on
+/// nothing stored by the step before. The same steps as [`row_chain`], so the same bits.
 #[inline(always)]
 fn row_chain_range(
     cls: &[u8],
     p: &mut Plane,
     w: usize,
     y: usize,
-    forward: bool,
-    cutoff: f32,
-    (x0, x1): (usize, usize),
+    (forward, cutoff): (bool, f32),
+    range: (usize, usize),
 ) {
-    // The sweep's first pixel has no neighbour before it (padding offers nothing).
-    let (first, steps) = if forward {
-        let first = x0.saturating_sub(1);
-        (first, x1.saturating_sub(first + 1))
-    } else {
-        let first = x1.min(w - 1);
-        (first, first.saturating_sub(x0))
-    };
-    if steps == 0 {
-        return;
-    }
+    let (first, steps) = chain_span(w, forward, range);
     let r = (y + 1) * (w + 2) + 1;
     let yi = y as i32;
     let c = &cls[r..r + w];
@@ -481,19 +536,19 @@ fn row_chain_range(
 
 /// The forward sweep over every row, each row started from "no point".
 #[multiversion(targets = "simd")]
-fn sweep_forward(cls: &[u8], fwd: &mut Plane, w: usize, h: usize, cutoff: f32) {
+fn sweep_forward(cls: &[u8], fwd: &mut Plane, w: usize, h: usize, cutoff: f32, flags: &mut Vec<u8>) {
     for y in 0..h {
         row_taps(cls, fwd, w, y, -1, cutoff, Start::Fresh);
-        row_chain(cls, fwd, w, y, true, cutoff);
+        row_chain(cls, fwd, w, y, true, cutoff, flags);
     }
 }
 
 /// The backward sweep, each row started from its forward state.
 #[multiversion(targets = "simd")]
-fn sweep_backward(cls: &[u8], fwd: &Plane, fin: &mut Plane, w: usize, h: usize, cutoff: f32) {
+fn sweep_backward(cls: &[u8], fwd: &Plane, fin: &mut Plane, w: usize, h: usize, cutoff: f32, flags: &mut Vec<u8>) {
     for y in (0..h).rev() {
         row_taps(cls, fin, w, y, 1, cutoff, Start::From(fwd));
-        row_chain(cls, fin, w, y, false, cutoff);
+        row_chain(cls, fin, w, y, false, cutoff, flags);
     }
 }
 
@@ -504,8 +559,7 @@ fn sweep_backward(cls: &[u8], fwd: &Plane, fin: &mut Plane, w: usize, h: usize, 
 #[allow(clippy::too_many_arguments)]
 fn resweep_row(
     cls: &[u8],
-    fwd: &mut Plane,
-    fin: &mut Plane,
+    (fwd, fin): (&mut Plane, &mut Plane),
     w: usize,
     y: usize,
     range: (usize, usize),
@@ -514,9 +568,48 @@ fn resweep_row(
 ) {
     if forward {
         row_taps_range(cls, fwd, w, y, -1, cutoff, Start::Fresh, range);
-        row_chain_range(cls, fwd, w, y, true, cutoff, range);
+        row_chain_range(cls, fwd, w, y, (true, cutoff), range);
     } else {
         row_taps_range(cls, fin, w, y, 1, cutoff, Start::From(&*fwd), range);
-        row_chain_range(cls, fin, w, y, false, cutoff, range);
+        row_chain_range(cls, fin, w, y, (false, cutoff), range);
+    }
+}
+
+/// The first nonzero flag at or after `t`.
+#[inline(always)]
+fn next_flag(f: &[u8], mut t: usize) -> Option<usize> {
+    while t + 8 <= f.len() {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(&f[t..t + 8]);
+        let w = u64::from_le_bytes(w);
+        if w != 0 {
+            return Some(t + w.trailing_zeros() as usize / 8);
+        }
+        t += 8;
+    }
+    (t..f.len()).find(|&k| f[k] != 0)
+}
+
+/// The last nonzero flag at or before `t`.
+#[inline(always)]
+fn prev_flag(f: &[u8], t: usize) -> Option<usize> {
+    let mut end = t + 1;
+    while end >= 8 {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(&f[end - 8..end]);
+        let w = u64::from_le_bytes(w);
+        if w != 0 {
+            return Some(end - 8 + (63 - w.leading_zeros() as usize) / 8);
+        }
+        end -= 8;
+    }
+    (0..end).rev().find(|&k| f[k] != 0)
+}
+
+/// Signed field values from one row's classes and final distances.
+#[multiversion(targets = "simd")]
+fn write_values(cls: &[u8], d: &[f32], values: &mut [f32], sat: f32) {
+    for ((v, &c), &d) in values.iter_mut().zip(cls).zip(d) {
+        *v = signed_value(c == 1, d, sat);
     }
 }
