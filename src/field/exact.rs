@@ -138,9 +138,10 @@ pub(crate) fn sqrt_d2(q: u32) -> f32 {
 /// For every x: `best[x]` = min(`none`, min over |j| <= `max_reach` of j² + g[pad + x + j]), where
 /// `g` is the squared vertical distance plane of x's other class (`gf` for a wall pixel, `gw` for
 /// a free one; `cls` holds the classes). Each lane picks its plane once per load, so one plane's
-/// work is done instead of two. Each chunk of 32 pixels stopping as soon as j² for the next offset j is at
+/// work is done instead of two. Each chunk of 32 pixels stops as soon as j² for the next offset j is at
 /// least its worst pixel's best (no farther column can offer less), which makes a chunk's cost
-/// its own farthest pixel's distance. False when some pixel found nothing below `none`.
+/// its own farthest pixel's distance. False when some pixel found nothing below `none`, or
+/// might still find less beyond `max_reach`.
 #[inline(always)]
 fn search_adaptive(
     gw: &[u16],
@@ -164,7 +165,7 @@ fn search_adaptive(
             *m = 0u16.wrapping_sub((c != 0) as u16);
         }
         let mut j0 = 0;
-        let worst = loop {
+        let (worst, reached) = loop {
             let j1 = (j0 + STEP).min(max_reach + 1);
             for j in j0..j1 {
                 let sq = (j * j).min(FAR as usize) as u16;
@@ -179,10 +180,12 @@ fn search_adaptive(
             j0 = j1;
             let worst = a.iter().copied().fold(0, u16::max);
             if (worst != none && (worst as usize) <= j0 * j0) || j0 > max_reach {
-                break worst;
+                break (worst, j0);
             }
         };
-        found &= worst != none;
+        // Final only when no farther column could offer less (always so at the full reach of
+        // 255, since the u16 values are below 256²).
+        found &= worst != none && (worst as usize) <= reached * reached;
         best[x0..x0 + C].copy_from_slice(&a);
     }
     for x in whole..n {
@@ -196,7 +199,7 @@ fn search_adaptive(
             let (l, r) = (pad + x - j, pad + x + j);
             b = b.min(g[l].saturating_add(sq)).min(g[r].saturating_add(sq));
         }
-        found &= b != none;
+        found &= b != none && (b as usize) <= (max_reach + 1) * (max_reach + 1);
         best[x] = b;
     }
     found
