@@ -276,8 +276,10 @@ impl Particles {
     /// Reorders the particles by the grid cell of their key's top-left corner (row-major cells
     /// of a grid `gw` wide, `cells` in all), keeping their order within a cell. Neighbours in
     /// space become neighbours in memory, which is what the jobs' reads of particle arrays
-    /// through the grid favour. Every id stays valid. Returns whether anything moved.
-    pub(crate) fn sort_by_cell(&mut self, gw: usize, cells: usize, s: &mut SortScratch) -> bool {
+    /// through the grid favour. Every id stays valid. Returns whether anything moved. `buf` is
+    /// any free buffer (the sim lends the grid's entries, rebuilt right after): it holds the new
+    /// order and one word per particle that every field passes through.
+    pub(crate) fn sort_by_cell(&mut self, gw: usize, cells: usize, s: &mut SortScratch, buf: &mut Vec<u32>) -> bool {
         let n = self.len();
         if n < 2 || cells == 0 {
             return false;
@@ -294,17 +296,22 @@ impl Particles {
         for c in 0..cells {
             s.counts[c + 1] += s.counts[c];
         }
-        s.order.clear();
-        s.order.resize(n, 0);
+        // Exactly: the lent buffer's own growth has its headroom already.
+        if buf.capacity() < 2 * n {
+            buf.reserve_exact(2 * n - buf.len());
+        }
+        buf.clear();
+        buf.resize(2 * n, 0);
+        let (order, t) = buf.split_at_mut(n);
         for (i, &k) in self.key.iter().enumerate() {
             let c = cell(k);
-            s.order[s.counts[c] as usize] = i as u32;
+            order[s.counts[c] as usize] = i as u32;
             s.counts[c] += 1;
         }
-        if s.order.iter().enumerate().all(|(k, &i)| k as u32 == i) {
+        if order.iter().enumerate().all(|(k, &i)| k as u32 == i) {
             return false;
         }
-        let (o, t) = (&s.order, &mut s.words);
+        let o = &*order;
         for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
             permute(v, o, t, f32::to_bits, f32::from_bits);
         }
@@ -382,26 +389,34 @@ impl Particles {
 }
 
 /// Scratch of [`Particles::sort_by_cell`], kept between sorts (no allocation once warm): the
-/// new order and one word per particle that every field passes through, 8 bytes per particle.
+/// per-cell counts.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct SortScratch {
     counts: Vec<u32>,
-    order: Vec<u32>,
-    words: Vec<u32>,
 }
 
 impl SortScratch {
     /// Bytes held.
     pub(crate) fn bytes(&self) -> usize {
-        (self.counts.capacity() + self.order.capacity() + self.words.capacity()) * 4
+        self.counts.capacity() * 4
+    }
+}
+
+/// Capacity for at least `n` elements, with an eighth more when it has to grow: buffers sized by
+/// the particle or entry count grow once to a little above their peak, instead of doubling (which
+/// would hold up to twice the memory for good).
+pub(crate) fn reserve_with_headroom<T>(v: &mut Vec<T>, n: usize) {
+    if v.capacity() < n {
+        v.reserve_exact(n + n / 8 - v.len());
     }
 }
 
 /// `v = [v[order[0]], v[order[1]], ...]`, through the words of `tmp` (`to` and `from` convert a
 /// value to a word and back without loss).
-fn permute<T: Copy>(v: &mut [T], order: &[u32], tmp: &mut Vec<u32>, to: fn(T) -> u32, from: fn(u32) -> T) {
-    tmp.clear();
-    tmp.extend(order.iter().map(|&i| to(v[i as usize])));
+fn permute<T: Copy>(v: &mut [T], order: &[u32], tmp: &mut [u32], to: fn(T) -> u32, from: fn(u32) -> T) {
+    for (t, &i) in tmp.iter_mut().zip(order) {
+        *t = to(v[i as usize]);
+    }
     for (d, &w) in v.iter_mut().zip(tmp.iter()) {
         *d = from(w);
     }

@@ -20,7 +20,7 @@ use super::grid::{Grid, GridShape};
 use super::jobs::{self, EntryFx, EntryOut};
 use super::material_arrays::MaterialArrays;
 use super::materials::MaterialTable;
-use super::particles::{FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch};
+use super::particles::{FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch, reserve_with_headroom};
 use super::settings::{FRAME_DT, SimSettings};
 use super::split::run_packets;
 use super::spu_pool::SpuPool;
@@ -674,6 +674,7 @@ impl Sim {
     fn collide(&mut self, dt: f32) {
         let t = Instant::now();
         let n_entries = self.grid.entries.len();
+        reserve_with_headroom(&mut self.out, n_entries);
         self.out.resize(n_entries, EntryOut::default());
         // Packets of whole cells, cut when their entries would overflow the local store.
         let per = (self.settings.packet_budget / COLLIDE_BYTES).max(1);
@@ -998,7 +999,8 @@ impl Sim {
     fn sort_particles(&mut self) {
         let t = Instant::now();
         let (gw, cells) = (self.shape.gw, self.shape.cells());
-        let moved = self.particles.sort_by_cell(gw, cells, &mut self.sort);
+        // The grid's entries are rebuilt right after: their buffer is free until then.
+        let moved = self.particles.sort_by_cell(gw, cells, &mut self.sort, &mut self.grid.entries);
         push_record(&self.records, self.frame_start, Job::Compact, t, moved as u32);
         self.timing.job_ms[Job::Compact.index()] += t.elapsed().as_secs_f64() * 1e3;
     }
@@ -1044,6 +1046,7 @@ impl Sim {
             self.grid.start[c + 1] += self.grid.start[c];
         }
         let total = self.grid.start[self.shape.cells()] as usize;
+        reserve_with_headroom(&mut self.grid.entries, total);
         self.grid.entries.resize(total, 0);
         let b = &mut self.bounds;
         b.region_entries.clear();
