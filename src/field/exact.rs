@@ -135,6 +135,21 @@ pub(crate) fn sqrt_d2(q: u32) -> f32 {
     }
 }
 
+/// One offset `j` of [`search_adaptive`] for a chunk: `ww`/`wf` are the chunk's columns from
+/// `max_reach` to its left to `max_reach` past its right end.
+#[inline(always)]
+fn offset(a: &mut [u16; 32], m: &[u16; 32], ww: &[u16], wf: &[u16], max_reach: usize, j: usize) {
+    const C: usize = 32;
+    let sq = (j * j).min(FAR as usize) as u16;
+    let (l, r) = (max_reach - j, max_reach + j);
+    let (lw, rw, lf, rf) = (&ww[l..l + C], &ww[r..r + C], &wf[l..l + C], &wf[r..r + C]);
+    for i in 0..C {
+        let lv = (lf[i] & m[i]) | (lw[i] & !m[i]);
+        let rv = (rf[i] & m[i]) | (rw[i] & !m[i]);
+        a[i] = a[i].min(lv.saturating_add(sq)).min(rv.saturating_add(sq));
+    }
+}
+
 /// For every x: `best[x]` = min(`none`, min over |j| <= `max_reach` of j² + g[pad + x + j]), where
 /// `g` is the squared vertical distance plane of x's other class (`gf` for a wall pixel, `gw` for
 /// a free one; `cls` holds the classes). Each lane picks its plane once per load, so one plane's
@@ -164,17 +179,21 @@ fn search_adaptive(
         for (m, &c) in m.iter_mut().zip(&cls[x0..x0 + C]) {
             *m = 0u16.wrapping_sub((c != 0) as u16);
         }
+        // The columns any offset reads: x0 - max_reach .. x0 + max_reach + C (in `pad` units).
+        let span = 2 * max_reach + C;
+        let base = pad + x0 - max_reach;
+        let (ww, wf) = (&gw[base..base + span], &gf[base..base + span]);
         let mut j0 = 0;
         let (worst, reached) = loop {
             let j1 = (j0 + STEP).min(max_reach + 1);
-            for j in j0..j1 {
-                let sq = (j * j).min(FAR as usize) as u16;
-                let (l, r) = (pad + x0 - j, pad + x0 + j);
-                let (lw, rw, lf, rf) = (&gw[l..l + C], &gw[r..r + C], &gf[l..l + C], &gf[r..r + C]);
-                for i in 0..C {
-                    let lv = (lf[i] & m[i]) | (lw[i] & !m[i]);
-                    let rv = (rf[i] & m[i]) | (rw[i] & !m[i]);
-                    a[i] = a[i].min(lv.saturating_add(sq)).min(rv.saturating_add(sq));
+            if j1 - j0 == STEP {
+                // A fixed count, so that the offsets unroll.
+                for t in 0..STEP {
+                    offset(&mut a, &m, ww, wf, max_reach, j0 + t);
+                }
+            } else {
+                for j in j0..j1 {
+                    offset(&mut a, &m, ww, wf, max_reach, j);
                 }
             }
             j0 = j1;
