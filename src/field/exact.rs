@@ -50,10 +50,13 @@ const FAR: u16 = u16::MAX;
 /// changes no bit.
 pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactScratch) {
     let (w, h) = (wall.width(), wall.height());
-    s.g_wall.clear();
-    s.g_wall.resize(w * h, NONE);
-    s.g_free.clear();
-    s.g_free.resize(w * h, NONE);
+    // The column pass writes every element: only a new size needs the buffers (re)made.
+    for g in [&mut s.g_wall, &mut s.g_free] {
+        if g.len() != w * h {
+            g.clear();
+            g.resize(w * h, NONE);
+        }
+    }
     column_pass(wall, &mut s.g_wall, &mut s.g_free);
     // One row of squared distances: each row is turned into values as soon as it is done.
     s.d2.clear();
