@@ -25,6 +25,8 @@ pub(crate) struct MaterialArrays {
     /// (in proportion to its inverse mass, 0 for solids; two solids take nothing). A collision
     /// reads one entry instead of dividing per pair.
     pub pair: Vec<[f32; 4]>,
+    /// `n × n`, per pair (a, b): its heat coefficients (`heat::pair_coefficients`).
+    pub heat_pair: Vec<[f32; 2]>,
 }
 
 impl MaterialArrays {
@@ -41,13 +43,20 @@ impl MaterialArrays {
                 [m.repulsion((k / n) as u8, (k % n) as u8), wa, wb, 0.0]
             })
             .collect();
+        let (heat_cap, conductivity) = (col(&|x| x.mass * x.heat_capacity), col(&|x| x.conductivity));
+        let heat_pair = (0..n * n)
+            .map(|k| {
+                let (a, b) = (k / n, k % n);
+                super::effects::heat::pair_coefficients(conductivity[a], conductivity[b], heat_cap[a], heat_cap[b])
+            })
+            .collect();
         MaterialArrays {
             radius: col(&|x| x.radius),
             mass: col(&|x| x.mass),
             gravity: col(&|x| x.gravity_scale),
             damping: col(&|x| x.damping),
-            heat_cap: col(&|x| x.mass * x.heat_capacity),
-            conductivity: col(&|x| x.conductivity),
+            heat_cap,
+            conductivity,
             temperature: col(&|x| x.temperature),
             transitions: m.iter().map(|(_, x)| (x.above, x.below)).collect(),
             mobile: m.iter().map(|(_, x)| x.is_mobile()).collect(),
@@ -55,6 +64,7 @@ impl MaterialArrays {
             fade: col(&|x| x.lifetime.map_or(0.0, |l| 1.0 / (l * substeps as f32))),
             reports: m.iter().map(|(_, x)| x.reports_contacts).collect(),
             pair,
+            heat_pair,
         }
     }
 

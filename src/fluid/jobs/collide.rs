@@ -17,10 +17,9 @@ pub(crate) struct PairParams<'a> {
     pub hard: f32,
     /// Per material: natural radius.
     pub radius: &'a [f32],
-    /// Per material, for heat: heat capacity of one particle (mass × specific heat) and
-    /// conductivity; and the step's share of a frame.
-    pub heat_cap: &'a [f32],
-    pub conductivity: &'a [f32],
+    /// For heat: per material pair, the heat coefficients (`heat::pair_coefficients`, `n × n`);
+    /// and the step's share of a frame.
+    pub heat_pair: &'a [[f32; 2]],
     pub heat_scale: f32,
     /// Repulsion multipliers, `n × n`.
     /// Per material pair: repulsion and each side's share (see `MaterialArrays::pair`).
@@ -61,10 +60,8 @@ pub(crate) struct LocalStore {
     osx: Vec<f32>,
     osy: Vec<f32>,
     osq: Vec<f32>,
-    // Effects: temperature, heat capacity, conductivity; heat and touch outputs.
+    // Effects: temperature; heat and touch outputs.
     t: Vec<f32>,
-    hc: Vec<f32>,
-    k: Vec<f32>,
     oh: Vec<f32>,
     ot: Vec<u64>,
 }
@@ -91,8 +88,6 @@ impl LocalStore {
             &mut self.osy,
             &mut self.osq,
             &mut self.t,
-            &mut self.hc,
-            &mut self.k,
             &mut self.oh,
         ] {
             grow_to(v, n);
@@ -128,16 +123,12 @@ impl LocalStore {
             v.resize(n, 0.0);
         }
         if FX {
-            for v in [&mut self.t, &mut self.hc, &mut self.k] {
-                v.clear();
-            }
+            self.t.clear();
             if inp.temp.is_empty() {
                 self.t.resize(n, 0.0);
             } else {
                 self.t.extend(list.iter().map(|&i| inp.temp[i as usize]));
             }
-            self.hc.extend(self.mat.iter().map(|&m| p.heat_cap[m as usize]));
-            self.k.extend(self.mat.iter().map(|&m| p.conductivity[m as usize]));
             self.oh.clear();
             self.oh.resize(n, 0.0);
             self.ot.clear();
@@ -351,7 +342,7 @@ fn pair<const FX: bool>(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &
     if FX {
         ls.ot[a] |= 1u64 << ls.mat[b];
         ls.ot[b] |= 1u64 << ls.mat[a];
-        let q = heat::pair_flow(ls.t[a], ls.t[b], ls.k[a], ls.k[b], ls.hc[a], ls.hc[b], p.heat_scale);
+        let q = heat::flow(p.heat_pair[ls.mat[a] as usize * nm + ls.mat[b] as usize], ls.t[a], ls.t[b], p.heat_scale);
         ls.oh[a] -= q;
         ls.oh[b] += q;
     }
