@@ -91,6 +91,28 @@ pub(crate) fn run(
     cx: &Context,
     cur: &mut Cursors,
 ) -> u32 {
+    if cx.fx.is_empty() {
+        particles::<false>(grid, shape, out, keys, i0, o, bias, cx, cur)
+    } else {
+        particles::<true>(grid, shape, out, keys, i0, o, bias, cx, cur)
+    }
+}
+
+/// The job's loop; with `FX`, each particle's heat and touch outputs are summed in the same walk
+/// over its cells as its forces.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn particles<const FX: bool>(
+    grid: &Grid,
+    shape: &GridShape,
+    out: &[EntryOut],
+    keys: &[u32],
+    i0: usize,
+    mut o: Outputs,
+    bias: &BiasSettings,
+    cx: &Context,
+    cur: &mut Cursors,
+) -> u32 {
     let (field, material, radius) = (cx.field, cx.material, cx.radius);
     cur.begin(shape.cells());
     let n = o.px.len();
@@ -98,9 +120,10 @@ pub(crate) fn run(
         let i = i0 + k;
         let key = Key(keys[i]);
         let mut sum = EntryOut::default();
+        let (mut heat, mut touch) = (0.0f32, 0u64);
         for cy in key.cy0()..=key.cy1() {
-            for cx in key.cx0()..=key.cx1() {
-                let e = cur.entry(grid, cy * shape.gw + cx, i as u32);
+            for gx in key.cx0()..=key.cx1() {
+                let e = cur.entry(grid, cy * shape.gw + gx, i as u32);
                 debug_assert_eq!(grid.entries[e] as usize, i, "gather found another particle's entry");
                 let v = out[e];
                 sum.fx += v.fx;
@@ -108,6 +131,18 @@ pub(crate) fn run(
                 sum.sx += v.sx;
                 sum.sy += v.sy;
                 sum.squeeze += v.squeeze;
+                if FX {
+                    heat += cx.fx[e].heat;
+                    touch |= cx.fx[e].touch;
+                }
+            }
+        }
+        if FX {
+            if let Some(t) = o.temp.as_deref_mut() {
+                t[k] += heat / cx.heat_cap[material[i] as usize];
+            }
+            if let Some(t) = o.touched.as_deref_mut() {
+                t[k] = touch;
             }
         }
         // The impulse changes the velocity, which is (pos - prev): move prev the other way. The
@@ -130,43 +165,5 @@ pub(crate) fn run(
         let nb = b + (target - b) * if target > b { bias.grow } else { bias.shrink };
         o.bias[k] = nb.clamp(0.0, bias.max);
     }
-    if !cx.fx.is_empty() {
-        effects(grid, shape, keys, i0, o.temp, o.touched, cx, cur);
-    }
     n as u32
-}
-
-/// The effects half of the gather: sums the heat each particle received over its cells into its
-/// temperature and ORs its touch masks, in the same cell order as the forces.
-#[allow(clippy::too_many_arguments)]
-fn effects(
-    grid: &Grid,
-    shape: &GridShape,
-    keys: &[u32],
-    i0: usize,
-    mut temp: Option<&mut [f32]>,
-    mut touched: Option<&mut [u64]>,
-    cx: &Context,
-    cur: &mut Cursors,
-) {
-    cur.begin(shape.cells());
-    let n = temp.as_ref().map(|t| t.len()).or(touched.as_ref().map(|t| t.len())).unwrap_or(0);
-    for k in 0..n {
-        let i = i0 + k;
-        let key = Key(keys[i]);
-        let (mut heat, mut touch) = (0.0f32, 0u64);
-        for cy in key.cy0()..=key.cy1() {
-            for gx in key.cx0()..=key.cx1() {
-                let e = cur.entry(grid, cy * shape.gw + gx, i as u32);
-                heat += cx.fx[e].heat;
-                touch |= cx.fx[e].touch;
-            }
-        }
-        if let Some(t) = temp.as_deref_mut() {
-            t[k] += heat / cx.heat_cap[cx.material[i] as usize];
-        }
-        if let Some(t) = touched.as_deref_mut() {
-            t[k] = touch;
-        }
-    }
 }
