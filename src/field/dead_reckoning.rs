@@ -75,7 +75,7 @@ pub(crate) struct DrState {
     /// One row's state before an update re-sweeps it, to find what changed.
     old_d: Vec<f32>,
     old_p: Vec<u32>,
-    /// One row's chain candidates (see [`row_chain_range`]).
+    /// One row's chain candidates (see [`row_chain`]).
     flags: Vec<u8>,
 }
 
@@ -419,6 +419,30 @@ fn tap_pass<const MODE: u8>(
     }
 }
 
+/// One chain step: pixel `i` of row `yi` takes from its predecessor `j` (which offers distance
+/// `nd`: 0 when it is of the other class, `opp`, and offers itself) when Grevera's test passes and
+/// the point lies within the cutoff. The new distance when it took.
+#[inline(always)]
+fn take(
+    d: &mut [f32],
+    pp: &mut [u32],
+    (i, j, yi): (usize, usize, i32),
+    opp: bool,
+    nd: f32,
+    cutoff: f32,
+) -> Option<f32> {
+    if nd + 1.0 < d[i] {
+        let q = if opp { pack(j as i32, yi) } else { pp[j] };
+        let e = dist(i as i32, yi, q);
+        if e <= cutoff {
+            d[i] = e;
+            pp[i] = q;
+            return Some(e);
+        }
+    }
+    None
+}
+
 /// Where a chain over pixels `x0..x1` of a row starts, in sweep order: the pixel before the
 /// range (whose state is read, not changed; the sweep's first pixel has no neighbour before it,
 /// padding offers nothing), and how many pixels follow it.
@@ -474,19 +498,9 @@ fn row_chain(cls: &[u8], p: &mut Plane, w: usize, y: usize, forward: bool, cutof
         }
         let i = if forward { a + k } else { b - 1 - k };
         let j = if forward { i - 1 } else { i + 1 };
-        let (ci, di) = (c[i], d[i]);
-        let opp = c[j] ^ ci == 1;
+        let opp = c[j] ^ c[i] == 1;
         let nd = if opp { 0.0 } else { d[j] };
-        took = false;
-        if nd + 1.0 < di {
-            let q = if opp { pack(j as i32, yi) } else { pp[j] };
-            let e = dist(i as i32, yi, q);
-            if e <= cutoff {
-                d[i] = e;
-                pp[i] = q;
-                took = true;
-            }
-        }
+        took = take(d, pp, (i, j, yi), opp, nd, cutoff).is_some();
         k += 1;
     }
 }
@@ -515,21 +529,11 @@ fn row_chain_range(
     let mut j = first;
     for _ in 0..steps {
         let i = (j as isize + step) as usize;
-        let (ci, di) = (c[i], d[i]);
+        let ci = c[i];
         let opp = prev_c ^ ci == 1;
         let nd = if opp { 0.0 } else { prev_d };
-        let mut out = di;
-        if nd + 1.0 < di {
-            let q = if opp { pack(j as i32, yi) } else { pp[j] };
-            let e = dist(i as i32, yi, q);
-            if e <= cutoff {
-                d[i] = e;
-                pp[i] = q;
-                out = e;
-            }
-        }
+        prev_d = take(d, pp, (i, j, yi), opp, nd, cutoff).unwrap_or(d[i]);
         prev_c = ci;
-        prev_d = out;
         j = i;
     }
 }
