@@ -219,6 +219,9 @@ struct Checker {
     p: [Vec<f32>; 2],
     inv_open: [Vec<f32>; 2],
     rhs: [Vec<f32>; 2],
+    /// Per padded row: the packed cells `lo..hi` between its first and last fluid cell, of
+    /// either colour (cells outside them are not fluid and stay at 0 whatever a sweep does).
+    spans: Vec<(u32, u32)>,
 }
 
 impl Checker {
@@ -256,7 +259,23 @@ impl Checker {
         for c in 0..2 {
             let [a, b] = &mut self.p;
             let (mine, other) = if c == 0 { (a, &*b) } else { (b, &*a) };
-            checker_pass(mine, other, &self.inv_open[c], &self.rhs[c], self.w2, rows.clone(), c, omega);
+            let spans = &self.spans[rows.clone()];
+            checker_pass(mine, other, &self.inv_open[c], &self.rhs[c], self.w2, (rows.start, spans), c, omega);
+        }
+    }
+
+    /// The fluid spans of every padded row, from the grid's cell kinds (`gw` wide).
+    fn find_spans(&mut self, kind: &[u8], gw: usize) {
+        self.spans.clear();
+        self.spans.resize(self.rows, (0, 0));
+        for (j, row) in kind.chunks(gw).enumerate() {
+            let first = row.iter().position(|&k| k == FLUID);
+            let last = row.iter().rposition(|&k| k == FLUID);
+            if let (Some(a), Some(b)) = (first, last) {
+                // Grid column i is padded column i + 1; padded column I is packed at I / 2 + 1.
+                let packed = |padded: usize| (padded / 2 + 1) as u32;
+                self.spans[j + 1] = (packed(a + 1), packed(b + 1) + 1);
+            }
         }
     }
 }
@@ -270,17 +289,17 @@ fn checker_pass(
     inv_open: &[f32],
     rhs: &[f32],
     w2: usize,
-    rows: std::ops::Range<usize>,
+    (j0, spans): (usize, &[(u32, u32)]),
     c: usize,
     omega: f32,
 ) {
-    for j in rows {
+    for (j, &(lo, hi)) in (j0..).zip(spans) {
         // In row j every cell of colour c has the same column parity b; its left and right
         // neighbours are then at packed k - 1 + b and k + b.
         let b = c ^ (j & 1);
         let row = j * w2;
-        let n = w2 - 2;
-        let (k0, k1) = (row + 1, row + 1 + n);
+        let (k0, k1) = (row + lo as usize, row + (hi as usize).max(lo as usize));
+        let n = k1 - k0;
         let (up, down) = (&o[k0 - w2..k1 - w2], &o[k0 + w2..k1 + w2]);
         let (left, right) = (&o[k0 - 1 + b..k1 - 1 + b], &o[k0 + b..k1 + b]);
         let (so, sh) = (&inv_open[k0..k1], &rhs[k0..k1]);
@@ -501,6 +520,7 @@ impl PressureGrid {
         let fluid_rows = self.kind.chunks(gw).enumerate().filter(|(_, r)| r.contains(&FLUID)).map(|(j, _)| j + 1);
         let (lo, hi) = fluid_rows.fold((usize::MAX, 0), |(lo, hi), j| (lo.min(j), hi.max(j)));
         let rows = if lo <= hi { lo..hi + 1 } else { 0..0 };
+        self.checker.find_spans(&self.kind, gw);
         for _ in 0..s.iterations {
             self.checker.sweep(s.omega, rows.clone());
         }
