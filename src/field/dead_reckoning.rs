@@ -617,3 +617,38 @@ fn write_values(cls: &[u8], d: &[f32], values: &mut [f32], sat: f32) {
         *v = signed_value(c == 1, d, sat);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The word-at-a-time flag scans against a plain search, for every start on every length up
+    /// to 40 and flag patterns from a fixed generator (sparse, dense, none, words of zeros).
+    #[test]
+    fn flag_scans_find_what_a_plain_search_finds() {
+        let mut seed = 0x1234_5678u32;
+        for len in 0..40 {
+            for pattern in 0..12 {
+                let f: Vec<u8> = (0..len)
+                    .map(|_| {
+                        seed ^= seed << 13;
+                        seed ^= seed >> 17;
+                        seed ^= seed << 5;
+                        (seed % 12 < pattern) as u8
+                    })
+                    .collect();
+                for t in 0..len {
+                    assert_eq!(next_flag(&f, t), (t..len).find(|&k| f[k] != 0), "next {f:?} from {t}");
+                    assert_eq!(prev_flag(&f, t), (0..=t).rev().find(|&k| f[k] != 0), "prev {f:?} from {t}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_packed_point_unpacks_to_itself() {
+        for (x, y) in [(0, 0), (-1, -1), (8191, 8191), (NONE, NONE), (8192, -1), (-16384, 8193)] {
+            assert_eq!(unpack(pack(x, y)), (x, y));
+        }
+    }
+}
