@@ -156,9 +156,9 @@ fn offset(a: &mut [u16; 32], m: &[u16; 32], ww: &[u16], wf: &[u16], max_reach: u
 /// For every x: `best[x]` = min(`none`, min over |j| <= `max_reach` of j² + g[pad + x + j]), where
 /// `g` is the squared vertical distance plane of x's other class (`gf` for a wall pixel, `gw` for
 /// a free one; `cls` holds the classes). Each lane picks its plane once per load, so one plane's
-/// work is done instead of two. Each chunk of 32 pixels stops as soon as j² for the next offset j is at
-/// least its worst pixel's best (no farther column can offer less), which makes a chunk's cost
-/// its own farthest pixel's distance. False when some pixel found nothing below `none`, or
+/// work is done instead of two. Each chunk of 32 pixels stops as soon as j² for the next offset j
+/// is at least its worst pixel's best (no farther column can offer less), which makes a chunk's
+/// cost its own farthest pixel's distance. False when some pixel found nothing below `none`, or
 /// might still find less beyond `max_reach`.
 #[inline(always)]
 fn search_adaptive(
