@@ -6,6 +6,7 @@
 //! result is bit-identical for any number of workers. Reads the terrain and its field; knows
 //! nothing of rendering, stages or the editor.
 
+mod capacity;
 mod commands;
 pub mod effects;
 mod emitters;

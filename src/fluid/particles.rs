@@ -7,6 +7,7 @@ use std::collections::BinaryHeap;
 
 use glam::Vec2;
 
+use super::capacity::grow_to;
 use super::error::{FluidError, finite, in_range};
 use super::grid::Key;
 
@@ -297,9 +298,7 @@ impl Particles {
             s.counts[c + 1] += s.counts[c];
         }
         // Exactly: the lent buffer's own growth has its headroom already.
-        if buf.capacity() < 2 * n {
-            buf.reserve_exact(2 * n - buf.len());
-        }
+        grow_to(buf, 2 * n);
         buf.clear();
         buf.resize(2 * n, 0);
         let (order, t) = buf.split_at_mut(n);
@@ -399,15 +398,6 @@ impl SortScratch {
     /// Bytes held.
     pub(crate) fn bytes(&self) -> usize {
         self.counts.capacity() * 4
-    }
-}
-
-/// Capacity for at least `n` elements, with an eighth more when it has to grow: buffers sized by
-/// the particle or entry count grow once to a little above their peak, instead of doubling (which
-/// would hold up to twice the memory for good).
-pub(crate) fn reserve_with_headroom<T>(v: &mut Vec<T>, n: usize) {
-    if v.capacity() < n {
-        v.reserve_exact(n + n / 8 - v.len());
     }
 }
 

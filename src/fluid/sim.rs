@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use glam::Vec2;
 
+use super::capacity::{grow_to, reserve_with_headroom};
 use super::commands::{Command, CommandQueue};
 use super::effects::contacts::ContactTracker;
 use super::effects::motion::MotionLimiter;
@@ -20,7 +21,7 @@ use super::grid::{Grid, GridShape};
 use super::jobs::{self, EntryFx, EntryOut};
 use super::material_arrays::MaterialArrays;
 use super::materials::MaterialTable;
-use super::particles::{FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch, reserve_with_headroom};
+use super::particles::{FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch};
 use super::settings::{FRAME_DT, SimSettings};
 use super::split::run_packets;
 use super::spu_pool::SpuPool;
@@ -1091,8 +1092,8 @@ impl Sim {
             let s = s.get_mut().unwrap_or_else(|e| e.into_inner());
             s.ls.reserve(ls);
             s.cursors.size_for(cells);
-            jobs::collide::grow_to(&mut s.fill_starts, fill);
-            jobs::collide::grow_to(&mut s.fill_cursor, fill);
+            grow_to(&mut s.fill_starts, fill);
+            grow_to(&mut s.fill_cursor, fill);
         }
     }
 

@@ -4,6 +4,7 @@
 //! entry outputs.
 
 use super::{EntryFx, EntryOut};
+use crate::fluid::capacity::grow_to;
 use crate::fluid::effects::heat;
 use crate::fluid::grid::{Grid, GridShape, Key};
 
@@ -134,15 +135,6 @@ impl LocalStore {
             self.ot.clear();
             self.ot.resize(n, 0);
         }
-    }
-}
-
-/// Capacity for `n` elements, exactly. `reserve` may double instead, and since every worker is
-/// given the largest capacity any has (see `Sim::share_scratch`), doubling could ratchet the
-/// shared capacity up frame after frame once one buffer's capacity is not a power of two.
-pub(crate) fn grow_to<T>(v: &mut Vec<T>, n: usize) {
-    if v.capacity() < n {
-        v.reserve_exact(n - v.len());
     }
 }
 
