@@ -83,8 +83,7 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch, out: &mut [f3
         let (gw, gf) = (&s.g_wall[y * w..(y + 1) * w], &s.g_free[y * w..(y + 1) * w]);
         square_u16(gw, &mut s.gw16[pad..pad + w]);
         square_u16(gf, &mut s.gf16[pad..pad + w]);
-        s.best.fill(FAR);
-        // Each chunk of the row searches outwards until no pixel of it can still improve.
+        // Each chunk of the row searches outwards (writing every pixel's best) until no pixel of it can still improve.
         let fallback = !search_adaptive(&s.gw16, &s.gf16, row, pad, &mut s.best[..w], MAX_ROW_REACH, FAR);
         if fallback {
             // Free pixels measure to walls, wall pixels to free space.
@@ -344,7 +343,6 @@ pub(crate) fn banded(wall: &WallMap, out_rect: Rect, k: usize, values: &mut [f32
     s.row_cls.resize(ow32, 0);
     for y in out_rect.y0..out_rect.y1 {
         let gr = (y - ry0) * cols;
-        s.best.fill(capsq);
         let (gw, gf) = (&s.gw16[gr..gr + cols], &s.gf16[gr..gr + cols]);
         let row = &wall.row(y)[out_rect.x0..out_rect.x1];
         // The classes padded to whole chunks (the padding's results are ignored).
