@@ -264,10 +264,12 @@ impl Checker {
         }
     }
 
-    /// The fluid spans of every padded row, from the grid's cell kinds (`gw` wide).
-    fn find_spans(&mut self, kind: &[u8], gw: usize) {
+    /// The fluid spans of every padded row, from the grid's cell kinds (`gw` wide); returns the
+    /// padded rows from the first to the last that holds fluid.
+    fn find_spans(&mut self, kind: &[u8], gw: usize) -> std::ops::Range<usize> {
         self.spans.clear();
         self.spans.resize(self.rows, (0, 0));
+        let (mut lo, mut hi) = (usize::MAX, 0);
         for (j, row) in kind.chunks(gw).enumerate() {
             let first = row.iter().position(|&k| k == FLUID);
             let last = row.iter().rposition(|&k| k == FLUID);
@@ -275,8 +277,10 @@ impl Checker {
                 // Grid column i is padded column i + 1; padded column I is packed at I / 2 + 1.
                 let packed = |padded: usize| (padded / 2 + 1) as u32;
                 self.spans[j + 1] = (packed(a + 1), packed(b + 1) + 1);
+                (lo, hi) = (lo.min(j + 1), j + 1);
             }
         }
+        if lo <= hi { lo..hi + 1 } else { 0..0 }
     }
 }
 
@@ -516,11 +520,8 @@ impl PressureGrid {
         // its colour, so the result does not depend on the order inside a pass.
         let st = Stencil { inv_open: &self.so, rhs: &self.rhs };
         self.checker.pack(&self.pad, &st, gw + 2, gh + 2);
-        // Only the padded rows that hold fluid cells (grid row j is padded row j + 1).
-        let fluid_rows = self.kind.chunks(gw).enumerate().filter(|(_, r)| r.contains(&FLUID)).map(|(j, _)| j + 1);
-        let (lo, hi) = fluid_rows.fold((usize::MAX, 0), |(lo, hi), j| (lo.min(j), hi.max(j)));
-        let rows = if lo <= hi { lo..hi + 1 } else { 0..0 };
-        self.checker.find_spans(&self.kind, gw);
+        // Only the padded rows that hold fluid cells, and in each only its fluid span.
+        let rows = self.checker.find_spans(&self.kind, gw);
         for _ in 0..s.iterations {
             self.checker.sweep(s.omega, rows.clone());
         }
