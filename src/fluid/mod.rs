@@ -13,6 +13,7 @@ mod emitters;
 mod error;
 pub mod events;
 mod grid;
+mod half;
 mod jobs;
 mod material_arrays;
 pub mod materials;

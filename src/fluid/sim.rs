@@ -1209,6 +1209,8 @@ mod tests {
         let st = &sim.settings;
         for i in 0..p.len() {
             let (mut fx, mut fy, mut vx, mut vy) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            // Sums of magnitudes, which bound each cell's record of the particle.
+            let (mut afx, mut afy, mut avx, mut avy) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
             for j in 0..p.len() {
                 if i == j {
                     continue;
@@ -1224,15 +1226,23 @@ mod tests {
                 let imp = st.stiffness as f64 * (1.0 - d);
                 vx -= dx / d * imp * 0.5;
                 vy -= dy / d * imp * 0.5;
+                afx += (dx / d * shift * 0.5).abs();
+                afy += (dy / d * shift * 0.5).abs();
+                avx += (dx / d * imp * 0.5).abs();
+                avy += (dy / d * imp * 0.5).abs();
             }
+            // Tolerance: each cell's record is rounded to half precision (a relative error of at
+            // most 2^-11 of a record, whose magnitude is at most the sum of its pairs'), plus
+            // 1e-5 for the f32 sums and position round-off (positions < 64 px, ulp 4e-6).
+            let tol = |a: f64| a * 2f64.powi(-11) + 1e-5;
             let got = ((p.x[i] - before[i].0) as f64, (p.y[i] - before[i].1) as f64);
             assert!(
-                (got.0 - fx).abs() < 1e-4 && (got.1 - fy).abs() < 1e-4,
+                (got.0 - fx).abs() < tol(afx) && (got.1 - fy).abs() < tol(afy),
                 "particle {i}: grid {got:?}, brute force ({fx}, {fy})"
             );
             let v = ((p.x[i] - p.px[i]) as f64, (p.y[i] - p.py[i]) as f64);
             assert!(
-                (v.0 - vx).abs() < 1e-4 && (v.1 - vy).abs() < 1e-4,
+                (v.0 - vx).abs() < tol(avx) && (v.1 - vy).abs() < tol(avy),
                 "particle {i}: grid velocity {v:?}, brute force ({vx}, {vy})"
             );
         }

@@ -188,7 +188,11 @@ fn run_bare(
     p: &PairParams,
     ls: &mut LocalStore,
 ) -> u32 {
-    cells::<false>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
+    if multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx")) {
+        cells::<false, true>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
+    } else {
+        cells::<false, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
+    }
 }
 
 #[multiversion::multiversion(targets = "simd")]
@@ -204,12 +208,16 @@ fn run_fx(
     p: &PairParams,
     ls: &mut LocalStore,
 ) -> u32 {
-    cells::<true>(grid, shape, c0, e0, out, fx, inp, p, ls)
+    if multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx")) {
+        cells::<true, true>(grid, shape, c0, e0, out, fx, inp, p, ls)
+    } else {
+        cells::<true, false>(grid, shape, c0, e0, out, fx, inp, p, ls)
+    }
 }
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn cells<const FX: bool>(
+fn cells<const FX: bool, const F16C: bool>(
     grid: &Grid,
     shape: &GridShape,
     c0: usize,
@@ -231,7 +239,7 @@ fn cells<const FX: bool>(
             cell_pairs::<FX>(ls, cx as u32, cy as u32, p);
             let (a, b) = (range.start - e0, range.end - e0);
             for (k, o) in out[a..b].iter_mut().enumerate() {
-                *o = EntryOut { fx: ls.ofx[k], fy: ls.ofy[k], sx: ls.osx[k], sy: ls.osy[k], squeeze: ls.osq[k] };
+                *o = EntryOut::pack::<F16C>([ls.ofx[k], ls.ofy[k], ls.osx[k], ls.osy[k], ls.osq[k]]);
             }
             if FX {
                 for (k, o) in fx[a..b].iter_mut().enumerate() {

@@ -91,10 +91,38 @@ pub(crate) fn run(
     cx: &Context,
     cur: &mut Cursors,
 ) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("f16c") && std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has the features `run_f16c` is compiled for.
+        return unsafe { run_f16c(grid, shape, out, keys, i0, o, bias, cx, cur) };
+    }
     if cx.fx.is_empty() {
-        particles::<false>(grid, shape, out, keys, i0, o, bias, cx, cur)
+        particles::<false, false>(grid, shape, out, keys, i0, o, bias, cx, cur)
     } else {
-        particles::<true>(grid, shape, out, keys, i0, o, bias, cx, cur)
+        particles::<true, false>(grid, shape, out, keys, i0, o, bias, cx, cur)
+    }
+}
+
+/// [`run`] with the entries decoded by the CPU's F16C conversion (five values in one
+/// instruction instead of five software conversions).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,f16c")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn run_f16c(
+    grid: &Grid,
+    shape: &GridShape,
+    out: &[EntryOut],
+    keys: &[u32],
+    i0: usize,
+    o: Outputs,
+    bias: &BiasSettings,
+    cx: &Context,
+    cur: &mut Cursors,
+) -> u32 {
+    if cx.fx.is_empty() {
+        particles::<false, true>(grid, shape, out, keys, i0, o, bias, cx, cur)
+    } else {
+        particles::<true, true>(grid, shape, out, keys, i0, o, bias, cx, cur)
     }
 }
 
@@ -102,7 +130,7 @@ pub(crate) fn run(
 /// over its cells as its forces.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn particles<const FX: bool>(
+fn particles<const FX: bool, const F16C: bool>(
     grid: &Grid,
     shape: &GridShape,
     out: &[EntryOut],
@@ -119,18 +147,17 @@ fn particles<const FX: bool>(
     for k in 0..n {
         let i = i0 + k;
         let key = Key(keys[i]);
-        let mut sum = EntryOut::default();
+        // Lanes: impulse x, y, shift x, y, compression (see `EntryOut::unpack`).
+        let mut sum = [0.0f32; 8];
         let (mut heat, mut touch) = (0.0f32, 0u64);
         for cy in key.cy0()..=key.cy1() {
             for gx in key.cx0()..=key.cx1() {
                 let e = cur.entry(grid, cy * shape.gw + gx, i as u32);
                 debug_assert_eq!(grid.entries[e] as usize, i, "gather found another particle's entry");
-                let v = out[e];
-                sum.fx += v.fx;
-                sum.fy += v.fy;
-                sum.sx += v.sx;
-                sum.sy += v.sy;
-                sum.squeeze += v.squeeze;
+                let v = out[e].unpack::<F16C>();
+                for (s, v) in sum.iter_mut().zip(v) {
+                    *s += v;
+                }
                 if FX {
                     heat += cx.fx[e].heat;
                     touch |= cx.fx[e].touch;
@@ -148,20 +175,21 @@ fn particles<const FX: bool>(
         // The impulse changes the velocity, which is (pos - prev): move prev the other way. The
         // shift moves both, leaving the velocity as it is, and stops at walls like any move.
         let p0 = Vec2::new(o.x[k], o.y[k]);
-        let p1 = if sum.sx != 0.0 || sum.sy != 0.0 {
-            terrain_contact::shift(field, p0, Vec2::new(sum.sx, sum.sy), radius[material[i] as usize])
+        let [fx, fy, sx, sy, squeeze, ..] = sum;
+        let p1 = if sx != 0.0 || sy != 0.0 {
+            terrain_contact::shift(field, p0, Vec2::new(sx, sy), radius[material[i] as usize])
         } else {
             p0
         };
         o.x[k] = p1.x;
         o.y[k] = p1.y;
-        o.px[k] += p1.x - p0.x - sum.fx;
-        o.py[k] += p1.y - p0.y - sum.fy;
+        o.px[k] += p1.x - p0.x - fx;
+        o.py[k] += p1.y - p0.y - fy;
 
         // Inflate in proportion to the compression, reached with a lag: growing slowly,
         // shrinking fast.
         let b = o.bias[k];
-        let target = bias.gain * sum.squeeze;
+        let target = bias.gain * squeeze;
         let nb = b + (target - b) * if target > b { bias.grow } else { bias.shrink };
         o.bias[k] = nb.clamp(0.0, bias.max);
     }

@@ -9,17 +9,66 @@ pub(crate) mod grid_build;
 pub(crate) mod pressure;
 pub(crate) mod update;
 
+use super::half::Half;
+
 /// One entry's output of the collide job: what its cell's pairs gave the particle — a velocity
 /// impulse (px per step), a position shift that moves it without changing its velocity (px), and
-/// its compression: how deeply it sinks into those neighbours (px, natural radii).
+/// its compression: how deeply it sinks into those neighbours (px, natural radii). Summed in f32
+/// in the collide job and stored at half precision (10 bytes instead of 20; a relative rounding
+/// of at most 2^-11, ±65504 at most), because this buffer holds one record per grid entry and is
+/// the largest a frame keeps; the gather sums the records in f32 again.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[repr(C)]
 pub(crate) struct EntryOut {
-    pub fx: f32,
-    pub fy: f32,
-    pub sx: f32,
-    pub sy: f32,
-    pub squeeze: f32,
+    pub fx: Half,
+    pub fy: Half,
+    pub sx: Half,
+    pub sy: Half,
+    pub squeeze: Half,
+}
+
+impl EntryOut {
+    /// Rounds impulse x, y, shift x, y and compression to half precision; with `F16C` on the
+    /// CPU's conversion (the caller must have checked that it can), which gives the same bits
+    /// for the clamped values (see [`Half::from_f32`]).
+    #[inline(always)]
+    pub(crate) fn pack<const F16C: bool>(v: [f32; 5]) -> EntryOut {
+        #[cfg(target_arch = "x86_64")]
+        if F16C {
+            use std::arch::x86_64::{__m256, _MM_FROUND_TO_NEAREST_INT, _mm256_cvtps_ph};
+            // The CPU rounds magnitudes from 65520 up to infinity; saturate first, as `from_f32`
+            // does (NaN stays NaN through `clamp`).
+            let m = 65504.0;
+            let x = [v[0], v[1], v[2], v[3], v[4], 0.0, 0.0, 0.0].map(|x| x.clamp(-m, m));
+            // SAFETY: see above; the transmutes are between plain 16- and 32-byte values.
+            let h: [u16; 8] = unsafe {
+                std::mem::transmute(_mm256_cvtps_ph::<_MM_FROUND_TO_NEAREST_INT>(
+                    std::mem::transmute::<[f32; 8], __m256>(x),
+                ))
+            };
+            return EntryOut { fx: Half(h[0]), fy: Half(h[1]), sx: Half(h[2]), sy: Half(h[3]), squeeze: Half(h[4]) };
+        }
+        let [fx, fy, sx, sy, squeeze] = v.map(Half::from_f32);
+        EntryOut { fx, fy, sx, sy, squeeze }
+    }
+
+    /// The five values in f32, in lanes 0..5 of eight (the rest 0), so that a sum of entries is
+    /// one lane-wise add. With `F16C` the CPU converts all five at once (the caller must have
+    /// checked that it can); the bits are the same either way, conversion to f32 being exact.
+    #[inline(always)]
+    pub(crate) fn unpack<const F16C: bool>(self) -> [f32; 8] {
+        let h = [self.fx, self.fy, self.sx, self.sy, self.squeeze, Half(0), Half(0), Half(0)];
+        #[cfg(target_arch = "x86_64")]
+        if F16C {
+            use std::arch::x86_64::{__m128i, __m256, _mm256_cvtph_ps};
+            let bits: [u16; 8] = h.map(|v| v.0);
+            // SAFETY: `F16C` is set only by callers that checked the CPU has F16C and AVX; the
+            // transmutes are between plain 16- and 32-byte values.
+            return unsafe {
+                std::mem::transmute::<__m256, [f32; 8]>(_mm256_cvtph_ps(std::mem::transmute::<[u16; 8], __m128i>(bits)))
+            };
+        }
+        h.map(Half::get)
+    }
 }
 
 /// One entry's effects output of the collide job, when the frame plan asks for them: the heat the
@@ -29,4 +78,45 @@ pub(crate) struct EntryOut {
 pub(crate) struct EntryFx {
     pub heat: f32,
     pub touch: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The CPU's conversions give the software's bits: every half decodes alike, and values
+    /// around every half, past the range and NaN encode alike (NaN only as some NaN). On a CPU
+    /// without F16C there is only the software path, and nothing to compare.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn f16c_and_software_agree() {
+        if !(std::arch::is_x86_feature_detected!("f16c") && std::arch::is_x86_feature_detected!("avx")) {
+            return;
+        }
+        let h = |b: u16| Half(b);
+        for b in 0..=u16::MAX {
+            let e = EntryOut { fx: h(b), fy: h(b ^ 0x8000), sx: h(b.wrapping_add(1)), sy: h(!b), squeeze: h(b / 3) };
+            let (hw, sw) = (e.unpack::<true>(), e.unpack::<false>());
+            for (a, b) in hw.iter().zip(&sw) {
+                assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{e:?}: {hw:?} {sw:?}");
+            }
+        }
+        let same = |v: [f32; 5]| {
+            let (hw, sw) = (EntryOut::pack::<true>(v), EntryOut::pack::<false>(v));
+            let bits = |e: EntryOut| [e.fx, e.fy, e.sx, e.sy, e.squeeze];
+            for (a, b) in bits(hw).into_iter().zip(bits(sw)) {
+                assert!(a == b || (a.get().is_nan() && b.get().is_nan()), "{v:?}: {hw:?} {sw:?}");
+            }
+        };
+        for b in 0..0x7c00u16 {
+            let (lo, hi) = (h(b).get(), h(b + 1).get());
+            let mid = ((lo as f64 + hi as f64) / 2.0) as f32;
+            let around = [mid, f32::from_bits(mid.to_bits() - 1), f32::from_bits(mid.to_bits() + 1), lo, -mid];
+            same(around);
+        }
+        for bits in (0..=u32::MAX).step_by(4_099 * 5) {
+            same(std::array::from_fn(|k| f32::from_bits(bits.wrapping_add(k as u32 * 4_099))));
+        }
+        same([65520.0, -1e30, f32::INFINITY, f32::NAN, f32::MIN_POSITIVE]);
+    }
 }
