@@ -443,6 +443,7 @@ impl Sim {
         let dirty = edit(&mut self.wall).map_err(|e| FluidError::Terrain(e.to_string()))?;
         self.terrain_bits = terrain_bits(&self.wall);
         self.plan_dirty = true;
+        self.pressure.walls_changed();
         self.field_engine
             .update_region(&self.wall, dirty, &mut self.field)
             .map_err(|e| FluidError::Terrain(e.to_string()))
@@ -950,6 +951,7 @@ impl Sim {
                 // The collision field is banded and incremental by validation; a failure here
                 // would be a bug in the field, and the old field stays usable.
                 let _ = self.field_engine.update_region(&self.wall, dirty, &mut self.field);
+                self.pressure.walls_changed();
                 self.terrain_edits += 1;
             }
         }

@@ -62,11 +62,12 @@ pub(crate) struct PressureGrid {
     gh: usize,
     h: f32,
     /// x-velocity on vertical faces ((gw + 1) × gh) and y-velocity on horizontal faces
-    /// (gw × (gh + 1)), with their splat weights.
+    /// (gw × (gh + 1)); and the splat's sums on the same faces: (velocity × weight, weight),
+    /// side by side, so that a particle's two neighbouring faces in a row take one vector add.
     u: Vec<f32>,
-    uw: Vec<f32>,
+    uw: Vec<[f32; 2]>,
     v: Vec<f32>,
-    vw: Vec<f32>,
+    vw: Vec<[f32; 2]>,
     /// Per cell: particle weight, kind, divergence, pressure.
     mass: Vec<f32>,
     kind: Vec<u8>,
@@ -86,6 +87,10 @@ pub(crate) struct PressureGrid {
     bin_start: Vec<u32>,
     cursor: Vec<u32>,
     checker: Checker,
+    /// Per cell: the field says wall at its centre; valid until the field changes
+    /// ([`PressureGrid::walls_changed`]) or the grid is resized.
+    solid: Vec<bool>,
+    walls_valid: bool,
 }
 
 /// Bands of grid rows the splat runs in parallel. Every face and cell belongs to one band, which
@@ -107,45 +112,64 @@ struct Band<'a> {
     /// Rows `r0..r1` (`r1` is `gh + 1` for the last band: the v-lattice's extra row).
     r0: usize,
     r1: usize,
-    u: &'a mut [f32],
-    uw: &'a mut [f32],
-    v: &'a mut [f32],
-    vw: &'a mut [f32],
+    /// Sums (velocity × weight, weight) on the u- and v-faces, and the cell mass.
+    u: &'a mut [[f32; 2]],
+    v: &'a mut [[f32; 2]],
     mass: &'a mut [f32],
 }
 
-impl Band<'_> {
-    /// Adds `x` with bilinear weights around node (i, j) to `val`/`wt` rows of width `stride`
-    /// (`rows` in the whole lattice), for the corners whose row lies in this band (rows
-    /// `r0..r0 + here`). `CHECKED = false` when every corner is known to lie in the band.
+/// A lattice value the splat sums into: a weight, or a (value × weight, weight) pair.
+trait Splat: Copy {
+    fn add(&mut self, w: f32, x: f32);
+}
+
+impl Splat for f32 {
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn add<const CHECKED: bool>(
+    fn add(&mut self, w: f32, x: f32) {
+        *self += w * x;
+    }
+}
+
+impl Splat for [f32; 2] {
+    #[inline(always)]
+    fn add(&mut self, w: f32, x: f32) {
+        self[0] += w * x;
+        self[1] += w;
+    }
+}
+
+impl Band<'_> {
+    /// Adds `x` with bilinear weights around node (i, j) to a lattice of rows of `stride`
+    /// (`rows` in the whole lattice), for the corners whose row lies in this band (rows
+    /// `r0..r0 + here`). `CHECKED = false` when every corner is known to lie in the band and the
+    /// lattice is at least 2 × 2 (so that node i + 1, j + 1 exists and no corner is clamped).
+    #[inline(always)]
+    fn add<const CHECKED: bool, T: Splat>(
         (r0, here): (usize, usize),
-        val: &mut [f32],
-        wt: Option<&mut [f32]>,
+        val: &mut [T],
         (stride, rows): (usize, usize),
         (i, f): (usize, f32),
         (j, g): (usize, f32),
         x: f32,
     ) {
         let w = [(1.0 - f) * (1.0 - g), f * (1.0 - g), (1.0 - f) * g, f * g];
+        if !CHECKED {
+            let base = (j - r0) * stride + i;
+            let top = &mut val[base..base + 2];
+            top[0].add(w[0], x);
+            top[1].add(w[1], x);
+            let bottom = &mut val[base + stride..base + stride + 2];
+            bottom[0].add(w[2], x);
+            bottom[1].add(w[3], x);
+            return;
+        }
         let c = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)];
-        let mut wt = wt;
         for k in 0..4 {
             let (a, b) = (c[k].0.min(stride - 1), c[k].1.min(rows - 1));
-            let local = if CHECKED {
-                let Some(l) = b.checked_sub(r0).filter(|&l| l < here) else {
-                    continue;
-                };
-                l
-            } else {
-                b - r0
+            let Some(local) = b.checked_sub(r0).filter(|&l| l < here) else {
+                continue;
             };
-            val[local * stride + a] += w[k] * x;
-            if let Some(wt) = wt.as_deref_mut() {
-                wt[local * stride + a] += w[k];
-            }
+            val[local * stride + a].add(w[k], x);
         }
     }
 
@@ -163,10 +187,16 @@ impl Band<'_> {
         py: &[f32],
     ) {
         let (hu, hv, hc) = (self.u.len() / (gw + 1), self.v.len() / gw, self.mass.len() / gw);
+        // The unchecked adds need two nodes each way on every lattice.
+        let small = gw < 2 || gh < 2;
         let r0 = self.r0;
         // A particle of row bin j reaches rows j..=j + 2 (v-faces one lower than cells).
         let (lo, hi) = (r0.saturating_sub(2).min(gh), self.r1.min(gh));
-        let inner = (r0.min(hi), (r0 + hu.min(hv).min(hc)).saturating_sub(2).clamp(r0.min(hi), hi));
+        let inner = if small {
+            (hi, hi)
+        } else {
+            (r0.min(hi), (r0 + hu.min(hv).min(hc)).saturating_sub(2).clamp(r0.min(hi), hi))
+        };
         let seg = |b0: usize, b1: usize| &order[starts[b0] as usize..starts[b1] as usize];
         let (ur, vr, cr) = ((r0, hu), (r0, hv), (r0, hc));
         let mut splat = |part: &[u32], checked: bool| {
@@ -175,13 +205,13 @@ impl Band<'_> {
                 let [u, ju, v, jv] = stencils(x[i] * inv, y[i] * inv, gw, gh);
                 let (vx, vy) = (x[i] - px[i], y[i] - py[i]);
                 if checked {
-                    Self::add::<true>(ur, self.u, Some(self.uw), (gw + 1, gh), u, ju, vx);
-                    Self::add::<true>(vr, self.v, Some(self.vw), (gw, gh + 1), v, jv, vy);
-                    Self::add::<true>(cr, self.mass, None, (gw, gh), v, ju, 1.0);
+                    Self::add::<true, _>(ur, self.u, (gw + 1, gh), u, ju, vx);
+                    Self::add::<true, _>(vr, self.v, (gw, gh + 1), v, jv, vy);
+                    Self::add::<true, _>(cr, self.mass, (gw, gh), v, ju, 1.0);
                 } else {
-                    Self::add::<false>(ur, self.u, Some(self.uw), (gw + 1, gh), u, ju, vx);
-                    Self::add::<false>(vr, self.v, Some(self.vw), (gw, gh + 1), v, jv, vy);
-                    Self::add::<false>(cr, self.mass, None, (gw, gh), v, ju, 1.0);
+                    Self::add::<false, _>(ur, self.u, (gw + 1, gh), u, ju, vx);
+                    Self::add::<false, _>(vr, self.v, (gw, gh + 1), v, jv, vy);
+                    Self::add::<false, _>(cr, self.mass, (gw, gh), v, ju, 1.0);
                 }
             }
         };
@@ -192,7 +222,7 @@ impl Band<'_> {
 }
 
 /// Cuts `v` (rows of `stride`) into [`BANDS`] pieces at the rows `cuts`, the last taking the rest.
-fn bands<'a>(v: &'a mut [f32], stride: usize, cuts: &[usize; BANDS + 1]) -> [&'a mut [f32]; BANDS] {
+fn bands<'a, T>(v: &'a mut [T], stride: usize, cuts: &[usize; BANDS + 1]) -> [&'a mut [T]; BANDS] {
     let mut rest = v;
     std::array::from_fn(|k| {
         let rows = cuts[k + 1] - cuts[k];
@@ -325,11 +355,14 @@ fn checker_pass(
 #[inline(always)]
 #[allow(clippy::manual_clamp)] // max/min send NaN to 0 before the unchecked conversion
 fn stencil(t: f32, n: usize) -> (usize, f32) {
+    // Conversions through i32 (grids are at most 2^14 wide): usize to f32 and back are not
+    // single instructions on x86, and this runs several times per particle per step.
+    let (n, last) = (n as i32, n.saturating_sub(2) as i32);
     let t = t.max(0.0).min((n - 1) as f32);
-    // SAFETY: t is in 0..=n - 1 (NaN became 0), so it fits an i32 (grids are at most 2^14 wide);
-    // for t >= 0 truncation is the floor.
-    let i = (unsafe { t.to_int_unchecked::<i32>() } as usize).min(n.saturating_sub(2));
-    (i, (t - i as f32).max(0.0).min(1.0))
+    // SAFETY: t is in 0..=n - 1 (NaN became 0), so it fits an i32; for t >= 0 truncation is the
+    // floor.
+    let i = unsafe { t.to_int_unchecked::<i32>() }.min(last);
+    (i as usize, (t - i as f32).max(0.0).min(1.0))
 }
 
 impl PressureGrid {
@@ -341,14 +374,18 @@ impl PressureGrid {
         self.gh = gh;
         self.h = h;
         let n = gw * gh;
-        for v in [&mut self.u, &mut self.uw, &mut self.du] {
+        for v in [&mut self.u, &mut self.du] {
             v.clear();
             v.resize((gw + 1) * gh, 0.0);
         }
-        for v in [&mut self.v, &mut self.vw, &mut self.dv] {
+        for v in [&mut self.v, &mut self.dv] {
             v.clear();
             v.resize(gw * (gh + 1), 0.0);
         }
+        self.uw.clear();
+        self.uw.resize((gw + 1) * gh, [0.0; 2]);
+        self.vw.clear();
+        self.vw.resize(gw * (gh + 1), [0.0; 2]);
         for v in [&mut self.mass, &mut self.div, &mut self.p] {
             v.clear();
             v.resize(n, 0.0);
@@ -362,6 +399,13 @@ impl PressureGrid {
         }
         self.kind.clear();
         self.kind.resize(n, AIR);
+        self.solid.clear();
+        self.walls_valid = false;
+    }
+
+    /// The collision field changed: classify the cells against it again at the next solve.
+    pub fn walls_changed(&mut self) {
+        self.walls_valid = false;
     }
 
     /// Splats, classifies, solves. Velocities are px per step; `rest` is the particle weight a
@@ -383,9 +427,9 @@ impl PressureGrid {
     ) {
         let (gw, gh, h) = (self.gw, self.gh, self.h);
         self.bin(x, y, only);
-        for v in [&mut self.u, &mut self.uw, &mut self.v, &mut self.vw, &mut self.mass] {
-            v.fill(0.0);
-        }
+        self.uw.fill([0.0; 2]);
+        self.vw.fill([0.0; 2]);
+        self.mass.fill(0.0);
         // Bands of about equal particle counts (fluid gathers at the bottom).
         let total = self.bin_start[gh] as usize;
         let mut cuts = [gh; BANDS + 1];
@@ -397,21 +441,17 @@ impl PressureGrid {
             *c = r;
         }
         cuts[0] = 0;
-        let (us, uws) = (bands(&mut self.u, gw + 1, &cuts), bands(&mut self.uw, gw + 1, &cuts));
-        let (vs, vws, ms) =
-            (bands(&mut self.v, gw, &cuts), bands(&mut self.vw, gw, &cuts), bands(&mut self.mass, gw, &cuts));
+        let (us, vs, ms) =
+            (bands(&mut self.uw, gw + 1, &cuts), bands(&mut self.vw, gw, &cuts), bands(&mut self.mass, gw, &cuts));
         let mut parts = {
-            let (mut us, mut uws, mut vs, mut vws, mut ms) =
-                (us.into_iter(), uws.into_iter(), vs.into_iter(), vws.into_iter(), ms.into_iter());
+            let (mut us, mut vs, mut ms) = (us.into_iter(), vs.into_iter(), ms.into_iter());
             let mut k = 0;
             std::array::from_fn::<_, BANDS, _>(|_| {
                 let band = Band {
                     r0: cuts[k],
                     r1: if k + 1 == BANDS { gh + 1 } else { cuts[k + 1] },
                     u: us.next().unwrap_or_default(),
-                    uw: uws.next().unwrap_or_default(),
                     v: vs.next().unwrap_or_default(),
-                    vw: vws.next().unwrap_or_default(),
                     mass: ms.next().unwrap_or_default(),
                 };
                 k += 1;
@@ -427,61 +467,71 @@ impl PressureGrid {
                 }
             });
         });
-        for (u, w) in self.u.iter_mut().zip(&self.uw) {
-            *u = if *w > 1e-6 { *u / *w } else { 0.0 };
+        for (u, &[uw, w]) in self.u.iter_mut().zip(&self.uw) {
+            *u = if w > 1e-6 { uw / w } else { 0.0 };
         }
-        for (v, w) in self.v.iter_mut().zip(&self.vw) {
-            *v = if *w > 1e-6 { *v / *w } else { 0.0 };
+        for (v, &[vw, w]) in self.v.iter_mut().zip(&self.vw) {
+            *v = if w > 1e-6 { vw / w } else { 0.0 };
         }
         // The splatted velocities, to take the projection's change against (as FLIP does): a face
         // on a wall loses its wall-ward flow, which is what holds the fluid next to it.
         self.du.copy_from_slice(&self.u);
         self.dv.copy_from_slice(&self.v);
-        // Cells: solid where the field says wall at the centre, fluid where dense enough. Rows in
-        // parallel here and below: each writes only its own row.
+        // Cells: solid where the field says wall at the centre (kept until the field changes),
+        // fluid where dense enough. Rows in parallel here and below: each writes only its own row.
         use rayon::prelude::*;
+        if !self.walls_valid {
+            self.solid.resize(gw * gh, false);
+            pool.install(|| {
+                self.solid.par_chunks_mut(gw).enumerate().for_each(|(j, row)| {
+                    for (i, k) in row.iter_mut().enumerate() {
+                        *k = field.sample(Vec2::new((i as f32 + 0.5) * h, (j as f32 + 0.5) * h)) > 0.0;
+                    }
+                })
+            });
+            self.walls_valid = true;
+        }
         let fluid_mass = s.fluid_fraction * rest;
-        let mass = &self.mass;
-        pool.install(|| {
-            self.kind.par_chunks_mut(gw).enumerate().for_each(|(j, row)| {
-                for (i, k) in row.iter_mut().enumerate() {
-                    let centre = Vec2::new((i as f32 + 0.5) * h, (j as f32 + 0.5) * h);
-                    *k = if field.sample(centre) > 0.0 {
-                        SOLID
-                    } else if mass[j * gw + i] >= fluid_mass {
-                        FLUID
-                    } else {
-                        AIR
-                    };
-                }
-            })
-        });
-        let kind = |i: isize, j: isize, k: &[u8]| -> u8 {
-            if i < 0 || j < 0 || i >= gw as isize || j >= gh as isize { SOLID } else { k[j as usize * gw + i as usize] }
-        };
-        // Faces touching a solid carry no flow.
+        for ((k, &solid), &m) in self.kind.iter_mut().zip(&self.solid).zip(&self.mass) {
+            *k = if solid {
+                SOLID
+            } else if m >= fluid_mass {
+                FLUID
+            } else {
+                AIR
+            };
+        }
+        // Faces touching a solid carry no flow; so do the faces on the grid's border (beyond it
+        // counts as solid).
         let kinds = &self.kind;
         pool.install(|| {
-            self.u.par_chunks_mut(gw + 1).enumerate().for_each(|(j, row)| {
-                for (i, u) in row.iter_mut().enumerate() {
-                    if kind(i as isize - 1, j as isize, kinds) == SOLID || kind(i as isize, j as isize, kinds) == SOLID
-                    {
+            self.u.par_chunks_mut(gw + 1).zip(kinds.par_chunks(gw)).for_each(|(u, row)| {
+                let (first, last) = (0, gw);
+                u[first] = 0.0;
+                u[last] = 0.0;
+                for (u, pair) in u[1..gw].iter_mut().zip(row.windows(2)) {
+                    if pair[0] == SOLID || pair[1] == SOLID {
                         *u = 0.0;
                     }
                 }
             });
-            self.v.par_chunks_mut(gw).enumerate().for_each(|(j, row)| {
-                for (i, v) in row.iter_mut().enumerate() {
-                    if kind(i as isize, j as isize - 1, kinds) == SOLID || kind(i as isize, j as isize, kinds) == SOLID
-                    {
+            self.v.par_chunks_mut(gw).enumerate().for_each(|(j, v)| {
+                if j == 0 || j == gh {
+                    v.fill(0.0);
+                    return;
+                }
+                let (above, below) = (&kinds[(j - 1) * gw..j * gw], &kinds[j * gw..(j + 1) * gw]);
+                for ((v, &t), &b) in v.iter_mut().zip(above).zip(below) {
+                    if t == SOLID || b == SOLID {
                         *v = 0.0;
                     }
                 }
             });
         });
-        // Per fluid cell: how many neighbours are open (fluid or air; a solid drops out) and the
-        // right-hand side h · div (with the push out of over-dense cells). Non-fluid cells get
-        // open = 0 and stay at 0, so a neighbour's pressure is simply its value.
+        // Per fluid cell: how many neighbours are open (fluid or air; a solid drops out, and so
+        // does the outside of the grid) and the right-hand side h · div (with the push out of
+        // over-dense cells). Non-fluid cells get open = 0 and stay at 0, so a neighbour's
+        // pressure is simply its value.
         let pw = gw + 2;
         self.pad.clear();
         self.pad.resize(pw * (gh + 2), 0.0);
@@ -489,20 +539,28 @@ impl PressureGrid {
         let inner = pw..pw * (gh + 1);
         let (so, rhs, pad) = (&mut self.so[inner.clone()], &mut self.rhs[inner.clone()], &mut self.pad[inner]);
         let padded = so.par_chunks_mut(pw).zip(rhs.par_chunks_mut(pw)).zip(pad.par_chunks_mut(pw));
+        let open_at = |k: Option<&u8>| if k.is_some_and(|&k| k != SOLID) { 1.0f32 } else { 0.0 };
         pool.install(|| {
             self.div.par_chunks_mut(gw).zip(self.p.par_chunks_mut(gw)).zip(padded).enumerate().for_each(
                 |(j, ((div, p), ((so, rhs), pad)))| {
+                    let row = &kinds[j * gw..(j + 1) * gw];
+                    let above = j.checked_sub(1).map(|a| &kinds[a * gw..(a + 1) * gw]);
+                    let below = kinds.get((j + 1) * gw..(j + 2) * gw);
+                    let (urow, vtop, vbot) = (
+                        &u[j * (gw + 1)..(j + 1) * (gw + 1)],
+                        &v[j * gw..(j + 1) * gw],
+                        &v[(j + 1) * gw..(j + 2) * gw],
+                    );
                     for i in 0..gw {
-                        let c = j * gw + i;
                         let mut open = 0.0;
-                        if kinds[c] == FLUID {
-                            for (di, dj) in [(-1isize, 0isize), (1, 0), (0, -1), (0, 1)] {
-                                if kind(i as isize + di, j as isize + dj, kinds) != SOLID {
-                                    open += 1.0;
-                                }
-                            }
-                            let d = u[j * (gw + 1) + i + 1] - u[j * (gw + 1) + i] + v[(j + 1) * gw + i] - v[j * gw + i];
-                            let excess = (mass[c] / rest - 1.0).max(0.0);
+                        if row[i] == FLUID {
+                            // Left, right, up, down.
+                            open += open_at(i.checked_sub(1).map(|l| &row[l]));
+                            open += open_at(row.get(i + 1));
+                            open += open_at(above.map(|a| &a[i]));
+                            open += open_at(below.map(|b| &b[i]));
+                            let d = urow[i + 1] - urow[i] + vbot[i] - vtop[i];
+                            let excess = (mass[j * gw + i] / rest - 1.0).max(0.0);
                             div[i] = h * (d - s.density_push * excess * h);
                         } else {
                             div[i] = 0.0;
@@ -530,42 +588,42 @@ impl PressureGrid {
             self.p[j * gw..(j + 1) * gw].copy_from_slice(&self.pad[(j + 1) * pw + 1..(j + 1) * pw + 1 + gw]);
         }
         // New face velocities: walls carry no flow, open faces get -(p_right - p_left) / h; the
-        // change is new minus splatted. Faces with air on both sides are left alone.
-        let (kinds, pres) = (&self.kind, &self.p);
-        let pv = |i: isize, j: isize| -> f32 {
-            if i < 0 || j < 0 || i >= gw as isize || j >= gh as isize {
+        // change is new minus splatted. Faces with air on both sides are left alone. The faces on
+        // the grid's border touch the outside, which counts as solid.
+        #[inline(always)]
+        fn face(u: &mut f32, du: &mut f32, (a, b): (u8, u8), (pa, pb): (f32, f32), h: f32) {
+            let new = if a == SOLID || b == SOLID {
                 0.0
+            } else if a == AIR && b == AIR {
+                *du
             } else {
-                pres[j as usize * gw + i as usize]
-            }
-        };
+                *u - (pb - pa) / h
+            };
+            *du = new - *du;
+            *u = new;
+        }
+        let (kinds, pres) = (&self.kind, &self.p);
         pool.install(|| {
             self.u.par_chunks_mut(gw + 1).zip(self.du.par_chunks_mut(gw + 1)).enumerate().for_each(|(j, (u, du))| {
-                for i in 0..=gw {
-                    let (l, r) = (kind(i as isize - 1, j as isize, kinds), kind(i as isize, j as isize, kinds));
-                    let new = if l == SOLID || r == SOLID {
-                        0.0
-                    } else if l == AIR && r == AIR {
-                        du[i]
-                    } else {
-                        u[i] - (pv(i as isize, j as isize) - pv(i as isize - 1, j as isize)) / h
-                    };
-                    du[i] = new - du[i];
-                    u[i] = new;
+                let (row, prow) = (&kinds[j * gw..(j + 1) * gw], &pres[j * gw..(j + 1) * gw]);
+                for i in [0, gw] {
+                    face(&mut u[i], &mut du[i], (SOLID, SOLID), (0.0, 0.0), h);
+                }
+                for i in 1..gw {
+                    face(&mut u[i], &mut du[i], (row[i - 1], row[i]), (prow[i - 1], prow[i]), h);
                 }
             });
             self.v.par_chunks_mut(gw).zip(self.dv.par_chunks_mut(gw)).enumerate().for_each(|(j, (v, dv))| {
+                if j == 0 || j == gh {
+                    for (v, dv) in v.iter_mut().zip(dv.iter_mut()) {
+                        face(v, dv, (SOLID, SOLID), (0.0, 0.0), h);
+                    }
+                    return;
+                }
+                let (above, below) = (&kinds[(j - 1) * gw..j * gw], &kinds[j * gw..(j + 1) * gw]);
+                let (pa, pb) = (&pres[(j - 1) * gw..j * gw], &pres[j * gw..(j + 1) * gw]);
                 for i in 0..gw {
-                    let (t, b) = (kind(i as isize, j as isize - 1, kinds), kind(i as isize, j as isize, kinds));
-                    let new = if t == SOLID || b == SOLID {
-                        0.0
-                    } else if t == AIR && b == AIR {
-                        dv[i]
-                    } else {
-                        v[i] - (pv(i as isize, j as isize) - pv(i as isize, j as isize - 1)) / h
-                    };
-                    dv[i] = new - dv[i];
-                    v[i] = new;
+                    face(&mut v[i], &mut dv[i], (above[i], below[i]), (pa[i], pb[i]), h);
                 }
             });
         });
@@ -623,7 +681,8 @@ impl PressureGrid {
     /// Bytes held (capacities).
     pub fn bytes(&self) -> usize {
         let f = |v: &Vec<f32>| v.capacity() * 4;
-        let mut b = f(&self.u) + f(&self.uw) + f(&self.v) + f(&self.vw) + f(&self.mass) + f(&self.div) + f(&self.p);
+        let mut b = f(&self.u) + f(&self.v) + f(&self.mass) + f(&self.div) + f(&self.p);
+        b += (self.uw.capacity() + self.vw.capacity()) * 8;
         b += f(&self.du) + f(&self.dv) + f(&self.pad) + self.kind.capacity();
         b += f(&self.so) + f(&self.rhs);
         b += (self.order.capacity() + self.bin_start.capacity() + self.cursor.capacity()) * 4;
