@@ -188,10 +188,13 @@ fn run_bare(
     p: &PairParams,
     ls: &mut LocalStore,
 ) -> u32 {
-    if multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx")) {
-        cells::<false, true>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
+    let f16c = multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx"));
+    if f16c && multiversion::target::target_cfg_f!(target_feature = "avx512f") {
+        cells::<false, true, true>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
+    } else if f16c {
+        cells::<false, true, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
     } else {
-        cells::<false, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
+        cells::<false, false, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
     }
 }
 
@@ -208,16 +211,19 @@ fn run_fx(
     p: &PairParams,
     ls: &mut LocalStore,
 ) -> u32 {
-    if multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx")) {
-        cells::<true, true>(grid, shape, c0, e0, out, fx, inp, p, ls)
+    let f16c = multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx"));
+    if f16c && multiversion::target::target_cfg_f!(target_feature = "avx512f") {
+        cells::<true, true, true>(grid, shape, c0, e0, out, fx, inp, p, ls)
+    } else if f16c {
+        cells::<true, true, false>(grid, shape, c0, e0, out, fx, inp, p, ls)
     } else {
-        cells::<true, false>(grid, shape, c0, e0, out, fx, inp, p, ls)
+        cells::<true, false, false>(grid, shape, c0, e0, out, fx, inp, p, ls)
     }
 }
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn cells<const FX: bool, const F16C: bool>(
+fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
     grid: &Grid,
     shape: &GridShape,
     c0: usize,
@@ -236,7 +242,7 @@ fn cells<const FX: bool, const F16C: bool>(
         if !range.is_empty() {
             let (cx, cy) = (c % shape.gw, c / shape.gw);
             ls.load::<FX>(&grid.entries[range.clone()], inp, p);
-            cell_pairs::<FX>(ls, cx as u32, cy as u32, p);
+            cell_pairs::<FX, AVX512>(ls, cx as u32, cy as u32, p);
             let (a, b) = (range.start - e0, range.end - e0);
             for (k, o) in out[a..b].iter_mut().enumerate() {
                 *o = EntryOut::pack::<F16C>([ls.ofx[k], ls.ofy[k], ls.osx[k], ls.osy[k], ls.osq[k]]);
@@ -262,7 +268,7 @@ fn cells<const FX: bool, const F16C: bool>(
 /// (natural overlap, summed), which feeds its bias back. Most pairs of a cell do not touch; the
 /// distance test comes first and is all they cost.
 #[inline(always)]
-fn cell_pairs<const FX: bool>(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairParams) {
+fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairParams) {
     let n = ls.x.len();
     let nm = p.materials;
     // Padding lanes sit far away: the distance test rejects them.
@@ -286,14 +292,19 @@ fn cell_pairs<const FX: bool>(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairPar
                 (&ls.x[b0..b0 + LANES], &ls.y[b0..b0 + LANES], &ls.r[b0..b0 + LANES], &ls.b[b0..b0 + LANES]);
             let (cxs, cys) = (&ls.cx0[b0..b0 + LANES], &ls.cy0[b0..b0 + LANES]);
             let mut mask = 0u32;
-            for k in 0..LANES {
-                let dx = xs[k] - xa;
-                let dy = ys[k] - ya;
-                let reach = ra + rs[k] + ba + bs[k];
-                let near = dx * dx + dy * dy < reach * reach;
-                // Only in the top-left-most cell the two ranges share.
-                let mine = ca.max(cxs[k]) == cx && da.max(cys[k]) == cy;
-                mask |= ((near && mine) as u32) << k;
+            if AVX512 {
+                // SAFETY: `AVX512` is set only where the CPU has AVX-512F; the slices hold LANES.
+                mask = unsafe { lane_mask_avx512((xs, ys, rs, bs), (cxs, cys), (xa, ya, ra, ba), (ca, da), (cx, cy)) };
+            } else {
+                for k in 0..LANES {
+                    let dx = xs[k] - xa;
+                    let dy = ys[k] - ya;
+                    let reach = ra + rs[k] + ba + bs[k];
+                    let near = dx * dx + dy * dy < reach * reach;
+                    // Only in the top-left-most cell the two ranges share.
+                    let mine = ca.max(cxs[k]) == cx && da.max(cys[k]) == cy;
+                    mask |= ((near && mine) as u32) << k;
+                }
             }
             // Lanes past the cell's last particle are padding.
             let live = n - b0;
@@ -314,6 +325,54 @@ fn cell_pairs<const FX: bool>(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairPar
 
 /// Lanes of the pair test.
 const LANES: usize = 16;
+
+/// The portable pair test of [`cell_pairs`] in AVX-512, with the same operations in the same
+/// order (so the same bits), its compares landing in a mask register: the portable loop's
+/// `mask |= bit << k` compiles to a compare and then a reduction across the vector.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+unsafe fn lane_mask_avx512(
+    (xs, ys, rs, bs): (&[f32], &[f32], &[f32], &[f32]),
+    (cxs, cys): (&[u32], &[u32]),
+    (xa, ya, ra, ba): (f32, f32, f32, f32),
+    (ca, da): (u32, u32),
+    (cx, cy): (u32, u32),
+) -> u32 {
+    use std::arch::x86_64::*;
+    debug_assert!(xs.len() >= LANES && ys.len() >= LANES && rs.len() >= LANES && bs.len() >= LANES);
+    debug_assert!(cxs.len() >= LANES && cys.len() >= LANES);
+    // SAFETY: the caller checked the CPU; every slice holds at least LANES values.
+    unsafe {
+        let dx = _mm512_sub_ps(_mm512_loadu_ps(xs.as_ptr()), _mm512_set1_ps(xa));
+        let dy = _mm512_sub_ps(_mm512_loadu_ps(ys.as_ptr()), _mm512_set1_ps(ya));
+        let reach = _mm512_add_ps(
+            _mm512_add_ps(_mm512_add_ps(_mm512_set1_ps(ra), _mm512_loadu_ps(rs.as_ptr())), _mm512_set1_ps(ba)),
+            _mm512_loadu_ps(bs.as_ptr()),
+        );
+        let d2 = _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy));
+        let near = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d2, _mm512_mul_ps(reach, reach));
+        let mx = _mm512_max_epu32(_mm512_set1_epi32(ca as i32), _mm512_loadu_si512(cxs.as_ptr().cast()));
+        let my = _mm512_max_epu32(_mm512_set1_epi32(da as i32), _mm512_loadu_si512(cys.as_ptr().cast()));
+        let mine = _mm512_mask_cmpeq_epi32_mask(
+            _mm512_cmpeq_epi32_mask(mx, _mm512_set1_epi32(cx as i32)),
+            my,
+            _mm512_set1_epi32(cy as i32),
+        );
+        (near & mine) as u32
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn lane_mask_avx512(
+    _: (&[f32], &[f32], &[f32], &[f32]),
+    _: (&[u32], &[u32]),
+    _: (f32, f32, f32, f32),
+    _: (u32, u32),
+    _: (u32, u32),
+) -> u32 {
+    unreachable!("AVX-512 is only selected on x86_64")
+}
 
 /// One touching pair: the impulse, the shift and the compression, to both particles.
 #[inline(always)]
