@@ -674,6 +674,45 @@ impl PressureGrid {
         flip + (grid - flip) * pic
     }
 
+    /// [`Self::kick`] for a run of particles at (`x`, `y`) moving at (`vx`, `vy`), into
+    /// (`kx`, `ky`): the same operations per particle, in a loop of independent lookups that
+    /// vectorises (the lookups are clamped into the lattices, where they are anyway, so that no
+    /// bounds test stands in the way).
+    #[inline(always)]
+    pub fn kick_run(
+        &self,
+        (x, y): (&[f32], &[f32]),
+        (vx, vy): (&[f32], &[f32]),
+        (kx, ky): (&mut [f32], &mut [f32]),
+        pic: f32,
+    ) {
+        let (gw, gh) = (self.gw, self.gh);
+        let n = x.len().min(y.len()).min(vx.len()).min(vy.len()).min(kx.len()).min(ky.len());
+        if gw == 0 {
+            kx[..n].copy_from_slice(&vx[..n]);
+            ky[..n].copy_from_slice(&vy[..n]);
+            return;
+        }
+        let inv = 1.0 / self.h;
+        let (ul, vl) = ((gw + 1, gh), (gw, gh + 1));
+        let (u, v, du, dv) = (&self.u[..], &self.v[..], &self.du[..], &self.dv[..]);
+        if u.is_empty() || v.is_empty() || du.is_empty() || dv.is_empty() {
+            return;
+        }
+        for k in 0..n {
+            let (gx, gy) = (x[k] * inv, y[k] * inv);
+            let (iu, fu) = stencil(gx, gw + 1);
+            let (ju, gu) = stencil(gy - 0.5, gh);
+            let (iv, fv) = stencil(gx - 0.5, gw);
+            let (jv, gv) = stencil(gy, gh + 1);
+            let flip_x = vx[k] + lerp2_in(du, ul, iu, ju, fu, gu);
+            let flip_y = vy[k] + lerp2_in(dv, vl, iv, jv, fv, gv);
+            let (grid_x, grid_y) = (lerp2_in(u, ul, iu, ju, fu, gu), lerp2_in(v, vl, iv, jv, fv, gv));
+            kx[k] = flip_x + (grid_x - flip_x) * pic;
+            ky[k] = flip_y + (grid_y - flip_y) * pic;
+        }
+    }
+
     pub fn cells(&self) -> usize {
         self.gw * self.gh
     }
@@ -699,6 +738,22 @@ impl PressureGrid {
         let (jc, gc) = stencil(y * inv - 0.5, self.gh);
         lerp2(&self.p, (self.gw, self.gh), ic, jc, fc, gc)
     }
+}
+
+/// [`lerp2`] with every read clamped into `val` (non-empty), which changes nothing for nodes of
+/// the lattice and lets a loop of lookups vectorise.
+#[inline(always)]
+fn lerp2_in(val: &[f32], (stride, rows): (usize, usize), i: usize, j: usize, f: f32, g: f32) -> f32 {
+    let (i1, j1) = ((i + 1).min(stride - 1), (j + 1).min(rows - 1));
+    let last = val.len() - 1;
+    let at = |k: usize| val[k.min(last)];
+    let a = at(j * stride + i);
+    let b = at(j * stride + i1);
+    let c = at(j1 * stride + i);
+    let d = at(j1 * stride + i1);
+    let top = a + (b - a) * f;
+    let bottom = c + (d - c) * f;
+    top + (bottom - top) * g
 }
 
 /// Bilinear lookup around lattice node (i, j) of a `(stride, rows)` lattice.

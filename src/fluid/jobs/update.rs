@@ -152,18 +152,28 @@ pub(crate) fn run(
     // In runs of RUN particles: first every kick (a short loop of independent grid lookups, so
     // many are in flight at once), then the rest of each step. The same operations as `step`.
     const RUN: usize = 64;
-    let mut vel = [Vec2::ZERO; RUN];
+    let (mut vx, mut vy, mut kx, mut ky) = ([0.0f32; RUN], [0.0f32; RUN], [0.0f32; RUN], [0.0f32; RUN]);
     for k0 in (0..n).step_by(RUN) {
         let m = RUN.min(n - k0);
-        for (j, v) in vel.iter_mut().enumerate().take(m) {
-            let k = k0 + j;
-            let pos = Vec2::new(o.x[k], o.y[k]);
-            *v = pos - Vec2::new(o.px[k], o.py[k]);
-            if let Some(g) = pressure {
-                *v = kick(g, pos, *v, mass[o.material[k] as usize], p);
+        let r = k0..k0 + m;
+        let (x, y, px, py) = (&o.x[r.clone()], &o.y[r.clone()], &o.px[r.clone()], &o.py[r.clone()]);
+        for j in 0..m {
+            vx[j] = x[j] - px[j];
+            vy[j] = y[j] - py[j];
+        }
+        if let Some(g) = pressure {
+            // `kick`, a run at a time (the same operations; the lookups of the run vectorise).
+            g.kick_run((x, y), (&vx[..m], &vy[..m]), (&mut kx[..m], &mut ky[..m]), p.pic);
+            let mat = &o.material[r];
+            let last = mass.len().saturating_sub(1);
+            for j in 0..m {
+                let w = mass[(mat[j] as usize).min(last)];
+                vx[j] += (kx[j] - vx[j]) / w;
+                vy[j] += (ky[j] - vy[j]) / w;
             }
         }
-        for (j, &v) in vel.iter().enumerate().take(m) {
+        for j in 0..m {
+            let v = Vec2::new(vx[j], vy[j]);
             let k = k0 + j;
             let mat = o.material[k] as usize;
             let pos = Vec2::new(o.x[k], o.y[k]);
