@@ -18,6 +18,7 @@ use super::half::Half;
 /// of at most 2^-11, ±65504 at most), because this buffer holds one record per grid entry and is
 /// the largest a frame keeps; the gather sums the records in f32 again.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
 pub(crate) struct EntryOut {
     pub fx: Half,
     pub fy: Half,
@@ -34,18 +35,23 @@ impl EntryOut {
     pub(crate) fn pack<const F16C: bool>(v: [f32; 5]) -> EntryOut {
         #[cfg(target_arch = "x86_64")]
         if F16C {
-            use std::arch::x86_64::{__m256, _MM_FROUND_TO_NEAREST_INT, _mm256_cvtps_ph};
-            // The CPU rounds magnitudes from 65520 up to infinity; saturate first, as `from_f32`
-            // does (NaN stays NaN through `clamp`).
-            let m = 65504.0;
-            let x = [v[0], v[1], v[2], v[3], v[4], 0.0, 0.0, 0.0].map(|x| x.clamp(-m, m));
-            // SAFETY: see above; the transmutes are between plain 16- and 32-byte values.
-            let h: [u16; 8] = unsafe {
-                std::mem::transmute(_mm256_cvtps_ph::<_MM_FROUND_TO_NEAREST_INT>(
-                    std::mem::transmute::<[f32; 8], __m256>(x),
-                ))
-            };
-            return EntryOut { fx: Half(h[0]), fy: Half(h[1]), sx: Half(h[2]), sy: Half(h[3]), squeeze: Half(h[4]) };
+            use std::arch::x86_64::*;
+            // SAFETY: see above. The vector is built in registers and the record written as one
+            // 8-byte store and one 2-byte store (it is `repr(C)`), so that nothing goes through
+            // the stack in pieces.
+            unsafe {
+                // The CPU rounds magnitudes from 65520 up to infinity; saturate first, as
+                // `from_f32` does. min/max return their second operand when either is NaN, so NaN
+                // stays NaN, as with `f32::clamp`.
+                let m = 65504.0;
+                let x = _mm256_setr_ps(v[0], v[1], v[2], v[3], v[4], 0.0, 0.0, 0.0);
+                let x = _mm256_max_ps(_mm256_set1_ps(-m), _mm256_min_ps(_mm256_set1_ps(m), x));
+                let h = _mm256_cvtps_ph::<_MM_FROUND_TO_NEAREST_INT>(x);
+                let mut e = EntryOut::default();
+                _mm_storel_epi64((&mut e as *mut EntryOut).cast::<__m128i>(), h);
+                e.squeeze = Half(_mm_extract_epi16::<4>(h) as u16);
+                return e;
+            }
         }
         let [fx, fy, sx, sy, squeeze] = v.map(Half::from_f32);
         EntryOut { fx, fy, sx, sy, squeeze }
@@ -55,19 +61,21 @@ impl EntryOut {
     /// one lane-wise add. With `F16C` the CPU converts all five at once (the caller must have
     /// checked that it can); the bits are the same either way, conversion to f32 being exact.
     #[inline(always)]
-    pub(crate) fn unpack<const F16C: bool>(self) -> [f32; 8] {
-        let h = [self.fx, self.fy, self.sx, self.sy, self.squeeze, Half(0), Half(0), Half(0)];
+    pub(crate) fn unpack<const F16C: bool>(&self) -> [f32; 8] {
         #[cfg(target_arch = "x86_64")]
         if F16C {
-            use std::arch::x86_64::{__m128i, __m256, _mm256_cvtph_ps};
-            let bits: [u16; 8] = h.map(|v| v.0);
-            // SAFETY: `F16C` is set only by callers that checked the CPU has F16C and AVX; the
-            // transmutes are between plain 16- and 32-byte values.
+            use std::arch::x86_64::{__m128i, __m256, _mm_insert_epi16, _mm_loadl_epi64, _mm256_cvtph_ps};
+            // SAFETY: `F16C` is set only by callers that checked the CPU has F16C and AVX. The
+            // record is `repr(C)`: its first 8 bytes are fx, fy, sx, sy, read as one word
+            // straight from memory (building the vector on the stack from five 2-byte stores
+            // would stall on store forwarding), the compression goes in lane 4.
             return unsafe {
-                std::mem::transmute::<__m256, [f32; 8]>(_mm256_cvtph_ps(std::mem::transmute::<[u16; 8], __m128i>(bits)))
+                let lo = _mm_loadl_epi64((self as *const EntryOut).cast::<__m128i>());
+                let h = _mm_insert_epi16::<4>(lo, self.squeeze.0 as i32);
+                std::mem::transmute::<__m256, [f32; 8]>(_mm256_cvtph_ps(h))
             };
         }
-        h.map(Half::get)
+        [self.fx, self.fy, self.sx, self.sy, self.squeeze, Half(0), Half(0), Half(0)].map(Half::get)
     }
 }
 
