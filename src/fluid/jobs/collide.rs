@@ -99,41 +99,79 @@ impl LocalStore {
         grow_to(&mut self.ot, n);
     }
 
+    /// Copies the cell's particles in (and zeroes their outputs), with the pair test's padding
+    /// lanes after them. The buffers are only ever lengthened (to the longest cell seen so far),
+    /// never cleared: each cell writes the part it uses, which costs no per-cell bookkeeping.
     fn load<const FX: bool>(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
         let n = list.len();
+        // Padding lanes sit far away: the distance test rejects them.
+        let padded = n.div_ceil(LANES) * LANES + LANES;
         for v in [&mut self.x, &mut self.y, &mut self.vx, &mut self.vy, &mut self.r, &mut self.b] {
-            v.clear();
+            if v.len() < padded {
+                v.resize(padded, 0.0);
+            }
+        }
+        for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq, &mut self.t, &mut self.oh]
+        {
+            if v.len() < n {
+                v.resize(n, 0.0);
+            }
         }
         for v in [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id] {
-            v.clear();
+            if v.len() < padded {
+                v.resize(padded, 0);
+            }
+        }
+        if self.ot.len() < n {
+            self.ot.resize(n, 0);
         }
         // One gather per field (each a tight loop the compiler turns into vector gathers).
         let at = |v: &[f32], i: u32| v[i as usize];
-        self.x.extend(list.iter().map(|&i| at(inp.x, i)));
-        self.y.extend(list.iter().map(|&i| at(inp.y, i)));
-        self.vx.extend(list.iter().map(|&i| at(inp.x, i) - at(inp.px, i)));
-        self.vy.extend(list.iter().map(|&i| at(inp.y, i) - at(inp.py, i)));
-        self.b.extend(list.iter().map(|&i| at(inp.bias, i)));
-        self.mat.extend(list.iter().map(|&i| inp.material[i as usize] as u32));
-        self.r.extend(self.mat.iter().map(|&m| p.radius[m as usize]));
-        self.cx0.extend(list.iter().map(|&i| Key(inp.key[i as usize]).cx0() as u32));
-        self.cy0.extend(list.iter().map(|&i| Key(inp.key[i as usize]).cy0() as u32));
-        self.id.extend(list.iter().map(|&i| inp.id[i as usize]));
+        let fill = |dst: &mut [f32], f: &dyn Fn(u32) -> f32| {
+            for (d, &i) in dst.iter_mut().zip(list) {
+                *d = f(i);
+            }
+        };
+        fill(&mut self.x[..n], &|i| at(inp.x, i));
+        fill(&mut self.y[..n], &|i| at(inp.y, i));
+        fill(&mut self.vx[..n], &|i| at(inp.x, i) - at(inp.px, i));
+        fill(&mut self.vy[..n], &|i| at(inp.y, i) - at(inp.py, i));
+        fill(&mut self.b[..n], &|i| at(inp.bias, i));
+        for (d, &i) in self.mat[..n].iter_mut().zip(list) {
+            *d = inp.material[i as usize] as u32;
+        }
+        for (d, &m) in self.r[..n].iter_mut().zip(&self.mat[..n]) {
+            *d = p.radius[m as usize];
+        }
+        for (d, &i) in self.cx0[..n].iter_mut().zip(list) {
+            *d = Key(inp.key[i as usize]).cx0() as u32;
+        }
+        for (d, &i) in self.cy0[..n].iter_mut().zip(list) {
+            *d = Key(inp.key[i as usize]).cy0() as u32;
+        }
+        for (d, &i) in self.id[..n].iter_mut().zip(list) {
+            *d = inp.id[i as usize];
+        }
+        for v in [&mut self.x, &mut self.y] {
+            v[n..padded].fill(1e9);
+        }
+        for v in [&mut self.r, &mut self.b] {
+            v[n..padded].fill(0.0);
+        }
+        for v in [&mut self.cx0, &mut self.cy0] {
+            v[n..padded].fill(0);
+        }
         for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq] {
-            v.clear();
-            v.resize(n, 0.0);
+            v[..n].fill(0.0);
         }
         if FX {
-            self.t.clear();
             if inp.temp.is_empty() {
-                self.t.resize(n, 0.0);
+                self.t[..n].fill(0.0);
             } else {
-                self.t.extend(list.iter().map(|&i| inp.temp[i as usize]));
+                fill(&mut self.t[..n], &|i| at(inp.temp, i));
             }
-            self.oh.clear();
-            self.oh.resize(n, 0.0);
-            self.ot.clear();
-            self.ot.resize(n, 0);
+            self.oh[..n].fill(0.0);
+            self.ot[..n].fill(0);
         }
     }
 }
@@ -242,7 +280,7 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
         if !range.is_empty() {
             let (cx, cy) = (c % shape.gw, c / shape.gw);
             ls.load::<FX>(&grid.entries[range.clone()], inp, p);
-            cell_pairs::<FX, AVX512>(ls, cx as u32, cy as u32, p);
+            cell_pairs::<FX, AVX512>(ls, range.len(), cx as u32, cy as u32, p);
             let (a, b) = (range.start - e0, range.end - e0);
             for (k, o) in out[a..b].iter_mut().enumerate() {
                 *o = EntryOut::pack::<F16C>([ls.ofx[k], ls.ofy[k], ls.osx[k], ls.osy[k], ls.osq[k]]);
@@ -268,20 +306,8 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
 /// (natural overlap, summed), which feeds its bias back. Most pairs of a cell do not touch; the
 /// distance test comes first and is all they cost.
 #[inline(always)]
-fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, cx: u32, cy: u32, p: &PairParams) {
-    let n = ls.x.len();
+fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize, cx: u32, cy: u32, p: &PairParams) {
     let nm = p.materials;
-    // Padding lanes sit far away: the distance test rejects them.
-    let padded = n.div_ceil(LANES) * LANES + LANES;
-    for v in [&mut ls.x, &mut ls.y] {
-        v.resize(padded, 1e9);
-    }
-    for v in [&mut ls.r, &mut ls.b] {
-        v.resize(padded, 0.0);
-    }
-    for v in [&mut ls.cx0, &mut ls.cy0] {
-        v.resize(padded, 0);
-    }
     for a in 0..n {
         let (xa, ya, ra, ba) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a]);
         let (ca, da) = (ls.cx0[a], ls.cy0[a]);
@@ -319,8 +345,6 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, cx: u32, 
             b0 += LANES;
         }
     }
-    ls.x.truncate(n);
-    ls.y.truncate(n);
 }
 
 /// Lanes of the pair test.
