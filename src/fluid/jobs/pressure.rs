@@ -176,6 +176,7 @@ impl Band<'_> {
     /// Splats the particles of row bins `r0 - 2 .. r1` (all that can reach the band), in bin
     /// order; bins whose particles lie wholly inside the band skip the row tests.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn run(
         &mut self,
         (gw, gh, inv): (usize, usize, f32),
@@ -199,19 +200,34 @@ impl Band<'_> {
         };
         let seg = |b0: usize, b1: usize| &order[starts[b0] as usize..starts[b1] as usize];
         let (ur, vr, cr) = ((r0, hu), (r0, hv), (r0, hc));
+        // A run of particles at a time: first their stencils and velocities, a loop of
+        // independent reads and arithmetic that vectorises (the reads clamped into the arrays,
+        // where they are anyway, so no bounds test stands in the way); then the scattered adds.
+        const RUN: usize = 64;
+        let last = x.len().min(y.len()).min(px.len()).min(py.len()).saturating_sub(1);
+        let mut st = [[0u32; 4]; RUN];
+        let mut fr = [[0.0f32; 6]; RUN];
         let mut splat = |part: &[u32], checked: bool| {
-            for &i in part {
-                let i = i as usize;
-                let [u, ju, v, jv] = stencils(x[i] * inv, y[i] * inv, gw, gh);
-                let (vx, vy) = (x[i] - px[i], y[i] - py[i]);
-                if checked {
-                    Self::add::<true, _>(ur, self.u, (gw + 1, gh), u, ju, vx);
-                    Self::add::<true, _>(vr, self.v, (gw, gh + 1), v, jv, vy);
-                    Self::add::<true, _>(cr, self.mass, (gw, gh), v, ju, 1.0);
-                } else {
-                    Self::add::<false, _>(ur, self.u, (gw + 1, gh), u, ju, vx);
-                    Self::add::<false, _>(vr, self.v, (gw, gh + 1), v, jv, vy);
-                    Self::add::<false, _>(cr, self.mass, (gw, gh), v, ju, 1.0);
+            for run in part.chunks(RUN) {
+                for ((&i, s), f) in run.iter().zip(st.iter_mut()).zip(fr.iter_mut()) {
+                    let i = (i as usize).min(last);
+                    let [u, ju, v, jv] = stencils(x[i] * inv, y[i] * inv, gw, gh);
+                    *s = [u.0 as u32, ju.0 as u32, v.0 as u32, jv.0 as u32];
+                    *f = [u.1, ju.1, v.1, jv.1, x[i] - px[i], y[i] - py[i]];
+                }
+                for (s, f) in st.iter().zip(fr.iter()).take(run.len()) {
+                    let [u, ju, v, jv] =
+                        [(s[0] as usize, f[0]), (s[1] as usize, f[1]), (s[2] as usize, f[2]), (s[3] as usize, f[3])];
+                    let (vx, vy) = (f[4], f[5]);
+                    if checked {
+                        Self::add::<true, _>(ur, self.u, (gw + 1, gh), u, ju, vx);
+                        Self::add::<true, _>(vr, self.v, (gw, gh + 1), v, jv, vy);
+                        Self::add::<true, _>(cr, self.mass, (gw, gh), v, ju, 1.0);
+                    } else {
+                        Self::add::<false, _>(ur, self.u, (gw + 1, gh), u, ju, vx);
+                        Self::add::<false, _>(vr, self.v, (gw, gh + 1), v, jv, vy);
+                        Self::add::<false, _>(cr, self.mass, (gw, gh), v, ju, 1.0);
+                    }
                 }
             }
         };
@@ -219,6 +235,22 @@ impl Band<'_> {
         splat(seg(inner.0, inner.1), false);
         splat(seg(inner.1, hi), true);
     }
+}
+
+/// [`Band::run`] in the CPU's widest instruction set (its stencil loop vectorises).
+#[multiversion::multiversion(targets = "simd")]
+#[allow(clippy::too_many_arguments)]
+fn splat_band(
+    band: &mut Band<'_>,
+    grid: (usize, usize, f32),
+    order: &[u32],
+    starts: &[u32],
+    x: &[f32],
+    y: &[f32],
+    px: &[f32],
+    py: &[f32],
+) {
+    band.run(grid, order, starts, x, y, px, py);
 }
 
 /// Cuts `v` (rows of `stride`) into [`BANDS`] pieces at the rows `cuts`, the last taking the rest.
@@ -463,7 +495,7 @@ impl PressureGrid {
             use rayon::prelude::*;
             parts.par_iter_mut().for_each(|band| {
                 if band.r0 < band.r1 {
-                    band.run((gw, gh, 1.0 / h), order, starts, x, y, px, py);
+                    splat_band(band, (gw, gh, 1.0 / h), order, starts, x, y, px, py);
                 }
             });
         });
