@@ -93,10 +93,11 @@ pub(crate) struct PressureGrid {
     walls_valid: bool,
 }
 
-/// Bands of grid rows the splat runs in parallel. Every face and cell belongs to one band, which
-/// adds its particles' shares in one fixed order (by row bin, then by index), so the sums do not
-/// depend on this number or on the pool.
-const BANDS: usize = 8;
+/// Bands of grid rows the splat runs in parallel (few: each also reads the two rows of particles
+/// above it; 4 measured faster than 8 on one and two workers). Every face and cell belongs to one
+/// band, which adds its particles' shares in one fixed order (by row bin, then by index), so the
+/// sums do not depend on this number or on the pool.
+const BANDS: usize = 4;
 
 /// The four 1-D stencils of a particle at grid coordinates (gx, gy): u-faces sit at
 /// (i, j + 0.5), v-faces at (i + 0.5, j), cells at (i + 0.5, j + 0.5), so (iu, fu) × (ju, gu)
