@@ -59,6 +59,8 @@ struct Bounds {
     region_rows: Vec<usize>,
     region_cells: Vec<usize>,
     region_entries: Vec<usize>,
+    /// Per chunk of keys, the cell rows they cover (see `grid_build::chunk_rows`).
+    key_rows: Vec<(u32, u32)>,
 }
 
 /// The particle fields the gather job writes, cut alike into packets.
@@ -1028,8 +1030,10 @@ impl Sim {
         b.region_rows.push(gh);
         b.region_cells.clear();
         b.region_cells.extend(b.region_rows.iter().map(|&r| r * gw));
+        jobs::grid_build::chunk_rows(&self.particles.key, &mut self.bounds.key_rows);
         // Phase 1: counts per cell, into start[1..].
         let keys = &self.particles.key;
+        let key_rows = &self.bounds.key_rows;
         let shape = &self.shape;
         let (pool, records, frame_start) = (self.spu.rayon(), &self.records, self.frame_start);
         let rows = &self.bounds.region_rows;
@@ -1038,7 +1042,7 @@ impl Sim {
         pool.install(|| {
             run_packets(counts, cells, 0, &|k, _c0, counts: &mut [u32]| {
                 let start = Instant::now();
-                let n = jobs::grid_build::count(keys, shape, rows[k], rows[k + 1], counts);
+                let n = jobs::grid_build::count(keys, key_rows, shape, rows[k], rows[k + 1], counts);
                 push_record(records, frame_start, Job::Grid, start, n);
             });
         });
@@ -1057,6 +1061,7 @@ impl Sim {
         let starts = &self.grid.start;
         let rows = &self.bounds.region_rows;
         let bounds = &self.bounds.region_entries;
+        let key_rows = &self.bounds.key_rows;
         let scratch = &self.scratch;
         let entries = &mut self.grid.entries[..];
         pool.install(|| {
@@ -1070,7 +1075,16 @@ impl Sim {
                 // Starts relative to this region's slice.
                 fill_starts.clear();
                 fill_starts.extend(local.iter().map(|&v| v - e0 as u32));
-                let n = jobs::grid_build::fill(keys, shape, rows[k], rows[k + 1], fill_starts, entries, fill_cursor);
+                let n = jobs::grid_build::fill(
+                    keys,
+                    key_rows,
+                    shape,
+                    rows[k],
+                    rows[k + 1],
+                    fill_starts,
+                    entries,
+                    fill_cursor,
+                );
                 drop(s);
                 push_record(records, frame_start, Job::Grid, start, n);
             });
