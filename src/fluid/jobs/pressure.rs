@@ -208,7 +208,9 @@ impl Band<'_> {
         let last = x.len().min(y.len()).min(px.len()).min(py.len()).saturating_sub(1);
         let mut st = [[0u32; 4]; RUN];
         let mut fr = [[0.0f32; 6]; RUN];
-        let mut splat = |part: &[u32], checked: bool| {
+        // A plain loop, not a closure: a closure is compiled on its own, outside the
+        // instruction-set versions of `splat_band`.
+        for (part, checked) in [(seg(lo, inner.0), true), (seg(inner.0, inner.1), false), (seg(inner.1, hi), true)] {
             for run in part.chunks(RUN) {
                 for ((&i, s), f) in run.iter().zip(st.iter_mut()).zip(fr.iter_mut()) {
                     let i = (i as usize).min(last);
@@ -231,10 +233,7 @@ impl Band<'_> {
                     }
                 }
             }
-        };
-        splat(seg(lo, inner.0), true);
-        splat(seg(inner.0, inner.1), false);
-        splat(seg(inner.1, hi), true);
+        }
     }
 }
 
