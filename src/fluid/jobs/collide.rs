@@ -322,15 +322,7 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
                 // SAFETY: `AVX512` is set only where the CPU has AVX-512F; the slices hold LANES.
                 mask = unsafe { lane_mask_avx512((xs, ys, rs, bs), (cxs, cys), (xa, ya, ra, ba), (ca, da), (cx, cy)) };
             } else {
-                for k in 0..LANES {
-                    let dx = xs[k] - xa;
-                    let dy = ys[k] - ya;
-                    let reach = ra + rs[k] + ba + bs[k];
-                    let near = dx * dx + dy * dy < reach * reach;
-                    // Only in the top-left-most cell the two ranges share.
-                    let mine = ca.max(cxs[k]) == cx && da.max(cys[k]) == cy;
-                    mask |= ((near && mine) as u32) << k;
-                }
+                mask = lane_mask((xs, ys, rs, bs), (cxs, cys), (xa, ya, ra, ba), (ca, da), (cx, cy));
             }
             // Lanes past the cell's last particle are padding.
             let live = n - b0;
@@ -350,7 +342,32 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
 /// Lanes of the pair test.
 const LANES: usize = 16;
 
-/// The portable pair test of [`cell_pairs`] in AVX-512, with the same operations in the same
+/// The pair test of [`cell_pairs`] for the LANES partners from `b0` of particle a: bit k is set
+/// when partner k's biased disc overlaps a's and this cell is the top-left-most one their cell
+/// ranges share.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn lane_mask(
+    (xs, ys, rs, bs): (&[f32], &[f32], &[f32], &[f32]),
+    (cxs, cys): (&[u32], &[u32]),
+    (xa, ya, ra, ba): (f32, f32, f32, f32),
+    (ca, da): (u32, u32),
+    (cx, cy): (u32, u32),
+) -> u32 {
+    let mut mask = 0u32;
+    for k in 0..LANES {
+        let dx = xs[k] - xa;
+        let dy = ys[k] - ya;
+        let reach = ra + rs[k] + ba + bs[k];
+        let near = dx * dx + dy * dy < reach * reach;
+        // Only in the top-left-most cell the two ranges share.
+        let mine = ca.max(cxs[k]) == cx && da.max(cys[k]) == cy;
+        mask |= ((near && mine) as u32) << k;
+    }
+    mask
+}
+
+/// [`lane_mask`] in AVX-512, with the same operations in the same
 /// order (so the same bits), its compares landing in a mask register: the portable loop's
 /// `mask |= bit << k` compiles to a compare and then a reduction across the vector.
 #[cfg(target_arch = "x86_64")]
@@ -434,6 +451,46 @@ fn pair<const FX: bool>(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The AVX-512 pair test gives the portable one's mask, bit for bit, on random lanes built
+    /// to straddle both tests (distances around the reach, cells around the cell), with ties.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx512_pair_test_matches_the_portable_one() {
+        if !std::arch::is_x86_feature_detected!("avx512f") {
+            return;
+        }
+        let mut h = 0x1234_5678u32;
+        let mut next = || {
+            h ^= h << 13;
+            h ^= h >> 17;
+            h ^= h << 5;
+            h
+        };
+        let mut differing = 0;
+        let mut set_bits = 0u32;
+        for round in 0..20_000 {
+            let f = |v: u32| (v % 4096) as f32 / 1024.0;
+            let (xa, ya, ra, ba) = (f(next()), f(next()), 0.5, f(next()) / 8.0);
+            let xs: Vec<f32> = (0..LANES).map(|_| f(next())).collect();
+            // Some lanes exactly at a's position or one reach away along x: ties.
+            let ys: Vec<f32> = (0..LANES).map(|k| if k % 5 == 0 { ya } else { f(next()) }).collect();
+            let rs = vec![0.5f32; LANES];
+            let bs: Vec<f32> = (0..LANES).map(|_| f(next()) / 8.0).collect();
+            let cxs: Vec<u32> = (0..LANES).map(|_| next() % 3).collect();
+            let cys: Vec<u32> = (0..LANES).map(|_| next() % 3).collect();
+            let (ca, da, cx, cy) = (next() % 3, next() % 3, 1 + round % 2, 1);
+            let args = ((&xs[..], &ys[..], &rs[..], &bs[..]), (&cxs[..], &cys[..]));
+            let portable = lane_mask(args.0, args.1, (xa, ya, ra, ba), (ca, da), (cx, cy));
+            // SAFETY: checked above that the CPU has AVX-512F; every slice holds LANES.
+            let wide = unsafe { lane_mask_avx512(args.0, args.1, (xa, ya, ra, ba), (ca, da), (cx, cy)) };
+            differing += (portable != wide) as u32;
+            set_bits += portable.count_ones();
+        }
+        assert_eq!(differing, 0);
+        // The inputs exercise both outcomes (a mask of all zeros everywhere would prove nothing).
+        assert!(set_bits > 10_000 && set_bits < 20_000 * LANES as u32 / 2, "{set_bits} bits set");
+    }
 
     /// Sharing the largest capacity among workers must be a fixed point: a store given another's
     /// capacity gets exactly that, not a doubling of its own (which would then be shared back).
