@@ -317,13 +317,12 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
             let (xs, ys, rs, bs) =
                 (&ls.x[b0..b0 + LANES], &ls.y[b0..b0 + LANES], &ls.r[b0..b0 + LANES], &ls.b[b0..b0 + LANES]);
             let (cxs, cys) = (&ls.cx0[b0..b0 + LANES], &ls.cy0[b0..b0 + LANES]);
-            let mut mask = 0u32;
-            if AVX512 {
+            let mut mask = if AVX512 {
                 // SAFETY: `AVX512` is set only where the CPU has AVX-512F; the slices hold LANES.
-                mask = unsafe { lane_mask_avx512((xs, ys, rs, bs), (cxs, cys), (xa, ya, ra, ba), (ca, da), (cx, cy)) };
+                unsafe { lane_mask_avx512((xs, ys, rs, bs), (cxs, cys), (xa, ya, ra, ba), (ca, da), (cx, cy)) }
             } else {
-                mask = lane_mask((xs, ys, rs, bs), (cxs, cys), (xa, ya, ra, ba), (ca, da), (cx, cy));
-            }
+                lane_mask((xs, ys, rs, bs), (cxs, cys), (xa, ya, ra, ba), (ca, da), (cx, cy))
+            };
             // Lanes past the cell's last particle are padding.
             let live = n - b0;
             if live < LANES {
@@ -475,7 +474,7 @@ mod tests {
             let xs: Vec<f32> = (0..LANES).map(|_| f(next())).collect();
             // Some lanes exactly at a's position or one reach away along x: ties.
             let ys: Vec<f32> = (0..LANES).map(|k| if k % 5 == 0 { ya } else { f(next()) }).collect();
-            let rs = vec![0.5f32; LANES];
+            let rs = [0.5f32; LANES];
             let bs: Vec<f32> = (0..LANES).map(|_| f(next()) / 8.0).collect();
             let cxs: Vec<u32> = (0..LANES).map(|_| next() % 3).collect();
             let cys: Vec<u32> = (0..LANES).map(|_| next() % 3).collect();
