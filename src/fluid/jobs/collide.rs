@@ -366,9 +366,9 @@ fn lane_mask(
     mask
 }
 
-/// [`lane_mask`] in AVX-512, with the same operations in the same
-/// order (so the same bits), its compares landing in a mask register: the portable loop's
-/// `mask |= bit << k` compiles to a compare and then a reduction across the vector.
+/// [`lane_mask`] in AVX-512, with the same operations in the same order (so the same bits), its
+/// compares landing in a mask register: the portable loop's `mask |= bit << k` compiles to a
+/// compare and then a reduction across the vector.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 #[allow(clippy::type_complexity)]
