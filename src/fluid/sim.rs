@@ -620,7 +620,7 @@ impl Sim {
     /// Runs one substep; returns how many particles were deleted.
     fn substep(&mut self, dt: f32, last: bool) -> usize {
         // Every change between frames keeps the keys current (spawns, moves and deletions set or
-        // carry them), so only the grid is rebuilt.
+        // carry them), so only the grid is (re)built: the grid job of the chain, for this step.
         if self.grid_dirty {
             self.build_grid();
         }
@@ -635,7 +635,11 @@ impl Sim {
         if last && self.frame.is_multiple_of(SORT_EVERY) {
             self.sort_particles();
         }
-        self.build_grid();
+        // The grid job for the next step runs at its start, once the game's commands between
+        // frames are in: commands that move particles (a character's interactors every frame)
+        // would otherwise have it built twice. Nothing reads the grid in between, so this changes
+        // no result.
+        self.grid_dirty = true;
         self.dt_prev = dt;
         deleted
     }
