@@ -79,6 +79,9 @@ pub(crate) struct Context<'a> {
     pub heat_cap: &'a [f32],
 }
 
+/// Built for each instruction set; where the CPU has F16C, the entries are decoded by it (five
+/// values in one instruction instead of five software conversions).
+#[multiversion::multiversion(targets = "simd")]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run(
     grid: &Grid,
@@ -91,38 +94,12 @@ pub(crate) fn run(
     cx: &Context,
     cur: &mut Cursors,
 ) -> u32 {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("f16c") && std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the CPU has the features `run_f16c` is compiled for.
-        return unsafe { run_f16c(grid, shape, out, keys, i0, o, bias, cx, cur) };
-    }
-    if cx.fx.is_empty() {
-        particles::<false, false>(grid, shape, out, keys, i0, o, bias, cx, cur)
-    } else {
-        particles::<true, false>(grid, shape, out, keys, i0, o, bias, cx, cur)
-    }
-}
-
-/// [`run`] with the entries decoded by the CPU's F16C conversion (five values in one
-/// instruction instead of five software conversions).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx,f16c")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn run_f16c(
-    grid: &Grid,
-    shape: &GridShape,
-    out: &[EntryOut],
-    keys: &[u32],
-    i0: usize,
-    o: Outputs,
-    bias: &BiasSettings,
-    cx: &Context,
-    cur: &mut Cursors,
-) -> u32 {
-    if cx.fx.is_empty() {
-        particles::<false, true>(grid, shape, out, keys, i0, o, bias, cx, cur)
-    } else {
-        particles::<true, true>(grid, shape, out, keys, i0, o, bias, cx, cur)
+    let f16c = multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx"));
+    match (cx.fx.is_empty(), f16c) {
+        (true, true) => particles::<false, true>(grid, shape, out, keys, i0, o, bias, cx, cur),
+        (true, false) => particles::<false, false>(grid, shape, out, keys, i0, o, bias, cx, cur),
+        (false, true) => particles::<true, true>(grid, shape, out, keys, i0, o, bias, cx, cur),
+        (false, false) => particles::<true, false>(grid, shape, out, keys, i0, o, bias, cx, cur),
     }
 }
 
