@@ -176,18 +176,9 @@ impl Band<'_> {
 
     /// Splats the particles of row bins `r0 - 2 .. r1` (all that can reach the band), in bin
     /// order; bins whose particles lie wholly inside the band skip the row tests.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn run(
-        &mut self,
-        (gw, gh, inv): (usize, usize, f32),
-        order: &[u32],
-        starts: &[u32],
-        x: &[f32],
-        y: &[f32],
-        px: &[f32],
-        py: &[f32],
-    ) {
+    fn run(&mut self, sp: &SplatInput) {
+        let SplatInput { grid: (gw, gh, inv), order, starts, x, y, px, py } = *sp;
         let (hu, hv, hc) = (self.u.len() / (gw + 1), self.v.len() / gw, self.mass.len() / gw);
         // The unchecked adds need two nodes each way on every lattice.
         let small = gw < 2 || gh < 2;
@@ -237,20 +228,23 @@ impl Band<'_> {
     }
 }
 
+/// What every band's splat reads: the grid (width, height, 1 / cell), the row-binned order and
+/// where each bin starts, and the particles' positions and previous positions.
+#[derive(Clone, Copy)]
+struct SplatInput<'a> {
+    grid: (usize, usize, f32),
+    order: &'a [u32],
+    starts: &'a [u32],
+    x: &'a [f32],
+    y: &'a [f32],
+    px: &'a [f32],
+    py: &'a [f32],
+}
+
 /// [`Band::run`] in the CPU's widest instruction set (its stencil loop vectorises).
 #[multiversion::multiversion(targets = "simd")]
-#[allow(clippy::too_many_arguments)]
-fn splat_band(
-    band: &mut Band<'_>,
-    grid: (usize, usize, f32),
-    order: &[u32],
-    starts: &[u32],
-    x: &[f32],
-    y: &[f32],
-    px: &[f32],
-    py: &[f32],
-) {
-    band.run(grid, order, starts, x, y, px, py);
+fn splat_band(band: &mut Band<'_>, sp: &SplatInput<'_>) {
+    band.run(sp);
 }
 
 /// Cuts `v` (rows of `stride`) into [`BANDS`] pieces at the rows `cuts`, the last taking the rest.
@@ -490,12 +484,12 @@ impl PressureGrid {
                 band
             })
         };
-        let (order, starts) = (&self.order, &self.bin_start);
+        let sp = SplatInput { grid: (gw, gh, 1.0 / h), order: &self.order, starts: &self.bin_start, x, y, px, py };
         pool.install(|| {
             use rayon::prelude::*;
             parts.par_iter_mut().for_each(|band| {
                 if band.r0 < band.r1 {
-                    splat_band(band, (gw, gh, 1.0 / h), order, starts, x, y, px, py);
+                    splat_band(band, &sp);
                 }
             });
         });
