@@ -87,10 +87,9 @@ pub(crate) struct PressureGrid {
     bin_start: Vec<u32>,
     cursor: Vec<u32>,
     checker: Checker,
-    /// Per cell: the field says wall at its centre; valid until the field changes
-    /// ([`PressureGrid::walls_changed`]) or the grid is resized.
+    /// Per cell: the field says wall at its centre; emptied when the field changes
+    /// ([`PressureGrid::walls_changed`]) or the grid is resized, and computed again when empty.
     solid: Vec<bool>,
-    walls_valid: bool,
 }
 
 /// Bands of grid rows the splat runs in parallel (few: each also reads the two rows of particles
@@ -426,12 +425,11 @@ impl PressureGrid {
         self.kind.clear();
         self.kind.resize(n, AIR);
         self.solid.clear();
-        self.walls_valid = false;
     }
 
     /// The collision field changed: classify the cells against it again at the next solve.
     pub fn walls_changed(&mut self) {
-        self.walls_valid = false;
+        self.solid.clear();
     }
 
     /// Splats, classifies, solves. Velocities are px per step; `rest` is the particle weight a
@@ -506,7 +504,7 @@ impl PressureGrid {
         // Cells: solid where the field says wall at the centre (kept until the field changes),
         // fluid where dense enough. Rows in parallel here and below: each writes only its own row.
         use rayon::prelude::*;
-        if !self.walls_valid {
+        if self.solid.len() != gw * gh {
             self.solid.resize(gw * gh, false);
             pool.install(|| {
                 self.solid.par_chunks_mut(gw).enumerate().for_each(|(j, row)| {
@@ -515,7 +513,6 @@ impl PressureGrid {
                     }
                 })
             });
-            self.walls_valid = true;
         }
         let fluid_mass = s.fluid_fraction * rest;
         for ((k, &solid), &m) in self.kind.iter_mut().zip(&self.solid).zip(&self.mass) {
@@ -684,26 +681,16 @@ impl PressureGrid {
     /// grid's new velocity there (PIC), which damps the particle noise FLIP keeps.
     #[inline(always)]
     pub fn kick(&self, x: f32, y: f32, v: Vec2, pic: f32) -> Vec2 {
-        let (gw, gh) = (self.gw, self.gh);
-        if gw == 0 {
+        if self.gw == 0 {
             return v;
         }
-        let inv = 1.0 / self.h;
-        let (gx, gy) = (x * inv, y * inv);
-        let (iu, fu) = stencil(gx, gw + 1);
-        let (ju, gu) = stencil(gy - 0.5, gh);
-        let (iv, fv) = stencil(gx - 0.5, gw);
-        let (jv, gv) = stencil(gy, gh + 1);
-        let (ul, vl) = ((gw + 1, gh), (gw, gh + 1));
-        let flip = v + Vec2::new(lerp2(&self.du, ul, iu, ju, fu, gu), lerp2(&self.dv, vl, iv, jv, fv, gv));
-        let grid = Vec2::new(lerp2(&self.u, ul, iu, ju, fu, gu), lerp2(&self.v, vl, iv, jv, fv, gv));
-        flip + (grid - flip) * pic
+        let (kx, ky) = self.kick_one(x, y, (v.x, v.y), pic);
+        Vec2::new(kx, ky)
     }
 
     /// [`Self::kick`] for a run of particles at (`x`, `y`) moving at (`vx`, `vy`), into
-    /// (`kx`, `ky`): the same operations per particle, in a loop of independent lookups that
-    /// vectorises (the lookups are clamped into the lattices, where they are anyway, so that no
-    /// bounds test stands in the way).
+    /// (`kx`, `ky`): a loop of independent lookups, which vectorises (the lookups are clamped
+    /// into the lattices, see [`lerp2`]).
     #[inline(always)]
     pub fn kick_run(
         &self,
@@ -712,31 +699,35 @@ impl PressureGrid {
         (kx, ky): (&mut [f32], &mut [f32]),
         pic: f32,
     ) {
-        let (gw, gh) = (self.gw, self.gh);
         let n = x.len().min(y.len()).min(vx.len()).min(vy.len()).min(kx.len()).min(ky.len());
-        if gw == 0 {
+        if self.gw == 0 {
             kx[..n].copy_from_slice(&vx[..n]);
             ky[..n].copy_from_slice(&vy[..n]);
             return;
         }
-        let inv = 1.0 / self.h;
-        let (ul, vl) = ((gw + 1, gh), (gw, gh + 1));
-        let (u, v, du, dv) = (&self.u[..], &self.v[..], &self.du[..], &self.dv[..]);
-        if u.is_empty() || v.is_empty() || du.is_empty() || dv.is_empty() {
-            return;
-        }
+        // A grid with cells has non-empty lattices (see `resize`). Saying so here, outside the
+        // loop, lets the compiler drop the clamped reads' bounds tests, which lets it vectorise.
+        assert!(!(self.u.is_empty() || self.v.is_empty() || self.du.is_empty() || self.dv.is_empty()));
         for k in 0..n {
-            let (gx, gy) = (x[k] * inv, y[k] * inv);
-            let (iu, fu) = stencil(gx, gw + 1);
-            let (ju, gu) = stencil(gy - 0.5, gh);
-            let (iv, fv) = stencil(gx - 0.5, gw);
-            let (jv, gv) = stencil(gy, gh + 1);
-            let flip_x = vx[k] + lerp2_in(du, ul, iu, ju, fu, gu);
-            let flip_y = vy[k] + lerp2_in(dv, vl, iv, jv, fv, gv);
-            let (grid_x, grid_y) = (lerp2_in(u, ul, iu, ju, fu, gu), lerp2_in(v, vl, iv, jv, fv, gv));
-            kx[k] = flip_x + (grid_x - flip_x) * pic;
-            ky[k] = flip_y + (grid_y - flip_y) * pic;
+            (kx[k], ky[k]) = self.kick_one(x[k], y[k], (vx[k], vy[k]), pic);
         }
+    }
+
+    /// The kick of one particle on a grid that exists (`gw > 0`).
+    #[inline(always)]
+    fn kick_one(&self, x: f32, y: f32, (vx, vy): (f32, f32), pic: f32) -> (f32, f32) {
+        let (gw, gh) = (self.gw, self.gh);
+        let inv = 1.0 / self.h;
+        let (gx, gy) = (x * inv, y * inv);
+        let (iu, fu) = stencil(gx, gw + 1);
+        let (ju, gu) = stencil(gy - 0.5, gh);
+        let (iv, fv) = stencil(gx - 0.5, gw);
+        let (jv, gv) = stencil(gy, gh + 1);
+        let (ul, vl) = ((gw + 1, gh), (gw, gh + 1));
+        let flip_x = vx + lerp2(&self.du, ul, iu, ju, fu, gu);
+        let flip_y = vy + lerp2(&self.dv, vl, iv, jv, fv, gv);
+        let (grid_x, grid_y) = (lerp2(&self.u, ul, iu, ju, fu, gu), lerp2(&self.v, vl, iv, jv, fv, gv));
+        (flip_x + (grid_x - flip_x) * pic, flip_y + (grid_y - flip_y) * pic)
     }
 
     pub fn cells(&self) -> usize {
@@ -766,30 +757,18 @@ impl PressureGrid {
     }
 }
 
-/// [`lerp2`] with every read clamped into `val` (non-empty), which changes nothing for nodes of
-/// the lattice and lets a loop of lookups vectorise.
+/// Bilinear lookup around lattice node (i, j) of a `(stride, rows)` lattice. The reads are
+/// clamped into `val`, which changes nothing for nodes of the lattice and leaves no bounds test
+/// in a loop of lookups, so that it vectorises.
 #[inline(always)]
-fn lerp2_in(val: &[f32], (stride, rows): (usize, usize), i: usize, j: usize, f: f32, g: f32) -> f32 {
+fn lerp2(val: &[f32], (stride, rows): (usize, usize), i: usize, j: usize, f: f32, g: f32) -> f32 {
     let (i1, j1) = ((i + 1).min(stride - 1), (j + 1).min(rows - 1));
-    let last = val.len() - 1;
+    let last = val.len().saturating_sub(1);
     let at = |k: usize| val[k.min(last)];
     let a = at(j * stride + i);
     let b = at(j * stride + i1);
     let c = at(j1 * stride + i);
     let d = at(j1 * stride + i1);
-    let top = a + (b - a) * f;
-    let bottom = c + (d - c) * f;
-    top + (bottom - top) * g
-}
-
-/// Bilinear lookup around lattice node (i, j) of a `(stride, rows)` lattice.
-#[inline(always)]
-fn lerp2(val: &[f32], (stride, rows): (usize, usize), i: usize, j: usize, f: f32, g: f32) -> f32 {
-    let (i1, j1) = ((i + 1).min(stride - 1), (j + 1).min(rows - 1));
-    let a = val[j * stride + i];
-    let b = val[j * stride + i1];
-    let c = val[j1 * stride + i];
-    let d = val[j1 * stride + i1];
     let top = a + (b - a) * f;
     let bottom = c + (d - c) * f;
     top + (bottom - top) * g
