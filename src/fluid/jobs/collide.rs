@@ -195,7 +195,9 @@ fn fallback_normal(ida: u32, idb: u32) -> (f32, f32) {
 }
 
 /// Runs the job over cells `c0..` whose entries are `out` (starting at entry `e0`), and, when
-/// the plan asks for effects, their heat and touch outputs `fx`.
+/// the plan asks for effects, their heat and touch outputs `fx`. Built for each instruction set,
+/// taking the F16C conversions and the AVX-512 pair test where that set has them.
+#[multiversion::multiversion(targets = "simd")]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run(
     grid: &Grid,
@@ -208,54 +210,15 @@ pub(crate) fn run(
     p: &PairParams,
     ls: &mut LocalStore,
 ) -> u32 {
-    match fx {
-        None => run_bare(grid, shape, c0, e0, out, inp, p, ls),
-        Some(fx) => run_fx(grid, shape, c0, e0, out, fx, inp, p, ls),
-    }
-}
-
-#[multiversion::multiversion(targets = "simd")]
-#[allow(clippy::too_many_arguments)]
-fn run_bare(
-    grid: &Grid,
-    shape: &GridShape,
-    c0: usize,
-    e0: usize,
-    out: &mut [EntryOut],
-    inp: &Inputs,
-    p: &PairParams,
-    ls: &mut LocalStore,
-) -> u32 {
     let f16c = multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx"));
-    if f16c && multiversion::target::target_cfg_f!(target_feature = "avx512f") {
-        cells::<false, true, true>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
-    } else if f16c {
-        cells::<false, true, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
-    } else {
-        cells::<false, false, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls)
-    }
-}
-
-#[multiversion::multiversion(targets = "simd")]
-#[allow(clippy::too_many_arguments)]
-fn run_fx(
-    grid: &Grid,
-    shape: &GridShape,
-    c0: usize,
-    e0: usize,
-    out: &mut [EntryOut],
-    fx: &mut [EntryFx],
-    inp: &Inputs,
-    p: &PairParams,
-    ls: &mut LocalStore,
-) -> u32 {
-    let f16c = multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx"));
-    if f16c && multiversion::target::target_cfg_f!(target_feature = "avx512f") {
-        cells::<true, true, true>(grid, shape, c0, e0, out, fx, inp, p, ls)
-    } else if f16c {
-        cells::<true, true, false>(grid, shape, c0, e0, out, fx, inp, p, ls)
-    } else {
-        cells::<true, false, false>(grid, shape, c0, e0, out, fx, inp, p, ls)
+    let avx512 = f16c && multiversion::target::target_cfg_f!(target_feature = "avx512f");
+    match (fx, f16c, avx512) {
+        (None, true, true) => cells::<false, true, true>(grid, shape, c0, e0, out, &mut [], inp, p, ls),
+        (None, true, false) => cells::<false, true, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls),
+        (None, false, _) => cells::<false, false, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls),
+        (Some(fx), true, true) => cells::<true, true, true>(grid, shape, c0, e0, out, fx, inp, p, ls),
+        (Some(fx), true, false) => cells::<true, true, false>(grid, shape, c0, e0, out, fx, inp, p, ls),
+        (Some(fx), false, _) => cells::<true, false, false>(grid, shape, c0, e0, out, fx, inp, p, ls),
     }
 }
 
@@ -314,14 +277,23 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
         let mut b0 = a + 1;
         while b0 < n {
             // The distance and cell tests of LANES pairs at once, as a bit mask.
-            let (xs, ys, rs, bs) =
-                (&ls.x[b0..b0 + LANES], &ls.y[b0..b0 + LANES], &ls.r[b0..b0 + LANES], &ls.b[b0..b0 + LANES]);
-            let (cxs, cys) = (&ls.cx0[b0..b0 + LANES], &ls.cy0[b0..b0 + LANES]);
+            let lanes = b0..b0 + LANES;
+            let test = LaneTest {
+                xs: &ls.x[lanes.clone()],
+                ys: &ls.y[lanes.clone()],
+                rs: &ls.r[lanes.clone()],
+                bs: &ls.b[lanes.clone()],
+                cxs: &ls.cx0[lanes.clone()],
+                cys: &ls.cy0[lanes],
+                a: (xa, ya, ra, ba),
+                cell_a: (ca, da),
+                cell: (cx, cy),
+            };
             let mut mask = if AVX512 {
                 // SAFETY: `AVX512` is set only where the CPU has AVX-512F; the slices hold LANES.
-                unsafe { lane_mask_avx512((xs, ys, rs, bs), (cxs, cys), (xa, ya, ra, ba), (ca, da), (cx, cy)) }
+                unsafe { lane_mask_avx512(&test) }
             } else {
-                lane_mask((xs, ys, rs, bs), (cxs, cys), (xa, ya, ra, ba), (ca, da), (cx, cy))
+                lane_mask(&test)
             };
             // Lanes past the cell's last particle are padding.
             let live = n - b0;
@@ -341,18 +313,28 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
 /// Lanes of the pair test.
 const LANES: usize = 16;
 
-/// The pair test of [`cell_pairs`] for the LANES partners from `b0` of particle a: bit k is set
-/// when partner k's biased disc overlaps a's and this cell is the top-left-most one their cell
-/// ranges share.
+/// One pair test of [`cell_pairs`]: particle a against LANES partners of its cell.
+struct LaneTest<'a> {
+    /// The partners' positions, natural radii, biases and first cell columns and rows (LANES of
+    /// each).
+    xs: &'a [f32],
+    ys: &'a [f32],
+    rs: &'a [f32],
+    bs: &'a [f32],
+    cxs: &'a [u32],
+    cys: &'a [u32],
+    /// Particle a: position, natural radius and bias; its first cell column and row.
+    a: (f32, f32, f32, f32),
+    cell_a: (u32, u32),
+    /// The cell the test runs in.
+    cell: (u32, u32),
+}
+
+/// Bit k is set when partner k's biased disc overlaps a's and the test's cell is the
+/// top-left-most one their cell ranges share.
 #[inline(always)]
-#[allow(clippy::type_complexity)]
-fn lane_mask(
-    (xs, ys, rs, bs): (&[f32], &[f32], &[f32], &[f32]),
-    (cxs, cys): (&[u32], &[u32]),
-    (xa, ya, ra, ba): (f32, f32, f32, f32),
-    (ca, da): (u32, u32),
-    (cx, cy): (u32, u32),
-) -> u32 {
+fn lane_mask(t: &LaneTest) -> u32 {
+    let LaneTest { xs, ys, rs, bs, cxs, cys, a: (xa, ya, ra, ba), cell_a: (ca, da), cell: (cx, cy) } = *t;
     let mut mask = 0u32;
     for k in 0..LANES {
         let dx = xs[k] - xa;
@@ -371,15 +353,9 @@ fn lane_mask(
 /// compare and then a reduction across the vector.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-#[allow(clippy::type_complexity)]
-unsafe fn lane_mask_avx512(
-    (xs, ys, rs, bs): (&[f32], &[f32], &[f32], &[f32]),
-    (cxs, cys): (&[u32], &[u32]),
-    (xa, ya, ra, ba): (f32, f32, f32, f32),
-    (ca, da): (u32, u32),
-    (cx, cy): (u32, u32),
-) -> u32 {
+unsafe fn lane_mask_avx512(t: &LaneTest) -> u32 {
     use std::arch::x86_64::*;
+    let LaneTest { xs, ys, rs, bs, cxs, cys, a: (xa, ya, ra, ba), cell_a: (ca, da), cell: (cx, cy) } = *t;
     debug_assert!(xs.len() >= LANES && ys.len() >= LANES && rs.len() >= LANES && bs.len() >= LANES);
     debug_assert!(cxs.len() >= LANES && cys.len() >= LANES);
     // SAFETY: the caller checked the CPU; every slice holds at least LANES values.
@@ -404,13 +380,7 @@ unsafe fn lane_mask_avx512(
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-unsafe fn lane_mask_avx512(
-    _: (&[f32], &[f32], &[f32], &[f32]),
-    _: (&[u32], &[u32]),
-    _: (f32, f32, f32, f32),
-    _: (u32, u32),
-    _: (u32, u32),
-) -> u32 {
+unsafe fn lane_mask_avx512(_: &LaneTest) -> u32 {
     unreachable!("AVX-512 is only selected on x86_64")
 }
 
@@ -479,10 +449,20 @@ mod tests {
             let cxs: Vec<u32> = (0..LANES).map(|_| next() % 3).collect();
             let cys: Vec<u32> = (0..LANES).map(|_| next() % 3).collect();
             let (ca, da, cx, cy) = (next() % 3, next() % 3, 1 + round % 2, 1);
-            let args = ((&xs[..], &ys[..], &rs[..], &bs[..]), (&cxs[..], &cys[..]));
-            let portable = lane_mask(args.0, args.1, (xa, ya, ra, ba), (ca, da), (cx, cy));
+            let test = LaneTest {
+                xs: &xs,
+                ys: &ys,
+                rs: &rs,
+                bs: &bs,
+                cxs: &cxs,
+                cys: &cys,
+                a: (xa, ya, ra, ba),
+                cell_a: (ca, da),
+                cell: (cx, cy),
+            };
+            let portable = lane_mask(&test);
             // SAFETY: checked above that the CPU has AVX-512F; every slice holds LANES.
-            let wide = unsafe { lane_mask_avx512(args.0, args.1, (xa, ya, ra, ba), (ca, da), (cx, cy)) };
+            let wide = unsafe { lane_mask_avx512(&test) };
             differing += (portable != wide) as u32;
             set_bits += portable.count_ones();
         }
