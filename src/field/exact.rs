@@ -83,7 +83,8 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch, out: &mut [f3
         let (gw, gf) = (&s.g_wall[y * w..(y + 1) * w], &s.g_free[y * w..(y + 1) * w]);
         square_u16(gw, &mut s.gw16[pad..pad + w]);
         square_u16(gf, &mut s.gf16[pad..pad + w]);
-        // Each chunk of the row searches outwards (writing every pixel's best) until no pixel of it can still improve.
+        // Each chunk of the row searches outwards (writing every pixel's best) until no pixel of
+        // it can still improve.
         let fallback = !search_adaptive(&s.gw16, &s.gf16, row, pad, &mut s.best[..w], MAX_ROW_REACH, FAR);
         if fallback {
             // Free pixels measure to walls, wall pixels to free space.

@@ -5,7 +5,7 @@
 use crate::fluid::grid::{GridShape, Key};
 
 /// Keys per chunk of [`chunk_rows`].
-pub(crate) const CHUNK: usize = 512;
+const CHUNK: usize = 512;
 
 /// For every chunk of [`CHUNK`] keys, the cell rows its keys cover (first row, last row), so that
 /// a region skips the chunks that have no key in its rows: the particles are kept sorted by cell
