@@ -266,7 +266,9 @@ struct Stencil<'a> {
 
 /// The red-black solve with each colour packed into its own array, so that a colour's pass is a
 /// plain loop over contiguous cells (one cell's neighbours are all of the other colour). Padded
-/// cell (I, J) has colour `(I + J) & 1` and sits at `colour[J][I / 2 + 1]`.
+/// cell (I, J) has colour `(I + J) & 1` and sits at `colour[J · w2 + (I + J) / 2]`: skewed by half a
+/// cell per row, so that a cell's four neighbours are at the same offsets in every row (which
+/// depend only on its colour) and a run of rows is one loop, not one short loop per row.
 #[derive(Default)]
 struct Checker {
     w2: usize,
@@ -274,16 +276,27 @@ struct Checker {
     p: [Vec<f32>; 2],
     inv_open: [Vec<f32>; 2],
     rhs: [Vec<f32>; 2],
-    /// Per padded row: the packed cells `lo..hi` between its first and last fluid cell, of
-    /// either colour (cells outside them are not fluid and stay at 0 whatever a sweep does).
-    spans: Vec<(u32, u32)>,
+    /// Runs of packed cells `lo..hi` covering every fluid cell, of either colour: a row's span
+    /// from its first to its last fluid cell, joined with the next row's when little lies
+    /// between. Cells in them that are not fluid (and the slots between rows) have `inv_open`
+    /// 0 and come out 0, as they were.
+    runs: Vec<(u32, u32)>,
 }
 
+/// Runs of the red-black sweep closer than this many packed cells are joined into one loop.
+const RUN_GAP: usize = 24;
+
 impl Checker {
+    #[inline(always)]
+    fn at(&self, i: usize, j: usize) -> usize {
+        j * self.w2 + (i + j) / 2
+    }
+
     fn pack(&mut self, pad: &[f32], st: &Stencil, pw: usize, ph: usize) {
-        self.w2 = pw / 2 + 3;
+        // pw / 2 + 1 keeps rows from overlapping despite the skew; more gives no gain.
+        self.w2 = pw / 2 + 1;
         self.rows = ph;
-        let n = self.w2 * ph;
+        let n = ph * self.w2 + (pw + ph) / 2 + 2;
         for c in 0..2 {
             for v in [&mut self.p[c], &mut self.inv_open[c], &mut self.rhs[c]] {
                 v.clear();
@@ -292,7 +305,7 @@ impl Checker {
         }
         for j in 0..ph {
             for i in 0..pw {
-                let (c, q, k) = ((i + j) & 1, j * pw + i, j * self.w2 + i / 2 + 1);
+                let (c, q, k) = ((i + j) & 1, j * pw + i, self.at(i, j));
                 self.p[c][k] = pad[q];
                 self.inv_open[c][k] = st.inv_open[q];
                 self.rhs[c][k] = st.rhs[q];
@@ -303,43 +316,41 @@ impl Checker {
     fn unpack(&self, pad: &mut [f32], pw: usize) {
         for j in 0..self.rows {
             for i in 0..pw {
-                pad[j * pw + i] = self.p[(i + j) & 1][j * self.w2 + i / 2 + 1];
+                pad[j * pw + i] = self.p[(i + j) & 1][self.at(i, j)];
             }
         }
     }
 
-    /// One red-black sweep over the padded rows `rows` (cells outside them are not fluid and
-    /// stay at 0 whatever a sweep does, so leaving them out changes no bit).
-    fn sweep(&mut self, omega: f32, rows: std::ops::Range<usize>) {
+    /// One red-black sweep over the runs (cells outside them are not fluid and stay at 0
+    /// whatever a sweep does, so leaving them out changes no bit).
+    fn sweep(&mut self, omega: f32) {
         for c in 0..2 {
             let [a, b] = &mut self.p;
             let (mine, other) = if c == 0 { (a, &*b) } else { (b, &*a) };
-            let spans = &self.spans[rows.clone()];
-            checker_pass(mine, other, &self.inv_open[c], &self.rhs[c], self.w2, (rows.start, spans), c, omega);
+            checker_pass(mine, other, &self.inv_open[c], &self.rhs[c], self.w2, &self.runs, c, omega);
         }
     }
 
-    /// The fluid spans of every padded row, from the grid's cell kinds (`gw` wide); returns the
-    /// padded rows from the first to the last that holds fluid.
-    fn find_spans(&mut self, kind: &[u8], gw: usize) -> std::ops::Range<usize> {
-        self.spans.clear();
-        self.spans.resize(self.rows, (0, 0));
-        let (mut lo, mut hi) = (usize::MAX, 0);
+    /// The runs over the fluid cells, from the grid's cell kinds (`gw` wide, padded by one).
+    fn find_runs(&mut self, kind: &[u8], gw: usize) {
+        self.runs.clear();
         for (j, row) in kind.chunks(gw).enumerate() {
             let first = row.iter().position(|&k| k == FLUID);
             let last = row.iter().rposition(|&k| k == FLUID);
             if let (Some(a), Some(b)) = (first, last) {
-                // Grid column i is padded column i + 1; padded column I is packed at I / 2 + 1.
-                let packed = |padded: usize| (padded / 2 + 1) as u32;
-                self.spans[j + 1] = (packed(a + 1), packed(b + 1) + 1);
-                (lo, hi) = (lo.min(j + 1), j + 1);
+                // Grid cell (i, j) is padded cell (i + 1, j + 1).
+                let (lo, hi) = (self.at(a + 1, j + 1), self.at(b + 1, j + 1) + 1);
+                match self.runs.last_mut() {
+                    Some(run) if lo <= run.1 as usize + RUN_GAP => run.1 = hi as u32,
+                    _ => self.runs.push((lo as u32, hi as u32)),
+                }
             }
         }
-        if lo <= hi { lo..hi + 1 } else { 0..0 }
     }
 }
 
-/// One colour's pass: every cell of colour `c` from its four neighbours of the other colour.
+/// One colour's pass: every cell of colour `c` in the runs from its four neighbours of the other
+/// colour.
 #[allow(clippy::too_many_arguments)]
 #[multiversion::multiversion(targets = "simd")]
 fn checker_pass(
@@ -348,19 +359,18 @@ fn checker_pass(
     inv_open: &[f32],
     rhs: &[f32],
     w2: usize,
-    (j0, spans): (usize, &[(u32, u32)]),
+    runs: &[(u32, u32)],
     c: usize,
     omega: f32,
 ) {
-    for (j, &(lo, hi)) in (j0..).zip(spans) {
-        // In row j every cell of colour c has the same column parity b; its left and right
-        // neighbours are then at packed k - 1 + b and k + b.
-        let b = c ^ (j & 1);
-        let row = j * w2;
-        let (k0, k1) = (row + lo as usize, row + (hi as usize).max(lo as usize));
+    for &(lo, hi) in runs {
+        // Cell k of colour c has its left neighbour at k + c - 1, its right one just after,
+        // the one above w2 before the left and the one below w2 after the right (the skew).
+        let (k0, k1) = (lo as usize, hi as usize);
         let n = k1 - k0;
-        let (up, down) = (&o[k0 - w2..k1 - w2], &o[k0 + w2..k1 + w2]);
-        let (left, right) = (&o[k0 - 1 + b..k1 - 1 + b], &o[k0 + b..k1 + b]);
+        let base = k0 + c - 1;
+        let (left, right) = (&o[base..base + n], &o[base + 1..base + 1 + n]);
+        let (up, down) = (&o[base - w2..base - w2 + n], &o[base + w2 + 1..base + w2 + 1 + n]);
         let (so, sh) = (&inv_open[k0..k1], &rhs[k0..k1]);
         let pc = &mut p[k0..k1];
         for k in 0..n {
@@ -601,10 +611,10 @@ impl PressureGrid {
         // its colour, so the result does not depend on the order inside a pass.
         let st = Stencil { inv_open: &self.so, rhs: &self.rhs };
         self.checker.pack(&self.pad, &st, gw + 2, gh + 2);
-        // Only the padded rows that hold fluid cells, and in each only its fluid span.
-        let rows = self.checker.find_spans(&self.kind, gw);
+        // Only the runs of cells that cover the fluid ones.
+        self.checker.find_runs(&self.kind, gw);
         for _ in 0..s.iterations {
-            self.checker.sweep(s.omega, rows.clone());
+            self.checker.sweep(s.omega);
         }
         self.checker.unpack(&mut self.pad, gw + 2);
         for j in 0..gh {
