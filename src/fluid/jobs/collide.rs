@@ -111,10 +111,11 @@ impl LocalStore {
                 v.resize(padded, 0.0);
             }
         }
+        // The outputs are padded too: the vectorised pair step adds to LANES of them at a time.
         for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq, &mut self.t, &mut self.oh]
         {
-            if v.len() < n {
-                v.resize(n, 0.0);
+            if v.len() < padded {
+                v.resize(padded, 0.0);
             }
         }
         for v in [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id] {
@@ -122,8 +123,8 @@ impl LocalStore {
                 v.resize(padded, 0);
             }
         }
-        if self.ot.len() < n {
-            self.ot.resize(n, 0);
+        if self.ot.len() < padded {
+            self.ot.resize(padded, 0);
         }
         // One gather per field (each a tight loop the compiler turns into vector gathers).
         let at = |v: &[f32], i: u32| v[i as usize];
@@ -271,6 +272,8 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
 #[inline(always)]
 fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize, cx: u32, cy: u32, p: &PairParams) {
     let nm = p.materials;
+    // A cell of one material (the common case) takes its pair constants once, not per pair.
+    let one = ls.mat[..n].iter().all(|&m| m == ls.mat[0]);
     for a in 0..n {
         let (xa, ya, ra, ba) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a]);
         let (ca, da) = (ls.cx0[a], ls.cy0[a]);
@@ -300,10 +303,18 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
             if live < LANES {
                 mask &= (1u32 << live) - 1;
             }
-            while mask != 0 {
-                let k = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                pair::<FX>(ls, a, b0 + k, nm, p);
+            if AVX512 {
+                if mask != 0 {
+                    // SAFETY: `AVX512` is set only where the CPU has AVX-512F; the store's
+                    // buffers hold LANES past b0 (the padding).
+                    unsafe { pairs_avx512::<FX>(ls, a, b0, mask as u16, p, one) };
+                }
+            } else {
+                while mask != 0 {
+                    let k = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    pair::<FX>(ls, a, b0 + k, nm, p);
+                }
             }
             b0 += LANES;
         }
@@ -381,6 +392,146 @@ unsafe fn lane_mask_avx512(t: &LaneTest) -> u32 {
 
 #[cfg(not(target_arch = "x86_64"))]
 unsafe fn lane_mask_avx512(_: &LaneTest) -> u32 {
+    unreachable!("AVX-512 is only selected on x86_64")
+}
+
+/// [`pair`] for the pairs of particle a with the partners `b0 + k` for every bit k of `mask`, in
+/// AVX-512: the same operations in the same order, across the lanes, so the same bits (IEEE
+/// add, multiply, divide and square root are exact-rounded in either form, and no sum is
+/// reassociated). The partners' sums take one masked vector add each (they are distinct
+/// particles); particle a's are added lane by lane in the order [`cell_pairs`] would, and kept
+/// in registers meanwhile (nothing else touches them). `one`: every particle of the cell has the
+/// same material.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn pairs_avx512<const FX: bool>(ls: &mut LocalStore, a: usize, b0: usize, mask: u16, p: &PairParams, one: bool) {
+    use std::arch::x86_64::*;
+    let lanes = b0..b0 + LANES;
+    // SAFETY (every block below): the caller checked the CPU; every slice indexed by `lanes`
+    // holds them (the slicing checks it), and the gathers' indices are clamped into `p.pair`.
+    unsafe {
+        let ld = |v: &[f32]| _mm512_loadu_ps(v[lanes.clone()].as_ptr());
+        let s = |v: f32| _mm512_set1_ps(v);
+        let zero = _mm512_setzero_ps();
+        let dx = _mm512_sub_ps(ld(&ls.x), s(ls.x[a]));
+        let dy = _mm512_sub_ps(ld(&ls.y), s(ls.y[a]));
+        let d = _mm512_sqrt_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)));
+        let rsum = _mm512_add_ps(s(ls.r[a]), ld(&ls.r));
+        let reach = _mm512_add_ps(_mm512_add_ps(rsum, s(ls.b[a])), ld(&ls.b));
+        let (mut nx, mut ny) = (_mm512_div_ps(dx, d), _mm512_div_ps(dy, d));
+        // Pairs at (nearly) the same point: `pair`'s fallback direction, lane by lane.
+        let close = _mm512_mask_cmp_ps_mask::<_CMP_NGT_UQ>(mask, d, s(1e-6));
+        if close != 0 {
+            let (mut ax, mut ay) = ([0.0f32; LANES], [0.0f32; LANES]);
+            _mm512_storeu_ps(ax.as_mut_ptr(), nx);
+            _mm512_storeu_ps(ay.as_mut_ptr(), ny);
+            let mut m = close;
+            while m != 0 {
+                let k = m.trailing_zeros() as usize;
+                m &= m - 1;
+                (ax[k], ay[k]) = fallback_normal(ls.id[a], ls.id[b0 + k]);
+            }
+            (nx, ny) = (_mm512_loadu_ps(ax.as_ptr()), _mm512_loadu_ps(ay.as_ptr()));
+        }
+        let overlap = _mm512_max_ps(_mm512_sub_ps(rsum, d), zero);
+        let nm = p.materials;
+        let ma = ls.mat[a] as usize;
+        let mb = _mm512_loadu_si512(ls.mat[lanes.clone()].as_ptr().cast());
+        // Entry `j` of the (a, b) material pair's record in a table of `width`-float records.
+        let gather = |table: *const f32, len: usize, width: i32, j: i32| {
+            let at =
+                _mm512_mullo_epi32(_mm512_add_epi32(_mm512_set1_epi32((ma * nm) as i32), mb), _mm512_set1_epi32(width));
+            let idx = _mm512_min_epu32(_mm512_add_epi32(at, _mm512_set1_epi32(j)), _mm512_set1_epi32(len as i32 - 1));
+            _mm512_mask_i32gather_ps::<4>(zero, mask, idx, table)
+        };
+        let (kk, wa, wb) = if one {
+            let [kk, wa, wb, _] = p.pair[ma * nm + ma];
+            (s(kk), s(wa), s(wb))
+        } else {
+            let (flat, len) = (p.pair.as_ptr().cast::<f32>(), p.pair.len() * 4);
+            (gather(flat, len, 4, 0), gather(flat, len, 4, 1), gather(flat, len, 4, 2))
+        };
+        let dvx = _mm512_sub_ps(ld(&ls.vx), s(ls.vx[a]));
+        let dvy = _mm512_sub_ps(ld(&ls.vy), s(ls.vy[a]));
+        let vn = _mm512_add_ps(_mm512_mul_ps(dvx, nx), _mm512_mul_ps(dvy, ny));
+        let imp = _mm512_max_ps(
+            _mm512_sub_ps(
+                _mm512_mul_ps(_mm512_mul_ps(kk, s(p.stiffness)), _mm512_sub_ps(reach, d)),
+                _mm512_mul_ps(s(p.damping), vn),
+            ),
+            zero,
+        );
+        let shift = _mm512_mul_ps(_mm512_mul_ps(kk, s(p.hard)), _mm512_max_ps(_mm512_sub_ps(overlap, s(p.soft)), zero));
+        let terms =
+            [_mm512_mul_ps(nx, imp), _mm512_mul_ps(ny, imp), _mm512_mul_ps(nx, shift), _mm512_mul_ps(ny, shift)];
+        let outs = [&mut ls.ofx, &mut ls.ofy, &mut ls.osx, &mut ls.osy, &mut ls.osq];
+        let mut mine = [[0.0f32; LANES]; 5];
+        for (k, out) in outs.into_iter().enumerate() {
+            let (term_b, term_a) =
+                if k < 4 { (_mm512_mul_ps(terms[k], wb), _mm512_mul_ps(terms[k], wa)) } else { (overlap, overlap) };
+            let dst = out[lanes.clone()].as_mut_ptr();
+            _mm512_storeu_ps(dst, _mm512_mask_add_ps(_mm512_loadu_ps(dst), mask, _mm512_loadu_ps(dst), term_b));
+            _mm512_storeu_ps(mine[k].as_mut_ptr(), term_a);
+        }
+        let mut acc = [ls.ofx[a], ls.ofy[a], ls.osx[a], ls.osy[a], ls.osq[a]];
+        let mut m = mask;
+        while m != 0 {
+            let k = m.trailing_zeros() as usize;
+            m &= m - 1;
+            acc[0] -= mine[0][k];
+            acc[1] -= mine[1][k];
+            acc[2] -= mine[2][k];
+            acc[3] -= mine[3][k];
+            acc[4] += mine[4][k];
+        }
+        [ls.ofx[a], ls.ofy[a], ls.osx[a], ls.osy[a], ls.osq[a]] = acc;
+        if FX {
+            // What each touched, as `pair` records it (an OR, so in any order).
+            let bit = _mm512_set1_epi64(1i64 << ma);
+            for half in 0..2 {
+                let dst = ls.ot[b0 + 8 * half..b0 + 8 * half + 8].as_mut_ptr().cast::<__m512i>();
+                let m8 = (mask >> (8 * half)) as u8;
+                _mm512_storeu_si512(
+                    dst,
+                    _mm512_mask_or_epi64(_mm512_loadu_si512(dst), m8, _mm512_loadu_si512(dst), bit),
+                );
+            }
+            let mut m = mask;
+            let mut touched = ls.ot[a];
+            while m != 0 {
+                let k = m.trailing_zeros() as usize;
+                m &= m - 1;
+                touched |= 1u64 << ls.mat[b0 + k];
+            }
+            ls.ot[a] = touched;
+            // Heat: `heat::flow`'s product in its order.
+            let (k, reduced) = if one {
+                let [k, reduced] = p.heat_pair[ma * nm + ma];
+                (s(k), s(reduced))
+            } else {
+                let (flat, len) = (p.heat_pair.as_ptr().cast::<f32>(), p.heat_pair.len() * 2);
+                (gather(flat, len, 2, 0), gather(flat, len, 2, 1))
+            };
+            let dt = _mm512_sub_ps(s(ls.t[a]), ld(&ls.t));
+            let q = _mm512_mul_ps(_mm512_mul_ps(_mm512_mul_ps(s(heat::PER_CONTACT * p.heat_scale), k), reduced), dt);
+            let dst = ls.oh[lanes.clone()].as_mut_ptr();
+            _mm512_storeu_ps(dst, _mm512_mask_add_ps(_mm512_loadu_ps(dst), mask, _mm512_loadu_ps(dst), q));
+            let mut qs = [0.0f32; LANES];
+            _mm512_storeu_ps(qs.as_mut_ptr(), q);
+            let mut m = mask;
+            let mut heat = ls.oh[a];
+            while m != 0 {
+                let k = m.trailing_zeros() as usize;
+                m &= m - 1;
+                heat -= qs[k];
+            }
+            ls.oh[a] = heat;
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn pairs_avx512<const FX: bool>(_: &mut LocalStore, _: usize, _: usize, _: u16, _: &PairParams, _: bool) {
     unreachable!("AVX-512 is only selected on x86_64")
 }
 
@@ -469,6 +620,101 @@ mod tests {
         assert_eq!(differing, 0);
         // The inputs exercise both outcomes (a mask of all zeros everywhere would prove nothing).
         assert!(set_bits > 10_000 && set_bits < 20_000 * LANES as u32 / 2, "{set_bits} bits set");
+    }
+
+    /// The AVX-512 pair step gives the scalar one's sums bit for bit, with and without effects,
+    /// in cells of one material (constants taken once) and of three (gathered per pair), with
+    /// particles at the same point (the fallback direction) and the cell tests in play.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx512_pair_step_matches_the_scalar_one() {
+        if !std::arch::is_x86_feature_detected!("avx512f") {
+            return;
+        }
+        let mut h = 0x9e37_79b9u32;
+        let mut next = || {
+            h ^= h << 13;
+            h ^= h >> 17;
+            h ^= h << 5;
+            h
+        };
+        let nm = 3;
+        let pair: Vec<[f32; 4]> =
+            (0..nm * nm).map(|k| [1.0 + k as f32 * 0.25, 0.5 + k as f32 * 0.05, 0.7, 0.0]).collect();
+        let heat_pair: Vec<[f32; 2]> = (0..nm * nm).map(|k| [0.1 * (k + 1) as f32, 2.0 + k as f32]).collect();
+        let p = PairParams {
+            stiffness: 0.3,
+            damping: 0.2,
+            soft: 0.1,
+            hard: 0.4,
+            radius: &[0.5, 0.6, 0.45],
+            heat_pair: &heat_pair,
+            heat_scale: 1.0,
+            pair: &pair,
+            materials: nm,
+        };
+        let mut pairs_seen = 0;
+        for round in 0..400 {
+            let n = 1 + (next() % 60) as usize;
+            let f = |v: u32, span: f32| (v % 4096) as f32 / 4096.0 * span;
+            let mut x: Vec<f32> = (0..n).map(|_| f(next(), 6.0)).collect();
+            let mut y: Vec<f32> = (0..n).map(|_| f(next(), 6.0)).collect();
+            // A few particles on top of another: the pile-up case.
+            for k in (3..n).step_by(7) {
+                (x[k], y[k]) = (x[k - 3], y[k - 3]);
+            }
+            let px: Vec<f32> = x.iter().map(|&v| v - f(next(), 0.5) + 0.25).collect();
+            let py: Vec<f32> = y.iter().map(|&v| v - f(next(), 0.5) + 0.25).collect();
+            let bias: Vec<f32> = (0..n).map(|_| f(next(), 0.2)).collect();
+            let one_material = round % 2 == 0;
+            let material: Vec<u8> = (0..n).map(|_| if one_material { 1 } else { (next() % 3) as u8 }).collect();
+            let key: Vec<u32> =
+                (0..n).map(|_| Key::new((next() % 2) as usize, (next() % 2) as usize, false, false).0).collect();
+            let id: Vec<u32> = (0..n as u32).collect();
+            let temp: Vec<f32> = (0..n).map(|_| f(next(), 1000.0)).collect();
+            let inp = Inputs {
+                x: &x,
+                y: &y,
+                px: &px,
+                py: &py,
+                bias: &bias,
+                material: &material,
+                key: &key,
+                id: &id,
+                temp: &temp,
+            };
+            let list: Vec<u32> = (0..n as u32).collect();
+            let outputs = |ls: &LocalStore| {
+                let f = [&ls.ofx, &ls.ofy, &ls.osx, &ls.osy, &ls.osq, &ls.oh];
+                let mut v: Vec<u64> = f.iter().flat_map(|o| o[..n].iter().map(|x| x.to_bits() as u64)).collect();
+                v.extend_from_slice(&ls.ot[..n]);
+                v
+            };
+            for fx in [false, true] {
+                let (mut scalar, mut wide) = (LocalStore::default(), LocalStore::default());
+                for (ls, avx) in [(&mut scalar, false), (&mut wide, true)] {
+                    if fx {
+                        ls.load::<true>(&list, &inp, &p);
+                        if avx {
+                            cell_pairs::<true, true>(ls, n, 1, 1, &p);
+                        } else {
+                            cell_pairs::<true, false>(ls, n, 1, 1, &p);
+                        }
+                    } else {
+                        ls.load::<false>(&list, &inp, &p);
+                        if avx {
+                            cell_pairs::<false, true>(ls, n, 1, 1, &p);
+                        } else {
+                            cell_pairs::<false, false>(ls, n, 1, 1, &p);
+                        }
+                    }
+                }
+                assert_eq!(outputs(&scalar), outputs(&wide), "round {round}, effects {fx}");
+                pairs_seen += scalar.osq[..n].iter().filter(|&&q| q > 0.0).count();
+            }
+        }
+        // Most rounds have touching pairs (all-zero sums would compare equal and prove nothing).
+        assert!(pairs_seen > 4000, "{pairs_seen} particles with contacts");
     }
 
     /// Sharing the largest capacity among workers must be a fixed point: a store given another's
