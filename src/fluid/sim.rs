@@ -36,6 +36,16 @@ const COLLIDE_BYTES: usize = 56;
 const GATHER_BYTES: usize = 40;
 const UPDATE_BYTES: usize = 24;
 const GRID_BYTES: usize = 8;
+
+/// The size of a job's packets: at most `most` (what fits the local store), and as even as can
+/// be over a number of packets that is a multiple of the worker count. A job has few packets (3
+/// to 13 at 32,768 particles), and cutting each at the budget left one worker a whole packet
+/// more than the other (two of three, three of five); the packets only change timing.
+fn packet_target(total: usize, most: usize, workers: usize) -> usize {
+    let most = most.max(1);
+    let count = total.div_ceil(most).max(1).next_multiple_of(workers.max(1));
+    total.div_ceil(count).clamp(1, most)
+}
 /// Frames between two sorts of the particles into cell order: particles move less than a cell
 /// in a few frames, so the order decays slowly, and a sort costs about a grid build.
 const SORT_EVERY: u64 = 8;
@@ -644,9 +654,9 @@ impl Sim {
         deleted
     }
 
-    /// Index-range packet bounds for `n` items of `bytes` each.
-    fn index_bounds(out: &mut Vec<usize>, n: usize, bytes: usize, budget: usize) {
-        let per = (budget / bytes).max(1);
+    /// Index-range packet bounds for `n` items of `bytes` each, on `workers`.
+    fn index_bounds(out: &mut Vec<usize>, n: usize, bytes: usize, budget: usize, workers: usize) {
+        let per = packet_target(n, (budget / bytes).max(1), workers);
         out.clear();
         let mut a = 0;
         out.push(0);
@@ -684,8 +694,10 @@ impl Sim {
         let n_entries = self.grid.entries.len();
         reserve_with_headroom(&mut self.out, n_entries);
         self.out.resize(n_entries, EntryOut::default());
-        // Packets of whole cells, cut when their entries would overflow the local store.
+        // Packets of whole cells, cut when their entries would overflow the local store or
+        // reach the even share.
         let per = (self.settings.packet_budget / COLLIDE_BYTES).max(1);
+        let target = packet_target(n_entries, per, self.settings.workers);
         let b = &mut self.bounds;
         b.collide.clear();
         b.collide_cells.clear();
@@ -694,7 +706,7 @@ impl Sim {
         let mut acc = 0;
         for c in 0..self.shape.cells() {
             let n = (self.grid.start[c + 1] - self.grid.start[c]) as usize;
-            if acc > 0 && acc + n > per {
+            if acc > 0 && (acc + n > per || acc >= target) {
                 b.collide.push(self.grid.start[c] as usize);
                 b.collide_cells.push(c);
                 acc = 0;
@@ -745,7 +757,13 @@ impl Sim {
     fn gather(&mut self) {
         let t = Instant::now();
         let n = self.particles.len();
-        Self::index_bounds(&mut self.bounds.gather, n, GATHER_BYTES, self.settings.packet_budget);
+        Self::index_bounds(
+            &mut self.bounds.gather,
+            n,
+            GATHER_BYTES,
+            self.settings.packet_budget,
+            self.settings.workers,
+        );
         let p = &mut self.particles;
         let temp = (self.plan.heat && !p.temp.is_empty()).then_some(&mut p.temp[..]);
         let touched = (!self.touched.is_empty()).then_some(&mut self.touched[..]);
@@ -808,7 +826,13 @@ impl Sim {
     fn update(&mut self, dt: f32) {
         let t = Instant::now();
         let n = self.particles.len();
-        Self::index_bounds(&mut self.bounds.update, n, UPDATE_BYTES, self.settings.packet_budget);
+        Self::index_bounds(
+            &mut self.bounds.update,
+            n,
+            UPDATE_BYTES,
+            self.settings.packet_budget,
+            self.settings.workers,
+        );
         let dt_prev = if self.dt_prev > 0.0 { self.dt_prev } else { dt };
         let g = self.settings.gravity * (dt * (dt + dt_prev) * 0.5);
         let frames_per_step = dt / FRAME_DT;
@@ -1019,13 +1043,16 @@ impl Sim {
         // Regions of whole cell rows, sized from the last grid's rows (the bounds only change
         // timing, never the result).
         let per = (self.settings.packet_budget / GRID_BYTES).max(1);
+        let row_entries = |gy: usize| (self.grid.start[(gy + 1) * gw] - self.grid.start[gy * gw]) as usize;
+        let total: usize = (0..gh).map(|gy| row_entries(gy).max(1)).sum();
+        let target = packet_target(total, per, self.settings.workers);
         let b = &mut self.bounds;
         b.region_rows.clear();
         b.region_rows.push(0);
         let mut acc = 0usize;
         for gy in 0..gh {
-            let n = (self.grid.start[(gy + 1) * gw] - self.grid.start[gy * gw]) as usize;
-            if acc > 0 && acc + n > per {
+            let n = row_entries(gy);
+            if acc > 0 && (acc + n > per || acc >= target) {
                 b.region_rows.push(gy);
                 acc = 0;
             }
@@ -1219,12 +1246,15 @@ mod tests {
             let y = 8.0 + (s % 4800) as f32 / 100.0;
             sim.spawn(NewParticle::at(Vec2::new(x, y), WATER)).unwrap();
         }
-        // Spawning sets each particle's key.
-        sim.build_grid();
+        // Spawning sets each particle's key. The jobs run inside the pool, as in a frame.
         let before: Vec<(f32, f32)> =
             (0..sim.particles.len()).map(|i| (sim.particles.x[i], sim.particles.y[i])).collect();
-        sim.collide(FRAME_DT);
-        sim.gather();
+        let spu = sim.spu.clone();
+        spu.run(|| {
+            sim.build_grid();
+            sim.collide(FRAME_DT);
+            sim.gather();
+        });
         let p = &sim.particles;
         let st = &sim.settings;
         for i in 0..p.len() {

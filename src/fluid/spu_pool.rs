@@ -2,11 +2,20 @@
 //! handed to the driver through a mutex and a condition variable and runs entirely inside the
 //! pool, so every `join` of its jobs goes to a worker's own deque. Entering a rayon pool from
 //! outside (`install`) pushes onto the pool's global injector, which allocates a fresh block every
-//! 63 entries; with the driver, a warmed-up frame allocates nothing at all. Owns only the threads
-//! and the hand-off; knows nothing of particles or jobs.
+//! 63 entries; with the driver, a warmed-up frame allocates nothing at all.
+//!
+//! As many further workers as the machine has other cores are *helpers*: parked between frames,
+//! and during one polling the pool for work (`rayon::yield_now`) instead of going to sleep when
+//! they find none. An idle rayon worker falls asleep within tens of microseconds, and waking it
+//! costs the pushing thread a system call and the job the sleeper's wake-up time (measured here:
+//! ~20 µs and ~40 µs more, five times a frame); a frame's serial stretches (the pressure
+//! solve's) are longer than that. Parked workers run no other rayon work, so the pool is used
+//! only inside [`SpuPool::run`]. Owns only the threads and the hand-off; knows nothing of
+//! particles or jobs.
 
 use std::any::Any;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 
 /// A task borrowed for the length of one [`SpuPool::run`] call, its lifetime erased.
@@ -21,6 +30,8 @@ struct Slot {
     finished: bool,
     panic: Option<Box<dyn Any + Send>>,
     quit: bool,
+    /// Driver and helpers that have started their loops.
+    started: usize,
 }
 
 #[derive(Default)]
@@ -28,6 +39,10 @@ struct Shared {
     slot: Mutex<Slot>,
     go: Condvar,
     done: Condvar,
+    /// A frame is running: helpers poll for work. Set under the slot's lock (so that a helper
+    /// checking it there cannot miss the wake-up), cleared by the driver when the frame is done.
+    frame: AtomicBool,
+    help: Condvar,
 }
 
 impl Shared {
@@ -49,12 +64,30 @@ impl SpuPool {
         let shared = Arc::new(Shared::default());
         let s = shared.clone();
         pool.spawn(move || drive(&s));
+        // Helpers on the other cores, never more: a helper polls, so two on one core would take
+        // turns at nothing.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let helpers = workers.min(cores) - 1;
+        for _ in 0..helpers {
+            let s = shared.clone();
+            pool.spawn(move || help(&s));
+        }
+        // Until every loop has a thread of its own, the others' jobs wait in the pool's queue,
+        // and a worker looking for work (the driver inside a frame, a helper) would run one
+        // nested, never to return. So no frame starts before they all have.
+        let mut slot = shared.lock();
+        while slot.started < 1 + helpers {
+            slot = shared.done.wait(slot).unwrap_or_else(|e| e.into_inner());
+        }
+        drop(slot);
         Ok(SpuPool { pool, shared })
     }
 
-    /// The rayon pool, for jobs that split themselves with `join` (inside [`SpuPool::run`] they
-    /// run on the calling worker without entering the pool from outside).
+    /// The rayon pool, for jobs that split themselves with `join`, inside [`SpuPool::run`] only
+    /// (they run on the calling worker without entering the pool from outside; outside a frame
+    /// every worker may be parked, and a job entered from outside would wait forever).
     pub(crate) fn rayon(&self) -> &rayon::ThreadPool {
+        assert!(self.pool.current_thread_index().is_some(), "the SPU pool is used only inside SpuPool::run");
         &self.pool
     }
 
@@ -75,7 +108,9 @@ impl SpuPool {
         let mut slot = self.shared.lock();
         slot.task = Some(TaskPtr(task));
         slot.finished = false;
+        self.shared.frame.store(true, Ordering::Release);
         self.shared.go.notify_one();
+        self.shared.help.notify_all();
         while !slot.finished {
             slot = self.shared.done.wait(slot).unwrap_or_else(|e| e.into_inner());
         }
@@ -92,11 +127,13 @@ impl Drop for SpuPool {
     fn drop(&mut self) {
         self.shared.lock().quit = true;
         self.shared.go.notify_one();
+        self.shared.help.notify_all();
     }
 }
 
 /// The driver's loop: wait for a task, run it, report, until told to quit.
 fn drive(shared: &Shared) {
+    started(shared);
     loop {
         let mut slot = shared.lock();
         while slot.task.is_none() && !slot.quit {
@@ -109,10 +146,47 @@ fn drive(shared: &Shared) {
         drop(slot);
         // SAFETY: `run` is blocked until `finished` is set below, keeping the task alive.
         let result = catch_unwind(AssertUnwindSafe(|| unsafe { (*task)() }));
+        shared.frame.store(false, Ordering::Release);
         let mut slot = shared.lock();
         slot.panic = result.err();
         slot.finished = true;
         shared.done.notify_one();
+    }
+}
+
+/// Counts a loop in as started.
+fn started(shared: &Shared) {
+    shared.lock().started += 1;
+    shared.done.notify_all();
+}
+
+/// A helper's loop: parked between frames; during one, take any job the pool has, and when there
+/// is none poll again (after a while letting the OS run others: the machine may be shared).
+fn help(shared: &Shared) {
+    started(shared);
+    loop {
+        {
+            let mut slot = shared.lock();
+            while !shared.frame.load(Ordering::Acquire) && !slot.quit {
+                slot = shared.help.wait(slot).unwrap_or_else(|e| e.into_inner());
+            }
+            if slot.quit {
+                return;
+            }
+        }
+        let mut idle = 0u32;
+        while shared.frame.load(Ordering::Acquire) {
+            if rayon::yield_now() == Some(rayon::Yield::Executed) {
+                idle = 0;
+            } else {
+                idle = idle.saturating_add(1);
+                if idle < 4096 {
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::yield_now();
+                }
+            }
+        }
     }
 }
 
