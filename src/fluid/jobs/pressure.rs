@@ -85,7 +85,9 @@ pub(crate) struct PressureGrid {
     /// The splat's particles binned by the row of their cell stencil, and where each row starts.
     order: Vec<u32>,
     bin_start: Vec<u32>,
-    cursor: Vec<u32>,
+    /// Per half of the particles: counts per row, then where the half's next particle of a row
+    /// goes.
+    half_counts: [Vec<u32>; 2],
     checker: Checker,
     /// Per cell: the field says wall at its centre; emptied when the field changes
     /// ([`PressureGrid::walls_changed`]) or the grid is resized, and computed again when empty.
@@ -292,7 +294,7 @@ impl Checker {
         j * self.w2 + (i + j) / 2
     }
 
-    fn pack(&mut self, pad: &[f32], st: &Stencil, pw: usize, ph: usize) {
+    fn pack(&mut self, pad: &[f32], st: &Stencil, (pw, ph): (usize, usize), pool: &rayon::ThreadPool) {
         // pw / 2 + 1 keeps rows from overlapping despite the skew; more gives no gain.
         self.w2 = pw / 2 + 1;
         self.rows = ph;
@@ -303,22 +305,31 @@ impl Checker {
                 v.resize(n, 0.0);
             }
         }
-        for j in 0..ph {
-            for i in 0..pw {
-                let (c, q, k) = ((i + j) & 1, j * pw + i, self.at(i, j));
-                self.p[c][k] = pad[q];
-                self.inv_open[c][k] = st.inv_open[q];
-                self.rhs[c][k] = st.rhs[q];
+        // The two colours side by side (each fills only its own arrays).
+        let w2 = self.w2;
+        let fill = |c: usize, p: &mut [f32], so: &mut [f32], sh: &mut [f32]| {
+            for j in 0..ph {
+                for i in ((c ^ (j & 1))..pw).step_by(2) {
+                    let (q, k) = (j * pw + i, j * w2 + (i + j) / 2);
+                    p[k] = pad[q];
+                    so[k] = st.inv_open[q];
+                    sh[k] = st.rhs[q];
+                }
             }
-        }
+        };
+        let ([p0, p1], [o0, o1], [r0, r1]) = (&mut self.p, &mut self.inv_open, &mut self.rhs);
+        pool.install(|| rayon::join(|| fill(0, p0, o0, r0), || fill(1, p1, o1, r1)));
     }
 
-    fn unpack(&self, pad: &mut [f32], pw: usize) {
-        for j in 0..self.rows {
-            for i in 0..pw {
-                pad[j * pw + i] = self.p[(i + j) & 1][self.at(i, j)];
-            }
-        }
+    fn unpack(&self, pad: &mut [f32], pw: usize, pool: &rayon::ThreadPool) {
+        use rayon::prelude::*;
+        pool.install(|| {
+            pad.par_chunks_mut(pw).take(self.rows).enumerate().for_each(|(j, row)| {
+                for (i, v) in row.iter_mut().enumerate() {
+                    *v = self.p[(i + j) & 1][self.at(i, j)];
+                }
+            })
+        });
     }
 
     /// One red-black sweep over the runs (cells outside them are not fluid and stay at 0
@@ -382,6 +393,27 @@ fn checker_pass(
             // Pressure pushes, never pulls; cells that are not fluid (inv_open 0) stay at 0.
             pc[k] = if so[k] > 0.0 { v.max(0.0) } else { 0.0 };
         }
+    }
+}
+
+/// An output two workers fill at once, each at slots no other writes.
+#[derive(Clone, Copy)]
+struct SharedOut(*mut u32, usize);
+
+// SAFETY: used only as [`PressureGrid::bin`] does: every slot is written by one worker only.
+unsafe impl Send for SharedOut {}
+unsafe impl Sync for SharedOut {}
+
+impl SharedOut {
+    /// Writes slot `k` (checked to be in bounds).
+    ///
+    /// # Safety
+    /// No other thread writes or reads slot `k` meanwhile.
+    #[inline(always)]
+    unsafe fn set(&self, k: usize, v: u32) {
+        assert!(k < self.1);
+        // SAFETY: in bounds (above); exclusive by the caller's promise.
+        unsafe { *self.0.add(k) = v };
     }
 }
 
@@ -460,7 +492,7 @@ impl PressureGrid {
         only: Option<(&[u8], &[bool])>,
     ) {
         let (gw, gh, h) = (self.gw, self.gh, self.h);
-        self.bin(x, y, only);
+        self.bin(x, y, only, pool);
         self.uw.fill([0.0; 2]);
         self.vw.fill([0.0; 2]);
         self.mass.fill(0.0);
@@ -501,16 +533,17 @@ impl PressureGrid {
                 }
             });
         });
-        for (u, &[uw, w]) in self.u.iter_mut().zip(&self.uw) {
-            *u = if w > 1e-6 { uw / w } else { 0.0 };
+        // The face velocities, and a copy of them to take the projection's change against (as
+        // FLIP does): a face on a wall loses its wall-ward flow, which is what holds the fluid
+        // next to it. The u-faces and the v-faces side by side.
+        fn average(val: &mut [f32], copy: &mut [f32], sums: &[[f32; 2]]) {
+            for ((u, du), &[uw, w]) in val.iter_mut().zip(copy.iter_mut()).zip(sums) {
+                *u = if w > 1e-6 { uw / w } else { 0.0 };
+                *du = *u;
+            }
         }
-        for (v, &[vw, w]) in self.v.iter_mut().zip(&self.vw) {
-            *v = if w > 1e-6 { vw / w } else { 0.0 };
-        }
-        // The splatted velocities, to take the projection's change against (as FLIP does): a face
-        // on a wall loses its wall-ward flow, which is what holds the fluid next to it.
-        self.du.copy_from_slice(&self.u);
-        self.dv.copy_from_slice(&self.v);
+        let (u, du, uw, v, dv, vw) = (&mut self.u, &mut self.du, &self.uw, &mut self.v, &mut self.dv, &self.vw);
+        pool.install(|| rayon::join(|| average(u, du, uw), || average(v, dv, vw)));
         // Cells: solid where the field says wall at the centre (kept until the field changes),
         // fluid where dense enough. Rows in parallel here and below: each writes only its own row.
         use rayon::prelude::*;
@@ -610,13 +643,13 @@ impl PressureGrid {
         // first on the cells with i + j even, then odd. Within a colour no cell reads another of
         // its colour, so the result does not depend on the order inside a pass.
         let st = Stencil { inv_open: &self.so, rhs: &self.rhs };
-        self.checker.pack(&self.pad, &st, gw + 2, gh + 2);
+        self.checker.pack(&self.pad, &st, (gw + 2, gh + 2), pool);
         // Only the runs of cells that cover the fluid ones.
         self.checker.find_runs(&self.kind, gw);
         for _ in 0..s.iterations {
             self.checker.sweep(s.omega);
         }
-        self.checker.unpack(&mut self.pad, gw + 2);
+        self.checker.unpack(&mut self.pad, gw + 2, pool);
         for j in 0..gh {
             self.p[j * gw..(j + 1) * gw].copy_from_slice(&self.pad[(j + 1) * pw + 1..(j + 1) * pw + 1 + gw]);
         }
@@ -663,27 +696,50 @@ impl PressureGrid {
     }
 
     /// Bins the particles the pressure holds by the row of their cell stencil (a counting sort,
-    /// in index order within a row) into `order`, row j's from `bin_start[j]`.
-    fn bin(&mut self, x: &[f32], y: &[f32], only: Option<(&[u8], &[bool])>) {
+    /// in index order within a row) into `order`, row j's from `bin_start[j]`. The two halves of
+    /// the particles are counted and placed side by side on `pool` (the first half's particles of
+    /// a row before the second's, so the order is the same as one pass would give).
+    fn bin(&mut self, x: &[f32], y: &[f32], only: Option<(&[u8], &[bool])>, pool: &rayon::ThreadPool) {
         let (gw, gh, inv) = (self.gw, self.gh, 1.0 / self.h);
+        let n = x.len().min(y.len());
         let kept = |i: usize| only.is_none_or(|(m, l)| l[m[i] as usize]);
         let row = |i: usize| stencils(x[i] * inv, y[i] * inv, gw, gh)[1].0;
+        let halves = [0..n / 2, n / 2..n];
+        // Per half, counts per row (shifted by one, for the prefix sum).
+        let [c0, c1] = &mut self.half_counts;
+        for c in [&mut *c0, &mut *c1] {
+            c.clear();
+            c.resize(gh + 1, 0);
+        }
+        let count = |c: &mut Vec<u32>, r: std::ops::Range<usize>| {
+            for i in r.filter(|&i| kept(i)) {
+                c[row(i) + 1] += 1;
+            }
+        };
+        pool.install(|| rayon::join(|| count(c0, halves[0].clone()), || count(c1, halves[1].clone())));
         self.bin_start.clear();
         self.bin_start.resize(gh + 1, 0);
-        for i in (0..x.len()).filter(|&i| kept(i)) {
-            self.bin_start[row(i) + 1] += 1;
-        }
         for j in 0..gh {
-            self.bin_start[j + 1] += self.bin_start[j];
+            self.bin_start[j + 1] = self.bin_start[j] + c0[j + 1] + c1[j + 1];
         }
-        self.cursor.clear();
-        self.cursor.extend_from_slice(&self.bin_start[..gh]);
+        // Where each half's particles of row j go: the first half's from the row's start, the
+        // second's after them.
+        for j in 0..gh {
+            (c0[j], c1[j]) = (self.bin_start[j], self.bin_start[j] + c0[j + 1]);
+        }
         self.order.resize(self.bin_start[gh] as usize, 0);
-        for i in (0..x.len()).filter(|&i| kept(i)) {
-            let c = &mut self.cursor[row(i)];
-            self.order[*c as usize] = i as u32;
-            *c += 1;
-        }
+        let order = SharedOut(self.order.as_mut_ptr(), self.order.len());
+        let place = |cursor: &mut Vec<u32>, r: std::ops::Range<usize>| {
+            for i in r.filter(|&i| kept(i)) {
+                let c = &mut cursor[row(i)];
+                // SAFETY: the counts make every particle's slot distinct (the halves' ranges of a
+                // row do not overlap, and a cursor moves only within its own), and `set` checks
+                // it is in bounds.
+                unsafe { order.set(*c as usize, i as u32) };
+                *c += 1;
+            }
+        };
+        pool.install(|| rayon::join(|| place(c0, halves[0].clone()), || place(c1, halves[1].clone())));
     }
 
     /// The new velocity of a particle at (x, y) moving at `v` (px per step): its own velocity
@@ -751,7 +807,8 @@ impl PressureGrid {
         b += (self.uw.capacity() + self.vw.capacity()) * 8;
         b += f(&self.du) + f(&self.dv) + f(&self.pad) + self.kind.capacity();
         b += f(&self.so) + f(&self.rhs);
-        b += (self.order.capacity() + self.bin_start.capacity() + self.cursor.capacity()) * 4;
+        b += (self.order.capacity() + self.bin_start.capacity()) * 4;
+        b += self.half_counts.iter().map(|c| c.capacity() * 4).sum::<usize>();
         b
     }
 
