@@ -572,6 +572,16 @@ fn pair<const FX: bool>(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &
 mod tests {
     use super::*;
 
+    /// A reproducible stream of pseudo-random words (xorshift32) for the randomised tests.
+    fn xorshift(mut h: u32) -> impl FnMut() -> u32 {
+        move || {
+            h ^= h << 13;
+            h ^= h >> 17;
+            h ^= h << 5;
+            h
+        }
+    }
+
     /// The AVX-512 pair test gives the portable one's mask, bit for bit, on random lanes built
     /// to straddle both tests (distances around the reach, cells around the cell), with ties.
     #[test]
@@ -580,13 +590,7 @@ mod tests {
         if !std::arch::is_x86_feature_detected!("avx512f") {
             return;
         }
-        let mut h = 0x1234_5678u32;
-        let mut next = || {
-            h ^= h << 13;
-            h ^= h >> 17;
-            h ^= h << 5;
-            h
-        };
+        let mut next = xorshift(0x1234_5678u32);
         let mut differing = 0;
         let mut set_bits = 0u32;
         for round in 0..20_000 {
@@ -631,13 +635,7 @@ mod tests {
         if !std::arch::is_x86_feature_detected!("avx512f") {
             return;
         }
-        let mut h = 0x9e37_79b9u32;
-        let mut next = || {
-            h ^= h << 13;
-            h ^= h >> 17;
-            h ^= h << 5;
-            h
-        };
+        let mut next = xorshift(0x9e37_79b9u32);
         let nm = 3;
         let pair: Vec<[f32; 4]> =
             (0..nm * nm).map(|k| [1.0 + k as f32 * 0.25, 0.5 + k as f32 * 0.05, 0.7, 0.0]).collect();
