@@ -67,7 +67,7 @@ impl SpuPool {
         // Helpers on the other cores, never more: a helper polls, so two on one core would take
         // turns at nothing.
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let helpers = workers.min(cores) - 1;
+        let helpers = workers.min(cores).saturating_sub(1);
         for _ in 0..helpers {
             let s = shared.clone();
             pool.spawn(move || help(&s));

@@ -742,21 +742,11 @@ impl PressureGrid {
         pool.install(|| rayon::join(|| place(c0, halves[0].clone()), || place(c1, halves[1].clone())));
     }
 
-    /// The new velocity of a particle at (x, y) moving at `v` (px per step): its own velocity
-    /// plus the projection's change on the grid around it (FLIP), blended by `pic` towards the
-    /// grid's new velocity there (PIC), which damps the particle noise FLIP keeps.
-    #[inline(always)]
-    pub fn kick(&self, x: f32, y: f32, v: Vec2, pic: f32) -> Vec2 {
-        if self.gw == 0 {
-            return v;
-        }
-        let (kx, ky) = self.kick_one(x, y, (v.x, v.y), pic);
-        Vec2::new(kx, ky)
-    }
-
-    /// [`Self::kick`] for a run of particles at (`x`, `y`) moving at (`vx`, `vy`), into
-    /// (`kx`, `ky`): a loop of independent lookups, which vectorises (the lookups are clamped
-    /// into the lattices, see [`lerp2`]).
+    /// The new velocities of a run of particles at (`x`, `y`) moving at (`vx`, `vy`) (px per
+    /// step), into (`kx`, `ky`): each its own velocity plus the projection's change on the grid
+    /// around it (FLIP), blended by `pic` towards the grid's new velocity there (PIC), which damps
+    /// the particle noise FLIP keeps. A loop of independent lookups, which vectorises (the
+    /// lookups are clamped into the lattices, see [`lerp2`]).
     #[inline(always)]
     pub fn kick_run(
         &self,

@@ -95,32 +95,15 @@ pub(crate) struct EffectParams<'a> {
     pub reactions: bool,
 }
 
-/// The motion of one mobile particle: pressure kick, drag, gravity, speed limit, terrain contact.
-/// `None` when the result is unusable (the particle is deleted).
+/// The projection's velocity change, one component: `v` kicked to `kicked` by the grid, lighter
+/// materials moved more (buoyancy).
 #[inline(always)]
-fn step(
-    field: &DistanceField,
-    pressure: Option<&PressureGrid>,
-    pos: Vec2,
-    mut v: Vec2,
-    mat: usize,
-    mass: &[f32],
-    p: &StepParams,
-) -> Option<(Vec2, Vec2)> {
-    if let Some(g) = pressure {
-        v = kick(g, pos, v, mass[mat], p);
-    }
-    advance(field, pos, v, mat, p)
-}
-
-/// The projection's velocity change; lighter materials are moved more (buoyancy).
-#[inline(always)]
-fn kick(g: &PressureGrid, pos: Vec2, v: Vec2, mass: f32, p: &StepParams) -> Vec2 {
-    let kicked = g.kick(pos.x, pos.y, v, p.pic);
+fn buoyant(v: f32, kicked: f32, mass: f32) -> f32 {
     v + (kicked - v) / mass
 }
 
-/// The rest of [`step`] after the pressure kick.
+/// The motion of one mobile particle after its pressure kick: drag, gravity, speed limit,
+/// terrain contact. `None` when the result is unusable (the particle is deleted).
 #[inline(always)]
 fn advance(field: &DistanceField, pos: Vec2, mut v: Vec2, mat: usize, p: &StepParams) -> Option<(Vec2, Vec2)> {
     v *= p.time_ratio;
@@ -150,7 +133,7 @@ pub(crate) fn run(
 ) -> u32 {
     let n = o.x.len();
     // In runs of RUN particles: first every kick (a short loop of independent grid lookups, so
-    // many are in flight at once), then the rest of each step. The same operations as `step`.
+    // many are in flight at once), then the rest of each step (`advance`).
     const RUN: usize = 64;
     let (mut vx, mut vy, mut kx, mut ky) = ([0.0f32; RUN], [0.0f32; RUN], [0.0f32; RUN], [0.0f32; RUN]);
     for k0 in (0..n).step_by(RUN) {
@@ -168,8 +151,8 @@ pub(crate) fn run(
             let last = mass.len().saturating_sub(1);
             for j in 0..m {
                 let w = mass[(mat[j] as usize).min(last)];
-                vx[j] += (kx[j] - vx[j]) / w;
-                vy[j] += (ky[j] - vy[j]) / w;
+                vx[j] = buoyant(vx[j], kx[j], w);
+                vy[j] = buoyant(vy[j], ky[j], w);
             }
         }
         for j in 0..m {
@@ -189,7 +172,9 @@ pub(crate) fn run(
 
 /// The update with the plan's particle effects: solids stay put, only liquids take the pressure
 /// kick, gases fade, reactions and phase changes convert particles (and flag spawns), and sudden
-/// changes of a liquid's motion are flagged as events.
+/// changes of a liquid's motion are flagged as events. Like [`run`], in runs of particles whose
+/// kicks are taken first (for every particle of the run; only the mobile liquids' are used).
+#[multiversion::multiversion(targets = "simd")]
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 pub(crate) fn run_effects(
     field: &DistanceField,
@@ -202,7 +187,22 @@ pub(crate) fn run_effects(
     e: &EffectParams,
 ) -> u32 {
     let n = o.x.len();
+    const RUN: usize = 64;
+    let (mut vx, mut vy, mut kx, mut ky) = ([0.0f32; RUN], [0.0f32; RUN], [0.0f32; RUN], [0.0f32; RUN]);
     for k in 0..n {
+        let j = k % RUN;
+        if j == 0 {
+            let m = RUN.min(n - k);
+            let r = k..k + m;
+            let (x, y, px, py) = (&o.x[r.clone()], &o.y[r.clone()], &o.px[r.clone()], &o.py[r]);
+            for j in 0..m {
+                vx[j] = x[j] - px[j];
+                vy[j] = y[j] - py[j];
+            }
+            if let Some(g) = pressure {
+                g.kick_run((x, y), (&vx[..m], &vy[..m]), (&mut kx[..m], &mut ky[..m]), p.pic);
+            }
+        }
         let mut mat = o.material[k] as usize;
         let pos = Vec2::new(o.x[k], o.y[k]);
         let id = fx.id[k];
@@ -211,9 +211,13 @@ pub(crate) fn run_effects(
             continue;
         }
         let (np, nv) = if e.mobile[mat] {
-            let v = pos - Vec2::new(o.px[k], o.py[k]);
-            let kick = if e.liquid[mat] { pressure } else { None };
-            let Some((np, nv)) = step(field, kick, pos, v, mat, mass, p) else {
+            let v = Vec2::new(vx[j], vy[j]);
+            let kicked = if e.liquid[mat] && pressure.is_some() {
+                Vec2::new(buoyant(v.x, kx[j], mass[mat]), buoyant(v.y, ky[j], mass[mat]))
+            } else {
+                v
+            };
+            let Some((np, nv)) = advance(field, pos, kicked, mat, p) else {
                 o.lose(k);
                 continue;
             };
