@@ -46,6 +46,7 @@ fn packet_target(total: usize, most: usize, workers: usize) -> usize {
     let count = total.div_ceil(most).max(1).next_multiple_of(workers.max(1));
     total.div_ceil(count).clamp(1, most)
 }
+
 /// Frames between two sorts of the particles into cell order: particles move less than a cell
 /// in a few frames, so the order decays slowly, and a sort costs about a grid build.
 const SORT_EVERY: u64 = 8;
@@ -735,6 +736,7 @@ impl Sim {
             heat_pair: &self.mat.heat_pair,
             heat_scale: dt / FRAME_DT,
             pair: &self.mat.pair,
+            pair_rows: &self.mat.pair_rows,
             materials: self.mat.len(),
         };
         let (grid, shape, cells, bounds) = (&self.grid, &self.shape, &self.bounds.collide_cells, &self.bounds.collide);

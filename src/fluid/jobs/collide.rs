@@ -7,6 +7,7 @@ use super::{EntryFx, EntryOut};
 use crate::fluid::capacity::grow_to;
 use crate::fluid::effects::heat;
 use crate::fluid::grid::{Grid, GridShape, Key};
+use crate::fluid::material_arrays::PairRows;
 
 /// The per-pair constants of one frame.
 pub(crate) struct PairParams<'a> {
@@ -25,6 +26,8 @@ pub(crate) struct PairParams<'a> {
     /// Repulsion multipliers, `n × n`.
     /// Per material pair: repulsion and each side's share (see `MaterialArrays::pair`).
     pub pair: &'a [[f32; 4]],
+    /// The same as rows per material (`material_arrays::pair_rows`; empty beyond 16 materials).
+    pub pair_rows: &'a [PairRows],
     pub materials: usize,
 }
 
@@ -444,9 +447,14 @@ unsafe fn pairs_avx512<const FX: bool>(ls: &mut LocalStore, a: usize, b0: usize,
             let idx = _mm512_min_epu32(_mm512_add_epi32(at, _mm512_set1_epi32(j)), _mm512_set1_epi32(len as i32 - 1));
             _mm512_mask_i32gather_ps::<4>(zero, mask, idx, table)
         };
+        // Row `j` of a's pair rows, each lane taking its partner's material's entry.
+        let rows = p.pair_rows.get(ma);
+        let pick = |r: &PairRows, j: usize| _mm512_permutexvar_ps(mb, _mm512_loadu_ps(r[j].as_ptr()));
         let (kk, wa, wb) = if one {
             let [kk, wa, wb, _] = p.pair[ma * nm + ma];
             (s(kk), s(wa), s(wb))
+        } else if let Some(r) = rows {
+            (pick(r, 0), pick(r, 1), pick(r, 2))
         } else {
             let (flat, len) = (p.pair.as_ptr().cast::<f32>(), p.pair.len() * 4);
             (gather(flat, len, 4, 0), gather(flat, len, 4, 1), gather(flat, len, 4, 2))
@@ -508,6 +516,8 @@ unsafe fn pairs_avx512<const FX: bool>(ls: &mut LocalStore, a: usize, b0: usize,
             let (k, reduced) = if one {
                 let [k, reduced] = p.heat_pair[ma * nm + ma];
                 (s(k), s(reduced))
+            } else if let Some(r) = rows {
+                (pick(r, 3), pick(r, 4))
             } else {
                 let (flat, len) = (p.heat_pair.as_ptr().cast::<f32>(), p.heat_pair.len() * 2);
                 (gather(flat, len, 2, 0), gather(flat, len, 2, 1))
@@ -627,7 +637,8 @@ mod tests {
     }
 
     /// The AVX-512 pair step gives the scalar one's sums bit for bit, with and without effects,
-    /// in cells of one material (constants taken once) and of three (gathered per pair), with
+    /// in cells of one material (constants taken once) and of three (per pair, from rows or
+    /// gathered), with
     /// particles at the same point (the fallback direction) and the cell tests in play.
     #[test]
     #[cfg(target_arch = "x86_64")]
@@ -649,8 +660,14 @@ mod tests {
             heat_pair: &heat_pair,
             heat_scale: 1.0,
             pair: &pair,
+            pair_rows: &[],
             materials: nm,
         };
+        // The AVX-512 step picks a mixed cell's pair constants from per-material rows when the
+        // table has them (up to 16 materials), else gathers them: both against the scalar step.
+        let rows = crate::fluid::material_arrays::pair_rows(&pair, &heat_pair, nm);
+        assert_eq!(rows.len(), nm);
+        let with_rows = PairParams { pair_rows: &rows, ..p };
         let mut pairs_seen = 0;
         for round in 0..400 {
             let n = 1 + (next() % 60) as usize;
@@ -688,31 +705,32 @@ mod tests {
                 v.extend_from_slice(&ls.ot[..n]);
                 v
             };
-            for fx in [false, true] {
+            for (fx, p) in [(false, &p), (true, &p), (false, &with_rows), (true, &with_rows)] {
                 let (mut scalar, mut wide) = (LocalStore::default(), LocalStore::default());
                 for (ls, avx) in [(&mut scalar, false), (&mut wide, true)] {
                     if fx {
-                        ls.load::<true>(&list, &inp, &p);
+                        ls.load::<true>(&list, &inp, p);
                         if avx {
-                            cell_pairs::<true, true>(ls, n, 1, 1, &p);
+                            cell_pairs::<true, true>(ls, n, 1, 1, p);
                         } else {
-                            cell_pairs::<true, false>(ls, n, 1, 1, &p);
+                            cell_pairs::<true, false>(ls, n, 1, 1, p);
                         }
                     } else {
-                        ls.load::<false>(&list, &inp, &p);
+                        ls.load::<false>(&list, &inp, p);
                         if avx {
-                            cell_pairs::<false, true>(ls, n, 1, 1, &p);
+                            cell_pairs::<false, true>(ls, n, 1, 1, p);
                         } else {
-                            cell_pairs::<false, false>(ls, n, 1, 1, &p);
+                            cell_pairs::<false, false>(ls, n, 1, 1, p);
                         }
                     }
                 }
-                assert_eq!(outputs(&scalar), outputs(&wide), "round {round}, effects {fx}");
+                let rows = !p.pair_rows.is_empty();
+                assert_eq!(outputs(&scalar), outputs(&wide), "round {round}, effects {fx}, rows {rows}");
                 pairs_seen += scalar.osq[..n].iter().filter(|&&q| q > 0.0).count();
             }
         }
         // Most rounds have touching pairs (all-zero sums would compare equal and prove nothing).
-        assert!(pairs_seen > 4000, "{pairs_seen} particles with contacts");
+        assert!(pairs_seen > 8000, "{pairs_seen} particles with contacts");
     }
 
     /// Sharing the largest capacity among workers must be a fixed point: a store given another's
