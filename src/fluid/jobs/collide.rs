@@ -109,26 +109,22 @@ impl LocalStore {
         let n = list.len();
         // Padding lanes sit far away: the distance test rejects them.
         let padded = n.div_ceil(LANES) * LANES + LANES;
-        for v in [&mut self.x, &mut self.y, &mut self.vx, &mut self.vy, &mut self.r, &mut self.b] {
-            if v.len() < padded {
-                v.resize(padded, 0.0);
-            }
-        }
         // The outputs are padded too: the vectorised pair step adds to LANES of them at a time.
-        for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq, &mut self.t, &mut self.oh]
-        {
-            if v.len() < padded {
-                v.resize(padded, 0.0);
-            }
+        for v in [&mut self.x, &mut self.y, &mut self.vx, &mut self.vy, &mut self.r, &mut self.b].into_iter().chain([
+            &mut self.ofx,
+            &mut self.ofy,
+            &mut self.osx,
+            &mut self.osy,
+            &mut self.osq,
+            &mut self.t,
+            &mut self.oh,
+        ]) {
+            lengthen(v, padded);
         }
         for v in [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id] {
-            if v.len() < padded {
-                v.resize(padded, 0);
-            }
+            lengthen(v, padded);
         }
-        if self.ot.len() < padded {
-            self.ot.resize(padded, 0);
-        }
+        lengthen(&mut self.ot, padded);
         // One gather per field (each a tight loop the compiler turns into vector gathers).
         let at = |v: &[f32], i: u32| v[i as usize];
         let fill = |dst: &mut [f32], f: &dyn Fn(u32) -> f32| {
@@ -178,6 +174,25 @@ impl LocalStore {
             self.ot[..n].fill(0);
         }
     }
+}
+
+/// Lengthens `v` to `n` elements (new ones zero) if it is shorter; never shortens it.
+fn lengthen<T: Copy + Default>(v: &mut Vec<T>, n: usize) {
+    if v.len() < n {
+        v.resize(n, T::default());
+    }
+}
+
+/// The set bits of `mask`, lowest first: the order in which a cell's pairs are summed.
+#[inline(always)]
+fn set_bits(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let k = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            k
+        })
+    })
 }
 
 /// A direction for a pair at exactly the same point (the pile-up trap): from a hash of the two
@@ -313,9 +328,7 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
                     unsafe { pairs_avx512::<FX>(ls, a, b0, mask as u16, p, one) };
                 }
             } else {
-                while mask != 0 {
-                    let k = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
+                for k in set_bits(mask) {
                     pair::<FX>(ls, a, b0 + k, nm, p);
                 }
             }
@@ -428,10 +441,7 @@ unsafe fn pairs_avx512<const FX: bool>(ls: &mut LocalStore, a: usize, b0: usize,
             let (mut ax, mut ay) = ([0.0f32; LANES], [0.0f32; LANES]);
             _mm512_storeu_ps(ax.as_mut_ptr(), nx);
             _mm512_storeu_ps(ay.as_mut_ptr(), ny);
-            let mut m = close;
-            while m != 0 {
-                let k = m.trailing_zeros() as usize;
-                m &= m - 1;
+            for k in set_bits(close as u32) {
                 (ax[k], ay[k]) = fallback_normal(ls.id[a], ls.id[b0 + k]);
             }
             (nx, ny) = (_mm512_loadu_ps(ax.as_ptr()), _mm512_loadu_ps(ay.as_ptr()));
@@ -481,20 +491,10 @@ unsafe fn pairs_avx512<const FX: bool>(ls: &mut LocalStore, a: usize, b0: usize,
             _mm512_storeu_ps(dst, _mm512_mask_add_ps(_mm512_loadu_ps(dst), mask, _mm512_loadu_ps(dst), term_b));
             _mm512_storeu_ps(mine[k].as_mut_ptr(), term_a);
         }
-        let mut acc = [ls.ofx[a], ls.ofy[a], ls.osx[a], ls.osy[a], ls.osq[a]];
-        let mut m = mask;
-        while m != 0 {
-            let k = m.trailing_zeros() as usize;
-            m &= m - 1;
-            acc[0] -= mine[0][k];
-            acc[1] -= mine[1][k];
-            acc[2] -= mine[2][k];
-            acc[3] -= mine[3][k];
-            acc[4] += mine[4][k];
-        }
-        [ls.ofx[a], ls.ofy[a], ls.osx[a], ls.osy[a], ls.osq[a]] = acc;
+        // Effects: what each touched (an OR) and the heat that flows, `heat::flow`'s product in
+        // its order; the partners' shares as masked vector ops, a's in the loop below.
+        let mut qs = [0.0f32; LANES];
         if FX {
-            // What each touched, as `pair` records it (an OR, so in any order).
             let bit = _mm512_set1_epi64(1i64 << ma);
             for half in 0..2 {
                 let dst = ls.ot[b0 + 8 * half..b0 + 8 * half + 8].as_mut_ptr().cast::<__m512i>();
@@ -504,15 +504,6 @@ unsafe fn pairs_avx512<const FX: bool>(ls: &mut LocalStore, a: usize, b0: usize,
                     _mm512_mask_or_epi64(_mm512_loadu_si512(dst), m8, _mm512_loadu_si512(dst), bit),
                 );
             }
-            let mut m = mask;
-            let mut touched = ls.ot[a];
-            while m != 0 {
-                let k = m.trailing_zeros() as usize;
-                m &= m - 1;
-                touched |= 1u64 << ls.mat[b0 + k];
-            }
-            ls.ot[a] = touched;
-            // Heat: `heat::flow`'s product in its order.
             let (k, reduced) = if one {
                 let [k, reduced] = p.heat_pair[ma * nm + ma];
                 (s(k), s(reduced))
@@ -526,16 +517,25 @@ unsafe fn pairs_avx512<const FX: bool>(ls: &mut LocalStore, a: usize, b0: usize,
             let q = _mm512_mul_ps(_mm512_mul_ps(_mm512_mul_ps(s(heat::PER_CONTACT * p.heat_scale), k), reduced), dt);
             let dst = ls.oh[lanes.clone()].as_mut_ptr();
             _mm512_storeu_ps(dst, _mm512_mask_add_ps(_mm512_loadu_ps(dst), mask, _mm512_loadu_ps(dst), q));
-            let mut qs = [0.0f32; LANES];
             _mm512_storeu_ps(qs.as_mut_ptr(), q);
-            let mut m = mask;
-            let mut heat = ls.oh[a];
-            while m != 0 {
-                let k = m.trailing_zeros() as usize;
-                m &= m - 1;
+        }
+        // Particle a's sums, each in the scalar order.
+        let mut acc = [ls.ofx[a], ls.ofy[a], ls.osx[a], ls.osy[a], ls.osq[a]];
+        let (mut touched, mut heat) = if FX { (ls.ot[a], ls.oh[a]) } else { (0, 0.0) };
+        for k in set_bits(mask as u32) {
+            acc[0] -= mine[0][k];
+            acc[1] -= mine[1][k];
+            acc[2] -= mine[2][k];
+            acc[3] -= mine[3][k];
+            acc[4] += mine[4][k];
+            if FX {
+                touched |= 1u64 << ls.mat[b0 + k];
                 heat -= qs[k];
             }
-            ls.oh[a] = heat;
+        }
+        [ls.ofx[a], ls.ofy[a], ls.osx[a], ls.osy[a], ls.osq[a]] = acc;
+        if FX {
+            (ls.ot[a], ls.oh[a]) = (touched, heat);
         }
     }
 }
@@ -638,8 +638,8 @@ mod tests {
 
     /// The AVX-512 pair step gives the scalar one's sums bit for bit, with and without effects,
     /// in cells of one material (constants taken once) and of three (per pair, from rows or
-    /// gathered), with
-    /// particles at the same point (the fallback direction) and the cell tests in play.
+    /// gathered), with particles at the same point (the fallback direction) and the cell tests in
+    /// play.
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn avx512_pair_step_matches_the_scalar_one() {
