@@ -175,6 +175,23 @@ impl Band<'_> {
         }
     }
 
+    /// One particle's shares: its velocity (vx, vy) to the u- and v-faces and its weight to the
+    /// cells, with the stencils `(u, ju, v, jv)` (see [`stencils`]); `rows` are the three
+    /// lattices' (first row, rows in the band) for [`Band::add`].
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn add_particle<const CHECKED: bool>(
+        &mut self,
+        (ur, vr, cr): ((usize, usize), (usize, usize), (usize, usize)),
+        (gw, gh): (usize, usize),
+        (u, ju, v, jv): ((usize, f32), (usize, f32), (usize, f32), (usize, f32)),
+        (vx, vy): (f32, f32),
+    ) {
+        Self::add::<CHECKED, _>(ur, self.u, (gw + 1, gh), u, ju, vx);
+        Self::add::<CHECKED, _>(vr, self.v, (gw, gh + 1), v, jv, vy);
+        Self::add::<CHECKED, _>(cr, self.mass, (gw, gh), v, ju, 1.0);
+    }
+
     /// Splats the particles of row bins `r0 - 2 .. r1` (all that can reach the band), in bin
     /// order; bins whose particles lie wholly inside the band skip the row tests.
     #[inline(always)]
@@ -213,15 +230,11 @@ impl Band<'_> {
                 for (s, f) in st.iter().zip(fr.iter()).take(run.len()) {
                     let [u, ju, v, jv] =
                         [(s[0] as usize, f[0]), (s[1] as usize, f[1]), (s[2] as usize, f[2]), (s[3] as usize, f[3])];
-                    let (vx, vy) = (f[4], f[5]);
+                    let stencil = (u, ju, v, jv);
                     if checked {
-                        Self::add::<true, _>(ur, self.u, (gw + 1, gh), u, ju, vx);
-                        Self::add::<true, _>(vr, self.v, (gw, gh + 1), v, jv, vy);
-                        Self::add::<true, _>(cr, self.mass, (gw, gh), v, ju, 1.0);
+                        self.add_particle::<true>((ur, vr, cr), (gw, gh), stencil, (f[4], f[5]));
                     } else {
-                        Self::add::<false, _>(ur, self.u, (gw + 1, gh), u, ju, vx);
-                        Self::add::<false, _>(vr, self.v, (gw, gh + 1), v, jv, vy);
-                        Self::add::<false, _>(cr, self.mass, (gw, gh), v, ju, 1.0);
+                        self.add_particle::<false>((ur, vr, cr), (gw, gh), stencil, (f[4], f[5]));
                     }
                 }
             }
@@ -285,13 +298,19 @@ struct Checker {
     runs: Vec<(u32, u32)>,
 }
 
+/// Where [`Checker`] packs padded cell (i, j), in rows of `w2`.
+#[inline(always)]
+fn skewed(w2: usize, i: usize, j: usize) -> usize {
+    j * w2 + (i + j) / 2
+}
+
 /// Runs of the red-black sweep closer than this many packed cells are joined into one loop.
 const RUN_GAP: usize = 24;
 
 impl Checker {
     #[inline(always)]
     fn at(&self, i: usize, j: usize) -> usize {
-        j * self.w2 + (i + j) / 2
+        skewed(self.w2, i, j)
     }
 
     fn pack(&mut self, pad: &[f32], st: &Stencil, (pw, ph): (usize, usize), pool: &rayon::ThreadPool) {
@@ -310,7 +329,7 @@ impl Checker {
         let fill = |c: usize, p: &mut [f32], so: &mut [f32], sh: &mut [f32]| {
             for j in 0..ph {
                 for i in ((c ^ (j & 1))..pw).step_by(2) {
-                    let (q, k) = (j * pw + i, j * w2 + (i + j) / 2);
+                    let (q, k) = (j * pw + i, skewed(w2, i, j));
                     p[k] = pad[q];
                     so[k] = st.inv_open[q];
                     sh[k] = st.rhs[q];
