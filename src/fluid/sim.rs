@@ -47,6 +47,32 @@ fn packet_target(total: usize, most: usize, workers: usize) -> usize {
     total.div_ceil(count).clamp(1, most)
 }
 
+/// Cuts items `0..count` (weighing `weight(i)`, `total` in all) into packets of whole items, each
+/// cut when the next item would overflow `most` or the packet has reached its even share
+/// ([`packet_target`]); `starts` gets every packet's first item, then `count`.
+fn cut_packets(
+    count: usize,
+    total: usize,
+    weight: impl Fn(usize) -> usize,
+    most: usize,
+    workers: usize,
+    starts: &mut Vec<usize>,
+) {
+    let target = packet_target(total, most, workers);
+    starts.clear();
+    starts.push(0);
+    let mut acc = 0;
+    for i in 0..count {
+        let n = weight(i);
+        if acc > 0 && (acc + n > most || acc >= target) {
+            starts.push(i);
+            acc = 0;
+        }
+        acc += n;
+    }
+    starts.push(count);
+}
+
 /// Frames between two sorts of the particles into cell order: particles move less than a cell
 /// in a few frames, so the order decays slowly, and a sort costs about a grid build.
 const SORT_EVERY: u64 = 8;
@@ -698,23 +724,12 @@ impl Sim {
         // Packets of whole cells, cut when their entries would overflow the local store or
         // reach the even share.
         let per = (self.settings.packet_budget / COLLIDE_BYTES).max(1);
-        let target = packet_target(n_entries, per, self.settings.workers);
+        let start = &self.grid.start;
         let b = &mut self.bounds;
+        let cell_entries = |c: usize| (start[c + 1] - start[c]) as usize;
+        cut_packets(self.shape.cells(), n_entries, cell_entries, per, self.settings.workers, &mut b.collide_cells);
         b.collide.clear();
-        b.collide_cells.clear();
-        b.collide.push(0);
-        b.collide_cells.push(0);
-        let mut acc = 0;
-        for c in 0..self.shape.cells() {
-            let n = (self.grid.start[c + 1] - self.grid.start[c]) as usize;
-            if acc > 0 && (acc + n > per || acc >= target) {
-                b.collide.push(self.grid.start[c] as usize);
-                b.collide_cells.push(c);
-                acc = 0;
-            }
-            acc += n;
-        }
-        b.collide.push(n_entries);
+        b.collide.extend(b.collide_cells.iter().map(|&c| start[c] as usize));
         let p = &self.particles;
         let inputs = jobs::collide::Inputs {
             x: &p.x,
@@ -1044,23 +1059,12 @@ impl Sim {
         let (gw, gh) = (self.shape.gw, self.shape.gh);
         // Regions of whole cell rows, sized from the last grid's rows (the bounds only change
         // timing, never the result).
+        // An empty row still weighs one, so that regions of empty rows stay bounded too.
         let per = (self.settings.packet_budget / GRID_BYTES).max(1);
-        let row_entries = |gy: usize| (self.grid.start[(gy + 1) * gw] - self.grid.start[gy * gw]) as usize;
-        let total: usize = (0..gh).map(|gy| row_entries(gy).max(1)).sum();
-        let target = packet_target(total, per, self.settings.workers);
+        let row_entries = |gy: usize| ((self.grid.start[(gy + 1) * gw] - self.grid.start[gy * gw]) as usize).max(1);
+        let total: usize = (0..gh).map(row_entries).sum();
         let b = &mut self.bounds;
-        b.region_rows.clear();
-        b.region_rows.push(0);
-        let mut acc = 0usize;
-        for gy in 0..gh {
-            let n = row_entries(gy);
-            if acc > 0 && (acc + n > per || acc >= target) {
-                b.region_rows.push(gy);
-                acc = 0;
-            }
-            acc += n.max(1);
-        }
-        b.region_rows.push(gh);
+        cut_packets(gh, total, row_entries, per, self.settings.workers, &mut b.region_rows);
         b.region_cells.clear();
         b.region_cells.extend(b.region_rows.iter().map(|&r| r * gw));
         jobs::grid_build::chunk_rows(&self.particles.key, &mut self.bounds.key_rows);
