@@ -102,6 +102,43 @@ fn buoyant(v: f32, kicked: f32, mass: f32) -> f32 {
     v + (kicked - v) / mass
 }
 
+/// Particles per run of [`Run::take`].
+const RUN: usize = 64;
+
+/// A run of particles' velocities and, with a pressure grid, the velocities its kick gives them
+/// (before buoyancy): taken first for the whole run, as a short loop of independent grid lookups
+/// that vectorises, then used particle by particle.
+struct Run {
+    vx: [f32; RUN],
+    vy: [f32; RUN],
+    kx: [f32; RUN],
+    ky: [f32; RUN],
+}
+
+impl Default for Run {
+    fn default() -> Self {
+        Run { vx: [0.0; RUN], vy: [0.0; RUN], kx: [0.0; RUN], ky: [0.0; RUN] }
+    }
+}
+
+impl Run {
+    /// Takes particles `k0..` (at most [`RUN`]); returns how many.
+    #[inline(always)]
+    fn take(&mut self, o: &Outputs, k0: usize, pressure: Option<&PressureGrid>, pic: f32) -> usize {
+        let m = RUN.min(o.x.len() - k0);
+        let r = k0..k0 + m;
+        let (x, y, px, py) = (&o.x[r.clone()], &o.y[r.clone()], &o.px[r.clone()], &o.py[r]);
+        for j in 0..m {
+            self.vx[j] = x[j] - px[j];
+            self.vy[j] = y[j] - py[j];
+        }
+        if let Some(g) = pressure {
+            g.kick_run((x, y), (&self.vx[..m], &self.vy[..m]), (&mut self.kx[..m], &mut self.ky[..m]), pic);
+        }
+        m
+    }
+}
+
 /// The motion of one mobile particle after its pressure kick: drag, gravity, speed limit,
 /// terrain contact. `None` when the result is unusable (the particle is deleted).
 #[inline(always)]
@@ -132,22 +169,12 @@ pub(crate) fn run(
     p: &StepParams,
 ) -> u32 {
     let n = o.x.len();
-    // In runs of RUN particles: first every kick (a short loop of independent grid lookups, so
-    // many are in flight at once), then the rest of each step (`advance`).
-    const RUN: usize = 64;
-    let (mut vx, mut vy, mut kx, mut ky) = ([0.0f32; RUN], [0.0f32; RUN], [0.0f32; RUN], [0.0f32; RUN]);
+    let mut run = Run::default();
     for k0 in (0..n).step_by(RUN) {
-        let m = RUN.min(n - k0);
-        let r = k0..k0 + m;
-        let (x, y, px, py) = (&o.x[r.clone()], &o.y[r.clone()], &o.px[r.clone()], &o.py[r.clone()]);
-        for j in 0..m {
-            vx[j] = x[j] - px[j];
-            vy[j] = y[j] - py[j];
-        }
-        if let Some(g) = pressure {
-            // `kick`, a run at a time (the same operations; the lookups of the run vectorise).
-            g.kick_run((x, y), (&vx[..m], &vy[..m]), (&mut kx[..m], &mut ky[..m]), p.pic);
-            let mat = &o.material[r];
+        let m = run.take(&o, k0, pressure, p.pic);
+        let Run { vx, vy, kx, ky } = &mut run;
+        if pressure.is_some() {
+            let mat = &o.material[k0..k0 + m];
             let last = mass.len().saturating_sub(1);
             for j in 0..m {
                 let w = mass[(mat[j] as usize).min(last)];
@@ -187,22 +214,13 @@ pub(crate) fn run_effects(
     e: &EffectParams,
 ) -> u32 {
     let n = o.x.len();
-    const RUN: usize = 64;
-    let (mut vx, mut vy, mut kx, mut ky) = ([0.0f32; RUN], [0.0f32; RUN], [0.0f32; RUN], [0.0f32; RUN]);
+    let mut run = Run::default();
     for k in 0..n {
         let j = k % RUN;
         if j == 0 {
-            let m = RUN.min(n - k);
-            let r = k..k + m;
-            let (x, y, px, py) = (&o.x[r.clone()], &o.y[r.clone()], &o.px[r.clone()], &o.py[r]);
-            for j in 0..m {
-                vx[j] = x[j] - px[j];
-                vy[j] = y[j] - py[j];
-            }
-            if let Some(g) = pressure {
-                g.kick_run((x, y), (&vx[..m], &vy[..m]), (&mut kx[..m], &mut ky[..m]), p.pic);
-            }
+            run.take(&o, k, pressure, p.pic);
         }
+        let Run { vx, vy, kx, ky } = &run;
         let mut mat = o.material[k] as usize;
         let pos = Vec2::new(o.x[k], o.y[k]);
         let id = fx.id[k];
