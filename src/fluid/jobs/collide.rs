@@ -79,27 +79,38 @@ impl LocalStore {
     /// Grows every buffer to hold a list of `n` at once, so that which worker meets the longest
     /// list first (a scheduling accident) never decides whether a frame allocates.
     pub(crate) fn reserve(&mut self, n: usize) {
-        for v in [
-            &mut self.x,
-            &mut self.y,
-            &mut self.vx,
-            &mut self.vy,
-            &mut self.r,
-            &mut self.b,
-            &mut self.ofx,
-            &mut self.ofy,
-            &mut self.osx,
-            &mut self.osy,
-            &mut self.osq,
-            &mut self.t,
-            &mut self.oh,
-        ] {
+        let (floats, words, touch) = self.buffers();
+        for v in floats {
             grow_to(v, n);
         }
-        for v in [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id] {
+        for v in words {
             grow_to(v, n);
         }
-        grow_to(&mut self.ot, n);
+        grow_to(touch, n);
+    }
+
+    /// Every buffer, by element type: inputs and outputs alike, so that [`LocalStore::reserve`]
+    /// and [`LocalStore::load`] size the same set.
+    fn buffers(&mut self) -> ([&mut Vec<f32>; 13], [&mut Vec<u32>; 4], &mut Vec<u64>) {
+        (
+            [
+                &mut self.x,
+                &mut self.y,
+                &mut self.vx,
+                &mut self.vy,
+                &mut self.r,
+                &mut self.b,
+                &mut self.ofx,
+                &mut self.ofy,
+                &mut self.osx,
+                &mut self.osy,
+                &mut self.osq,
+                &mut self.t,
+                &mut self.oh,
+            ],
+            [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id],
+            &mut self.ot,
+        )
     }
 
     /// Copies the cell's particles in (and zeroes their outputs), with the pair test's padding
@@ -110,21 +121,14 @@ impl LocalStore {
         // Padding lanes sit far away: the distance test rejects them.
         let padded = n.div_ceil(LANES) * LANES + LANES;
         // The outputs are padded too: the vectorised pair step adds to LANES of them at a time.
-        for v in [&mut self.x, &mut self.y, &mut self.vx, &mut self.vy, &mut self.r, &mut self.b].into_iter().chain([
-            &mut self.ofx,
-            &mut self.ofy,
-            &mut self.osx,
-            &mut self.osy,
-            &mut self.osq,
-            &mut self.t,
-            &mut self.oh,
-        ]) {
+        let (floats, words, touch) = self.buffers();
+        for v in floats {
             lengthen(v, padded);
         }
-        for v in [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id] {
+        for v in words {
             lengthen(v, padded);
         }
-        lengthen(&mut self.ot, padded);
+        lengthen(touch, padded);
         // One gather per field (each a tight loop the compiler turns into vector gathers).
         let at = |v: &[f32], i: u32| v[i as usize];
         let fill = |dst: &mut [f32], f: &dyn Fn(u32) -> f32| {
