@@ -98,10 +98,12 @@ impl DistanceField {
         let j1 = (j0 + 1).min(self.height - 1);
         let r0 = j0 * self.width;
         let r1 = j1 * self.width;
-        let a = self.values[r0 + i0];
-        let b = self.values[r0 + i1];
-        let c = self.values[r1 + i0];
-        let d = self.values[r1 + i1];
+        // The reads are clamped into the buffer, which changes nothing (the indices are inside it)
+        // and leaves no bounds test, so that a loop of samples vectorises.
+        let last = self.values.len().saturating_sub(1);
+        let at = |k: usize| self.values[k.min(last)];
+        let (a, b) = (at(r0 + i0), at(r0 + i1));
+        let (c, d) = (at(r1 + i0), at(r1 + i1));
         let top = a + (b - a) * tx;
         let bottom = c + (d - c) * tx;
         top + (bottom - top) * ty

@@ -21,18 +21,37 @@ const MAX_STEPS: usize = 32;
 /// the wall-ward part of its velocity and of the rest of the move is taken away, so it slides.
 #[inline(always)]
 pub(crate) fn resolve(field: &DistanceField, p0: Vec2, v: Vec2, r: f32, wall: &WallSettings) -> (Vec2, Vec2) {
-    let free0 = -field.sample(p0) - r;
-    if v.length_squared() < free0 * free0 * 0.49 && free0 > 0.0 {
-        // Far enough from every wall: nothing to do (the common case, one sample, inlined into
-        // the vectorised update loop).
+    let free0 = free_space(field, p0, r);
+    if moves_freely(v, free0) {
         return (p0 + v, v);
     }
     traced(field, p0, v, r, wall, free0)
 }
 
-/// The traced move of [`resolve`], for particles near a wall.
+/// The free distance the field promises a particle of radius `r` at `p`.
+#[inline(always)]
+pub(crate) fn free_space(field: &DistanceField, p: Vec2, r: f32) -> f32 {
+    -field.sample(p) - r
+}
+
+/// Whether a move by `v` with `free` px of free space needs no tracing: far enough from every
+/// wall, it is just `p0 + v` (the common case, one sample, which the update job takes for a
+/// whole run of particles at once).
+#[inline(always)]
+pub(crate) fn moves_freely(v: Vec2, free: f32) -> bool {
+    v.length_squared() < free * free * 0.49 && free > 0.0
+}
+
+/// The traced move of [`resolve`], for particles near a wall (`free0` from [`free_space`]).
 #[inline(never)]
-fn traced(field: &DistanceField, p0: Vec2, v: Vec2, r: f32, wall: &WallSettings, free0: f32) -> (Vec2, Vec2) {
+pub(crate) fn traced(
+    field: &DistanceField,
+    p0: Vec2,
+    v: Vec2,
+    r: f32,
+    wall: &WallSettings,
+    free0: f32,
+) -> (Vec2, Vec2) {
     let mut pos = p0;
     let mut vel = v;
     let mut rest = v;

@@ -121,6 +121,27 @@ impl Default for Run {
     }
 }
 
+/// A run's moves in [`run`]: each particle's new position and free space (the velocity stays in
+/// [`Run`]), whether it moved freely, and what is stored: the previous position and the key
+/// (`clear` then says whether the result was usable). Local arrays, so that the compiler sees
+/// that the lane loops writing them cannot alias the particle arrays they read.
+struct Moves {
+    nx: [f32; RUN],
+    ny: [f32; RUN],
+    qx: [f32; RUN],
+    qy: [f32; RUN],
+    free: [f32; RUN],
+    key: [u32; RUN],
+    clear: [bool; RUN],
+}
+
+impl Default for Moves {
+    fn default() -> Self {
+        let f = [0.0; RUN];
+        Moves { nx: f, ny: f, qx: f, qy: f, free: f, key: [0; RUN], clear: [false; RUN] }
+    }
+}
+
 impl Run {
     /// Takes particles `k0..` (at most [`RUN`]); returns how many.
     #[inline(always)]
@@ -139,23 +160,40 @@ impl Run {
     }
 }
 
-/// The motion of one mobile particle after its pressure kick: drag, gravity, speed limit,
-/// terrain contact. `None` when the result is unusable (the particle is deleted).
+/// The velocity of one mobile particle after its pressure kick: drag, gravity, speed limit.
 #[inline(always)]
-fn advance(field: &DistanceField, pos: Vec2, mut v: Vec2, mat: usize, p: &StepParams) -> Option<(Vec2, Vec2)> {
+fn motion(mut v: Vec2, mat: usize, p: &StepParams) -> Vec2 {
     v *= p.time_ratio;
     v *= 1.0 - p.drag - p.damping[mat];
     v += p.gravity * p.gravity_scale[mat];
-    if v.length_squared() > p.max_speed * p.max_speed {
-        let speed = v.length();
-        if speed > p.max_speed {
-            v *= p.max_speed / speed;
-        }
-    }
-    let (np, nv) = terrain_contact::resolve(field, pos, v, p.radius[mat], &p.wall);
-    let ok = np.is_finite() && nv.is_finite();
+    // A scale of exactly 1 where the limit does not apply changes no bit, and keeps a loop of
+    // these free of branches.
+    let l2 = v.length_squared();
+    let speed = l2.sqrt();
+    let limit = l2 > p.max_speed * p.max_speed && speed > p.max_speed;
+    v * if limit { p.max_speed / speed } else { 1.0 }
+}
+
+/// Whether a move's result can be kept: finite, and not beyond the stage by more than a pixel.
+#[inline(always)]
+fn usable(np: Vec2, nv: Vec2, p: &StepParams) -> bool {
     let outside = np.x < -1.0 || np.y < -1.0 || np.x > p.width + 1.0 || np.y > p.height + 1.0;
-    (ok && !outside).then_some((np, nv))
+    np.is_finite() && nv.is_finite() && !outside
+}
+
+/// The per-material tables cut to one length, asserted not zero, as is the field: material
+/// reads clamped into them (ids are validated, so this changes nothing) then carry no bounds
+/// test, which lets the lane loops vectorise.
+fn cut_tables<'a>(p: &StepParams<'a>, mass: &'a [f32], field: &DistanceField) -> (StepParams<'a>, &'a [f32]) {
+    let tables = p.radius.len().min(p.damping.len()).min(p.gravity_scale.len()).min(mass.len());
+    assert!(tables > 0 && !field.values().is_empty());
+    let cut = StepParams {
+        radius: &p.radius[..tables],
+        damping: &p.damping[..tables],
+        gravity_scale: &p.gravity_scale[..tables],
+        ..*p
+    };
+    (cut, &mass[..tables])
 }
 
 #[multiversion::multiversion(targets = "simd")]
@@ -165,33 +203,68 @@ pub(crate) fn run(
     shape: &GridShape,
     pressure: Option<&PressureGrid>,
     mass: &[f32],
-    mut o: Outputs,
+    o: Outputs,
     p: &StepParams,
 ) -> u32 {
     let n = o.x.len();
     let mut run = Run::default();
+    let mut mv = Moves::default();
+    let (p, mass) = &cut_tables(p, mass, field);
+    let (last, last_mass) = (mass.len() - 1, mass.len() - 1);
     for k0 in (0..n).step_by(RUN) {
         let m = run.take(&o, k0, pressure, p.pic);
         let Run { vx, vy, kx, ky } = &mut run;
+        let r = k0..k0 + m;
+        let mat = &o.material[r.clone()];
         if pressure.is_some() {
-            let mat = &o.material[k0..k0 + m];
-            let last = mass.len().saturating_sub(1);
             for j in 0..m {
-                let w = mass[(mat[j] as usize).min(last)];
+                let w = mass[(mat[j] as usize).min(last_mass)];
                 vx[j] = buoyant(vx[j], kx[j], w);
                 vy[j] = buoyant(vy[j], ky[j], w);
             }
         }
+        // Every particle of the run as if far from walls, lane by lane: the velocity, the free
+        // space, the free move.
+        let (x, y) = (&o.x[r.clone()], &o.y[r.clone()]);
         for j in 0..m {
-            let v = Vec2::new(vx[j], vy[j]);
-            let k = k0 + j;
-            let mat = o.material[k] as usize;
-            let pos = Vec2::new(o.x[k], o.y[k]);
-            let Some((np, nv)) = advance(field, pos, v, mat, p) else {
-                o.lose(k);
-                continue;
-            };
-            o.store(k, np, nv, shape.key(np.x, np.y, p.radius[mat] + p.margin).0);
+            let mt = (mat[j] as usize).min(last);
+            let v = motion(Vec2::new(vx[j], vy[j]), mt, p);
+            let free = terrain_contact::free_space(field, Vec2::new(x[j], y[j]), p.radius[mt]);
+            (vx[j], vy[j]) = (v.x, v.y);
+            (mv.nx[j], mv.ny[j]) = (x[j] + v.x, y[j] + v.y);
+            mv.free[j] = free;
+            mv.clear[j] = terrain_contact::moves_freely(v, free);
+        }
+        // The few near a wall: the traced move instead.
+        for j in 0..m {
+            if !mv.clear[j] {
+                let (mt, pos, v) = (mat[j] as usize, Vec2::new(x[j], y[j]), Vec2::new(vx[j], vy[j]));
+                let (np, nv) = terrain_contact::traced(field, pos, v, p.radius[mt], &p.wall, mv.free[j]);
+                (mv.nx[j], mv.ny[j], vx[j], vy[j]) = (np.x, np.y, nv.x, nv.y);
+            }
+        }
+        // What is stored, lane by lane; an unusable result deletes the particle and keeps its
+        // state (see `Outputs::lose`).
+        let key = &o.key[r.clone()];
+        for j in 0..m {
+            let mt = (mat[j] as usize).min(last);
+            let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(vx[j], vy[j]));
+            let ok = usable(np, nv, p);
+            let new_key = shape.key(np.x, np.y, p.radius[mt] + p.margin).0;
+            mv.qx[j] = if ok { np.x - nv.x } else { x[j] };
+            mv.qy[j] = if ok { np.y - nv.y } else { y[j] };
+            mv.nx[j] = if ok { np.x } else { x[j] };
+            mv.ny[j] = if ok { np.y } else { y[j] };
+            mv.key[j] = if ok { new_key } else { key[j] };
+            mv.clear[j] = ok;
+        }
+        o.x[r.clone()].copy_from_slice(&mv.nx[..m]);
+        o.y[r.clone()].copy_from_slice(&mv.ny[..m]);
+        o.px[r.clone()].copy_from_slice(&mv.qx[..m]);
+        o.py[r.clone()].copy_from_slice(&mv.qy[..m]);
+        o.key[r.clone()].copy_from_slice(&mv.key[..m]);
+        for (f, &ok) in o.flags[r].iter_mut().zip(&mv.clear[..m]) {
+            *f |= if ok { 0 } else { FLAG_DELETE };
         }
     }
     n as u32
@@ -215,58 +288,97 @@ pub(crate) fn run_effects(
 ) -> u32 {
     let n = o.x.len();
     let mut run = Run::default();
-    for k in 0..n {
-        let j = k % RUN;
-        if j == 0 {
-            run.take(&o, k, pressure, p.pic);
-        }
+    let mut mv = Moves::default();
+    let (p, mass) = &cut_tables(p, mass, field);
+    assert!(!e.liquid.is_empty());
+    let (last, last_liquid) = (mass.len() - 1, e.liquid.len() - 1);
+    for k0 in (0..n).step_by(RUN) {
+        let m = run.take(&o, k0, pressure, p.pic);
         let Run { vx, vy, kx, ky } = &run;
-        let mut mat = o.material[k] as usize;
-        let pos = Vec2::new(o.x[k], o.y[k]);
-        let id = fx.id[k];
-        if e.fade[mat] > 0.0 && chance_draw(id, e.frame, 0xFADE) < e.fade[mat] {
-            o.flags[k] |= FLAG_DELETE;
-            continue;
-        }
-        let (np, nv) = if e.mobile[mat] {
+        // Every particle of the run as if mobile and far from walls, lane by lane (see `run`):
+        // the kicked velocity after `motion` (kept in `qx`, `qy`), the free space, the free move.
+        let r = k0..k0 + m;
+        let (mat, x, y) = (&o.material[r.clone()], &o.x[r.clone()], &o.y[r]);
+        for j in 0..m {
+            let mt = (mat[j] as usize).min(last);
             let v = Vec2::new(vx[j], vy[j]);
-            let kicked = if e.liquid[mat] && pressure.is_some() {
-                Vec2::new(buoyant(v.x, kx[j], mass[mat]), buoyant(v.y, ky[j], mass[mat]))
+            let kicked = if e.liquid[mt.min(last_liquid)] && pressure.is_some() {
+                Vec2::new(buoyant(v.x, kx[j], mass[mt]), buoyant(v.y, ky[j], mass[mt]))
             } else {
                 v
             };
-            let Some((np, nv)) = advance(field, pos, kicked, mat, p) else {
-                o.lose(k);
-                continue;
-            };
-            if let (Some(th), Some(strength)) = (e.motion_threshold, fx.strength.as_deref_mut())
-                && e.liquid[mat]
-            {
-                // The change beyond gravity's steady pull: impacts, pressure shocks, splashes.
-                let change = (nv - v - p.gravity * p.gravity_scale[mat]).length();
-                if change > th {
-                    o.flags[k] |= FLAG_EVENT;
-                    strength[k] = change;
-                }
-            }
-            (np, nv)
-        } else {
-            (pos, Vec2::ZERO)
-        };
-        if e.reactions {
-            let temp = fx.temp.as_deref().map_or(0.0, |t| t[k]);
-            let touched = fx.touched.map_or(0, |t| t[k]);
-            let d = reactions::decide(e.rules, e.active_rules, e.transitions, mat as u8, temp, touched, id, e.frame);
-            if let Some(into) = d.into {
-                mat = into as usize;
-                o.material[k] = into;
-            }
-            if let Some(r) = d.spawn_rule {
-                o.flags[k] |= FLAG_SPAWN;
-                fx.spawn_rule[k] = r;
-            }
+            let w = motion(kicked, mt, p);
+            let free = terrain_contact::free_space(field, Vec2::new(x[j], y[j]), p.radius[mt]);
+            (mv.qx[j], mv.qy[j]) = (w.x, w.y);
+            (mv.nx[j], mv.ny[j]) = (x[j] + w.x, y[j] + w.y);
+            mv.free[j] = free;
+            mv.clear[j] = terrain_contact::moves_freely(w, free);
         }
-        o.store(k, np, nv, shape.key(np.x, np.y, p.radius[mat] + p.margin).0);
+        for j in 0..m {
+            effects_one(field, shape, &mut o, &mut fx, (p, e), (&run, &mv), k0 + j, j);
+        }
     }
     n as u32
+}
+
+/// Particle `k` (lane `j` of its run) of [`run_effects`], from its run's lanes.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn effects_one(
+    field: &DistanceField,
+    shape: &GridShape,
+    o: &mut Outputs,
+    fx: &mut Effects,
+    (p, e): (&StepParams, &EffectParams),
+    (run, mv): (&Run, &Moves),
+    k: usize,
+    j: usize,
+) {
+    let mut mat = o.material[k] as usize;
+    let pos = Vec2::new(o.x[k], o.y[k]);
+    let id = fx.id[k];
+    if e.fade[mat] > 0.0 && chance_draw(id, e.frame, 0xFADE) < e.fade[mat] {
+        o.flags[k] |= FLAG_DELETE;
+        return;
+    }
+    let (np, nv) = if e.mobile[mat] {
+        let v = Vec2::new(run.vx[j], run.vy[j]);
+        let w = Vec2::new(mv.qx[j], mv.qy[j]);
+        let (np, nv) = if mv.clear[j] {
+            (Vec2::new(mv.nx[j], mv.ny[j]), w)
+        } else {
+            terrain_contact::traced(field, pos, w, p.radius[mat], &p.wall, mv.free[j])
+        };
+        if !usable(np, nv, p) {
+            o.lose(k);
+            return;
+        }
+        if let (Some(th), Some(strength)) = (e.motion_threshold, fx.strength.as_deref_mut())
+            && e.liquid[mat]
+        {
+            // The change beyond gravity's steady pull: impacts, pressure shocks, splashes.
+            let change = (nv - v - p.gravity * p.gravity_scale[mat]).length();
+            if change > th {
+                o.flags[k] |= FLAG_EVENT;
+                strength[k] = change;
+            }
+        }
+        (np, nv)
+    } else {
+        (pos, Vec2::ZERO)
+    };
+    if e.reactions {
+        let temp = fx.temp.as_deref().map_or(0.0, |t| t[k]);
+        let touched = fx.touched.map_or(0, |t| t[k]);
+        let d = reactions::decide(e.rules, e.active_rules, e.transitions, mat as u8, temp, touched, id, e.frame);
+        if let Some(into) = d.into {
+            mat = into as usize;
+            o.material[k] = into;
+        }
+        if let Some(r) = d.spawn_rule {
+            o.flags[k] |= FLAG_SPAWN;
+            fx.spawn_rule[k] = r;
+        }
+    }
+    o.store(k, np, nv, shape.key(np.x, np.y, p.radius[mat] + p.margin).0);
 }
