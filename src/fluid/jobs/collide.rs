@@ -116,6 +116,7 @@ impl LocalStore {
     /// Copies the cell's particles in (and zeroes their outputs), with the pair test's padding
     /// lanes after them. The buffers are only ever lengthened (to the longest cell seen so far),
     /// never cleared: each cell writes the part it uses, which costs no per-cell bookkeeping.
+    #[inline(always)]
     fn load<const FX: bool>(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
         let n = list.len();
         // Padding lanes sit far away: the distance test rejects them.
@@ -129,33 +130,18 @@ impl LocalStore {
             lengthen(v, padded);
         }
         lengthen(touch, padded);
-        // One gather per field (each a tight loop the compiler turns into vector gathers).
-        let at = |v: &[f32], i: u32| v[i as usize];
-        let fill = |dst: &mut [f32], f: &dyn Fn(u32) -> f32| {
-            for (d, &i) in dst.iter_mut().zip(list) {
-                *d = f(i);
-            }
-        };
-        fill(&mut self.x[..n], &|i| at(inp.x, i));
-        fill(&mut self.y[..n], &|i| at(inp.y, i));
-        fill(&mut self.vx[..n], &|i| at(inp.x, i) - at(inp.px, i));
-        fill(&mut self.vy[..n], &|i| at(inp.y, i) - at(inp.py, i));
-        fill(&mut self.b[..n], &|i| at(inp.bias, i));
-        for (d, &i) in self.mat[..n].iter_mut().zip(list) {
-            *d = inp.material[i as usize] as u32;
-        }
-        for (d, &m) in self.r[..n].iter_mut().zip(&self.mat[..n]) {
-            *d = p.radius[m as usize];
-        }
-        for (d, &i) in self.cx0[..n].iter_mut().zip(list) {
-            *d = Key(inp.key[i as usize]).cx0() as u32;
-        }
-        for (d, &i) in self.cy0[..n].iter_mut().zip(list) {
-            *d = Key(inp.key[i as usize]).cy0() as u32;
-        }
-        for (d, &i) in self.id[..n].iter_mut().zip(list) {
-            *d = inp.id[i as usize];
-        }
+        // One gather per field, each a tight loop the compiler turns into vector gathers.
+        let list = &list[..n];
+        gather(&mut self.x[..n], list, inp.x, |x| x);
+        gather(&mut self.y[..n], list, inp.y, |y| y);
+        gather2(&mut self.vx[..n], list, (inp.x, inp.px), |x, px| x - px);
+        gather2(&mut self.vy[..n], list, (inp.y, inp.py), |y, py| y - py);
+        gather(&mut self.b[..n], list, inp.bias, |b| b);
+        gather(&mut self.mat[..n], list, inp.material, |m| m as u32);
+        gather(&mut self.r[..n], &self.mat[..n], p.radius, |r| r);
+        gather(&mut self.cx0[..n], list, inp.key, |k| Key(k).cx0() as u32);
+        gather(&mut self.cy0[..n], list, inp.key, |k| Key(k).cy0() as u32);
+        gather(&mut self.id[..n], list, inp.id, |id| id);
         for v in [&mut self.x, &mut self.y] {
             v[n..padded].fill(1e9);
         }
@@ -172,11 +158,34 @@ impl LocalStore {
             if inp.temp.is_empty() {
                 self.t[..n].fill(0.0);
             } else {
-                fill(&mut self.t[..n], &|i| at(inp.temp, i));
+                gather(&mut self.t[..n], list, inp.temp, |t| t);
             }
             self.oh[..n].fill(0.0);
             self.ot[..n].fill(0);
         }
+    }
+}
+
+/// `dst[j] = f(src[list[j]])`. The reads are clamped into `src`, which changes nothing (a list
+/// holds particle indices) and leaves no bounds test; `dst` and `src` as parameters cannot alias:
+/// together this is what lets the loop become vector gathers.
+#[inline(always)]
+fn gather<T: Copy, U>(dst: &mut [U], list: &[u32], src: &[T], f: impl Fn(T) -> U) {
+    let Some(last) = src.len().checked_sub(1) else { return };
+    for (d, &i) in dst.iter_mut().zip(list) {
+        *d = f(src[(i as usize).min(last)]);
+    }
+}
+
+/// [`gather`] from two sources of one length.
+#[inline(always)]
+fn gather2(dst: &mut [f32], list: &[u32], (a, b): (&[f32], &[f32]), f: impl Fn(f32, f32) -> f32) {
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let Some(last) = len.checked_sub(1) else { return };
+    for (d, &i) in dst.iter_mut().zip(list) {
+        let i = (i as usize).min(last);
+        *d = f(a[i], b[i]);
     }
 }
 
