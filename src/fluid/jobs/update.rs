@@ -46,26 +46,6 @@ pub(crate) struct Outputs<'a> {
     pub material: &'a mut [u8],
 }
 
-impl Outputs<'_> {
-    /// Flags particle `k` for deletion, keeping its stored state finite until it goes.
-    #[inline(always)]
-    fn lose(&mut self, k: usize) {
-        self.flags[k] |= FLAG_DELETE;
-        self.px[k] = self.x[k];
-        self.py[k] = self.y[k];
-    }
-
-    /// Stores particle `k`'s new position and velocity (as the Verlet pair) and its grid key.
-    #[inline(always)]
-    fn store(&mut self, k: usize, np: Vec2, nv: Vec2, key: u32) {
-        self.x[k] = np.x;
-        self.y[k] = np.y;
-        self.px[k] = np.x - nv.x;
-        self.py[k] = np.y - nv.y;
-        self.key[k] = key;
-    }
-}
-
 /// The effects side of the update, when the frame plan runs particle effects.
 pub(crate) struct Effects<'a> {
     /// Temperatures, when kept (phase changes and temperature rules read them).
@@ -121,10 +101,11 @@ impl Default for Run {
     }
 }
 
-/// A run's moves in [`run`]: each particle's new position and free space (the velocity stays in
-/// [`Run`]), whether it moved freely, and what is stored: the previous position and the key
-/// (`clear` then says whether the result was usable). Local arrays, so that the compiler sees
-/// that the lane loops writing them cannot alias the particle arrays they read.
+/// A run's moves: each particle's new position and free space, whether it moved freely, and
+/// what is stored: the previous position and the key (in [`run`], `clear` then says whether the
+/// result was usable; in [`run_effects`], `qx`, `qy` first hold the new velocity, and `fate`
+/// says what is stored). Local arrays, so that the compiler sees that the lane loops writing
+/// them cannot alias the particle arrays they read.
 struct Moves {
     nx: [f32; RUN],
     ny: [f32; RUN],
@@ -133,12 +114,21 @@ struct Moves {
     free: [f32; RUN],
     key: [u32; RUN],
     clear: [bool; RUN],
+    /// What [`run_effects`] stores (one of [`STORE`], [`FADED`], [`LOST`]).
+    fate: [u8; RUN],
 }
+
+/// A particle's fate in [`run_effects`]: stored (its new position and velocity in [`Moves`]),
+/// faded (deleted, state kept as it is) or lost (deleted, its previous position set to its
+/// position, so that its state stays finite until it goes).
+const STORE: u8 = 0;
+const FADED: u8 = 1;
+const LOST: u8 = 2;
 
 impl Default for Moves {
     fn default() -> Self {
         let f = [0.0; RUN];
-        Moves { nx: f, ny: f, qx: f, qy: f, free: f, key: [0; RUN], clear: [false; RUN] }
+        Moves { nx: f, ny: f, qx: f, qy: f, free: f, key: [0; RUN], clear: [false; RUN], fate: [STORE; RUN] }
     }
 }
 
@@ -243,8 +233,8 @@ pub(crate) fn run(
                 (mv.nx[j], mv.ny[j], vx[j], vy[j]) = (np.x, np.y, nv.x, nv.y);
             }
         }
-        // What is stored, lane by lane; an unusable result deletes the particle and keeps its
-        // state (see `Outputs::lose`).
+        // What is stored, lane by lane; an unusable result deletes the particle (its previous
+        // position set to its position, so that its state stays finite until it goes).
         let key = &o.key[r.clone()];
         for j in 0..m {
             let mt = (mat[j] as usize).min(last);
@@ -292,6 +282,9 @@ pub(crate) fn run_effects(
     let (p, mass) = &cut_tables(p, mass, field);
     assert!(!e.liquid.is_empty());
     let (last, last_liquid) = (mass.len() - 1, e.liquid.len() - 1);
+    // Read once: the compiler cannot tell that the per-particle calls below leave `p` alone, and
+    // reading the table anew after them would bring back its bounds test.
+    let (radius, margin) = (p.radius, p.margin);
     for k0 in (0..n).step_by(RUN) {
         let m = run.take(&o, k0, pressure, p.pic);
         let Run { vx, vy, kx, ky } = &run;
@@ -315,30 +308,66 @@ pub(crate) fn run_effects(
             mv.clear[j] = terrain_contact::moves_freely(w, free);
         }
         for j in 0..m {
-            effects_one(field, shape, &mut o, &mut fx, (p, e), (&run, &mv), k0 + j, j);
+            effects_one(field, &mut o, &mut fx, (p, e), (&run, &mut mv), k0 + j, j);
+        }
+        // What is stored, lane by lane (as in `run`), from each particle's fate and its
+        // material after the reactions. Written out in both: one helper for the two stopped the
+        // compiler vectorising `run`'s lane loops (0.39 -> 0.67 ms on the dam break).
+        let r = k0..k0 + m;
+        let (mat, x, y) = (&o.material[r.clone()], &o.x[r.clone()], &o.y[r.clone()]);
+        let (px, py, key) = (&o.px[r.clone()], &o.py[r.clone()], &o.key[r.clone()]);
+        for j in 0..m {
+            let mt = (mat[j] as usize).min(last);
+            let (store, lost) = (mv.fate[j] == STORE, mv.fate[j] == LOST);
+            let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
+            let new_key = shape.key(np.x, np.y, radius[mt] + margin).0;
+            mv.qx[j] = if store {
+                np.x - nv.x
+            } else if lost {
+                x[j]
+            } else {
+                px[j]
+            };
+            mv.qy[j] = if store {
+                np.y - nv.y
+            } else if lost {
+                y[j]
+            } else {
+                py[j]
+            };
+            mv.nx[j] = if store { np.x } else { x[j] };
+            mv.ny[j] = if store { np.y } else { y[j] };
+            mv.key[j] = if store { new_key } else { key[j] };
+        }
+        o.x[r.clone()].copy_from_slice(&mv.nx[..m]);
+        o.y[r.clone()].copy_from_slice(&mv.ny[..m]);
+        o.px[r.clone()].copy_from_slice(&mv.qx[..m]);
+        o.py[r.clone()].copy_from_slice(&mv.qy[..m]);
+        o.key[r.clone()].copy_from_slice(&mv.key[..m]);
+        for (f, &fate) in o.flags[r].iter_mut().zip(&mv.fate[..m]) {
+            *f |= if fate == STORE { 0 } else { FLAG_DELETE };
         }
     }
     n as u32
 }
 
-/// Particle `k` (lane `j` of its run) of [`run_effects`], from its run's lanes.
+/// Particle `k` (lane `j` of its run) of [`run_effects`], from its run's lanes: its fate, and
+/// what it stores, into `mv`; reactions, spawns and events straight into the outputs.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn effects_one(
     field: &DistanceField,
-    shape: &GridShape,
     o: &mut Outputs,
     fx: &mut Effects,
     (p, e): (&StepParams, &EffectParams),
-    (run, mv): (&Run, &Moves),
+    (run, mv): (&Run, &mut Moves),
     k: usize,
     j: usize,
 ) {
-    let mut mat = o.material[k] as usize;
+    let mat = o.material[k] as usize;
     let pos = Vec2::new(o.x[k], o.y[k]);
     let id = fx.id[k];
     if e.fade[mat] > 0.0 && chance_draw(id, e.frame, 0xFADE) < e.fade[mat] {
-        o.flags[k] |= FLAG_DELETE;
+        mv.fate[j] = FADED;
         return;
     }
     let (np, nv) = if e.mobile[mat] {
@@ -350,7 +379,7 @@ fn effects_one(
             terrain_contact::traced(field, pos, w, p.radius[mat], &p.wall, mv.free[j])
         };
         if !usable(np, nv, p) {
-            o.lose(k);
+            mv.fate[j] = LOST;
             return;
         }
         if let (Some(th), Some(strength)) = (e.motion_threshold, fx.strength.as_deref_mut())
@@ -372,7 +401,6 @@ fn effects_one(
         let touched = fx.touched.map_or(0, |t| t[k]);
         let d = reactions::decide(e.rules, e.active_rules, e.transitions, mat as u8, temp, touched, id, e.frame);
         if let Some(into) = d.into {
-            mat = into as usize;
             o.material[k] = into;
         }
         if let Some(r) = d.spawn_rule {
@@ -380,5 +408,6 @@ fn effects_one(
             fx.spawn_rule[k] = r;
         }
     }
-    o.store(k, np, nv, shape.key(np.x, np.y, p.radius[mat] + p.margin).0);
+    (mv.nx[j], mv.ny[j], mv.qx[j], mv.qy[j]) = (np.x, np.y, nv.x, nv.y);
+    mv.fate[j] = STORE;
 }
