@@ -870,7 +870,7 @@ impl Sim {
         let plan = self.plan;
         let effect_params = jobs::update::EffectParams {
             rules: &self.reactions.rules,
-            active_rules: plan.rules,
+            rules_of: effects::reactions::rules_by_material(&self.reactions.rules, plan.rules),
             transitions: &self.mat.transitions,
             mobile: &self.mat.mobile,
             liquid: &self.mat.liquid,

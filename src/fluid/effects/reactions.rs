@@ -155,6 +155,28 @@ pub(crate) struct Decision {
     pub spawn_rule: Option<u8>,
 }
 
+/// Per material (at most 64), the rules of `active` it can take part in, as reactant a or as a
+/// converted partner b: the only rules [`decide`] can act on for it, so that walking just those
+/// (in the same order) decides the same.
+pub(crate) fn rules_by_material(rules: &[Rule], active: u64) -> [u64; 64] {
+    let mut of = [0u64; 64];
+    let mut bits = active;
+    while bits != 0 {
+        let ri = bits.trailing_zeros();
+        bits &= bits - 1;
+        let Some(r) = rules.get(ri as usize) else { continue };
+        if let Some(m) = of.get_mut(r.a as usize) {
+            *m |= 1 << ri;
+        }
+        if let (Some(b), Some(_)) = (r.touching, r.b_into)
+            && let Some(m) = of.get_mut(b as usize)
+        {
+            *m |= 1 << ri;
+        }
+    }
+    of
+}
+
 /// The rules (and then the material's own transitions) for one particle of material `mat` at
 /// `temp` that touched the materials of mask `touched` this frame.
 #[inline]
@@ -231,5 +253,37 @@ mod tests {
         assert_eq!(decide(&rules, 0b11, &tr, 0, 20.0, 0b100, 5, 1).into, Some(4));
         // Rule 0 inactive in the plan: rule 1 even when touching 1 and 2.
         assert_eq!(decide(&rules, 0b10, &tr, 0, 20.0, 0b110, 5, 1).into, Some(4));
+    }
+
+    #[test]
+    fn a_materials_own_rules_decide_as_all_of_them_do() {
+        // Rules with a and b sides, temperatures, chances and spawns over five materials; 3 ->
+        // 4 on cooling as a transition.
+        let rules = vec![
+            Rule { a_into: Some(3), b_into: Some(2), ..Rule::contact(0, 1, 1.0) },
+            Rule { a_into: Some(4), spawn: Some(2), ..Rule::contact(1, 2, 0.5) },
+            Rule { a_into: Some(1), b_into: Some(4), above: Some(50.0), ..Rule::contact(2, 0, 0.7) },
+            Rule { a_into: Some(0), below: Some(10.0), touching: None, ..Rule::contact(3, 0, 1.0) },
+            Rule { b_into: Some(0), ..Rule::contact(4, 3, 0.9) },
+        ];
+        let mut tr = vec![(None, None); 5];
+        tr[3].1 = Some(crate::fluid::materials::Transition { temperature: 5.0, into: 4 });
+        for active in [0b11111u64, 0b10101, 0b01010, 0] {
+            let of = rules_by_material(&rules, active);
+            assert_eq!(of[5..], [0; 59], "only materials that rules name have rules");
+            let mut acted = 0;
+            for mat in 0..5u8 {
+                for touched in 0..32u64 {
+                    for (temp, id) in [(0.0, 1), (20.0, 7), (60.0, 11), (3.0, 12345)] {
+                        let all = decide(&rules, active, &tr, mat, temp, touched, id, 9);
+                        let own = decide(&rules, of[mat as usize], &tr, mat, temp, touched, id, 9);
+                        assert_eq!(own, all, "material {mat} touching {touched:b} at {temp} (active {active:b})");
+                        acted += (all != Decision::default()) as u32;
+                    }
+                }
+            }
+            // The comparison means something: rules fire in it whenever any is active.
+            assert_eq!(acted > 0, active != 0 || tr.iter().any(|t| t.1.is_some()));
+        }
     }
 }

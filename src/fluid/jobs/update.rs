@@ -62,7 +62,8 @@ pub(crate) struct Effects<'a> {
 /// Per-frame constants of the effects path.
 pub(crate) struct EffectParams<'a> {
     pub rules: &'a [Rule],
-    pub active_rules: u64,
+    /// Per material, the active rules it can take part in (see `reactions::rules_by_material`).
+    pub rules_of: [u64; 64],
     pub transitions: &'a [(Option<Transition>, Option<Transition>)],
     /// Per material: whether it moves by itself, whether the pressure holds it (liquids), the
     /// chance per step that it fades, whether it gives motion events (liquids).
@@ -399,7 +400,7 @@ fn effects_one(
     if e.reactions {
         let temp = fx.temp.as_deref().map_or(0.0, |t| t[k]);
         let touched = fx.touched.map_or(0, |t| t[k]);
-        let d = reactions::decide(e.rules, e.active_rules, e.transitions, mat as u8, temp, touched, id, e.frame);
+        let d = reactions::decide(e.rules, e.rules_of[mat % 64], e.transitions, mat as u8, temp, touched, id, e.frame);
         if let Some(into) = d.into {
             o.material[k] = into;
         }
