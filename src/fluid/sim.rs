@@ -107,6 +107,25 @@ type Gathered<'a> = (
     (&'a mut [f32], (Option<&'a mut [f32]>, Option<&'a mut [u64]>)),
 );
 
+/// The range of the temperatures, and that of the conducting particles' (empty ranges are
+/// (+inf, -inf)). Branch-free and without bounds tests (the conductivity read is clamped into
+/// the table, which ids are validated against), so that it vectorises: the plan is rebuilt every
+/// frame while effects change the content. Only comparisons read the ranges, so which zero a
+/// minimum of 0 and -0 returns is of no matter.
+#[multiversion::multiversion(targets = "simd")]
+fn temperature_ranges(temp: &[f32], material: &[u8], conductivity: &[f32]) -> ((f32, f32), (f32, f32)) {
+    let (mut lo, mut hi, mut clo, mut chi) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
+    let Some(last) = conductivity.len().checked_sub(1) else { return ((lo, hi), (clo, chi)) };
+    for (&t, &m) in temp.iter().zip(material) {
+        let conducts = conductivity[(m as usize).min(last)] > 0.0;
+        lo = lo.min(t);
+        hi = hi.max(t);
+        clo = clo.min(if conducts { t } else { f32::INFINITY });
+        chi = chi.max(if conducts { t } else { f32::NEG_INFINITY });
+    }
+    ((lo, hi), (clo, chi))
+}
+
 /// A game object moving at a constant velocity, or patrolling: with a period, the velocity
 /// reverses every `period` frames.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -347,19 +366,12 @@ impl Sim {
         p.temp.iter().zip(&p.material).map(|(&t, &m)| self.mat.heat_cap[m as usize] as f64 * t as f64).sum()
     }
 
-    /// Rebuilds the frame plan from the content.
+    /// Rebuilds the frame plan from the content (every frame while effects change it).
     fn rebuild_plan(&mut self) {
         let p = &self.particles;
         let (mut lo, mut hi, mut clo, mut chi) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
         if p.has_temperatures() {
-            for (&t, &m) in p.temp.iter().zip(&p.material) {
-                lo = lo.min(t);
-                hi = hi.max(t);
-                if self.mat.conductivity[m as usize] > 0.0 {
-                    clo = clo.min(t);
-                    chi = chi.max(t);
-                }
-            }
+            ((lo, hi), (clo, chi)) = temperature_ranges(&p.temp, &p.material, &self.mat.conductivity);
         } else {
             for (m, &n) in self.counts.iter().enumerate() {
                 if n > 0 {
