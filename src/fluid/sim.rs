@@ -107,6 +107,25 @@ type Gathered<'a> = (
     (&'a mut [f32], (Option<&'a mut [f32]>, Option<&'a mut [u64]>)),
 );
 
+/// Particles per material id into `counts` (sized to the table). Four tables of counts, one per
+/// particle index mod 4, summed at the end: in a stage where neighbours share a material, one
+/// table's every increment would wait for the one before it.
+fn count_materials(material: &[u8], counts: &mut [u32]) {
+    let mut part = [[0u32; 64]; 4];
+    let mut chunks = material.chunks_exact(4);
+    for c in &mut chunks {
+        for (t, &m) in part.iter_mut().zip(c) {
+            t[m as usize % 64] += 1;
+        }
+    }
+    for &m in chunks.remainder() {
+        part[0][m as usize % 64] += 1;
+    }
+    for (m, c) in counts.iter_mut().enumerate() {
+        *c = part.iter().map(|t| t.get(m).copied().unwrap_or(0)).sum();
+    }
+}
+
 /// The range of the temperatures, and that of the conducting particles' (empty ranges are
 /// (+inf, -inf)). Branch-free and without bounds tests (the conductivity read is clamped into
 /// the table, which ids are validated against), so that it vectorises: the plan is rebuilt every
@@ -1045,10 +1064,7 @@ impl Sim {
         }
         if self.plan.rules != 0 || self.plan.transitions {
             // Reactions changed materials: count again.
-            self.counts.fill(0);
-            for &m in &self.particles.material {
-                self.counts[m as usize] += 1;
-            }
+            count_materials(&self.particles.material, &mut self.counts);
         }
         push_record(&self.records, self.frame_start, Job::Compact, t, removed);
         self.timing.job_ms[Job::Compact.index()] += t.elapsed().as_secs_f64() * 1e3;
@@ -1240,6 +1256,24 @@ fn push_record(records: &Mutex<Vec<PacketRecord>>, frame_start: Instant, job: Jo
 mod tests {
     use super::*;
     use crate::fluid::materials::WATER;
+
+    #[test]
+    fn material_counts_match_a_plain_count() {
+        // Runs of one material and mixed stretches, lengths not a multiple of four.
+        let mut s = 11u32;
+        for n in [0usize, 1, 3, 4, 7, 1001] {
+            let material: Vec<u8> = (0..n)
+                .map(|i| {
+                    s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    if i % 50 < 30 { 2 } else { (s >> 24) as u8 % 9 }
+                })
+                .collect();
+            let mut counts = vec![7u32; 9];
+            count_materials(&material, &mut counts);
+            let plain: Vec<u32> = (0..9).map(|m| material.iter().filter(|&&x| x == m).count() as u32).collect();
+            assert_eq!(counts, plain, "{n} particles");
+        }
+    }
 
     /// The impulse every particle gets from the grid's pairs (collide + gather) equals a brute
     /// force over all pairs: no pair missed, none counted twice.
