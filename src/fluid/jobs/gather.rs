@@ -131,10 +131,7 @@ fn particles<const FX: bool, const F16C: bool>(
             for gx in key.cx0()..=key.cx1() {
                 let e = cur.entry(grid, cy * shape.gw + gx, i as u32);
                 debug_assert_eq!(grid.entries[e] as usize, i, "gather found another particle's entry");
-                let v = out[e].unpack::<F16C>();
-                for (s, v) in sum.iter_mut().zip(v) {
-                    *s += v;
-                }
+                out[e].add_to::<F16C>(&mut sum);
                 if FX {
                     heat += cx.fx[e].heat;
                     touch |= cx.fx[e].touch;

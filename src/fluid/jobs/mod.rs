@@ -57,6 +57,28 @@ impl EntryOut {
         EntryOut { fx, fy, sx, sy, squeeze }
     }
 
+    /// Adds the five values to lanes 0..5 of `sum`, lane by lane (the same bits as adding
+    /// [`Self::unpack`]'s lanes); with `F16C` (which the caller checked, with AVX) as one vector
+    /// add, which keeps the sum in a register across a particle's entries.
+    #[inline(always)]
+    pub(crate) fn add_to<const F16C: bool>(&self, sum: &mut [f32; 8]) {
+        #[cfg(target_arch = "x86_64")]
+        if F16C {
+            use std::arch::x86_64::{_mm256_add_ps, _mm256_loadu_ps, _mm256_storeu_ps};
+            let v = self.unpack::<true>();
+            // SAFETY: `F16C` is set only by callers that checked the CPU has F16C and AVX; both
+            // arrays hold eight f32.
+            unsafe {
+                let (s, v) = (_mm256_loadu_ps(sum.as_ptr()), _mm256_loadu_ps(v.as_ptr()));
+                _mm256_storeu_ps(sum.as_mut_ptr(), _mm256_add_ps(s, v));
+            }
+            return;
+        }
+        for (s, v) in sum.iter_mut().zip(self.unpack::<F16C>()) {
+            *s += v;
+        }
+    }
+
     /// The five values in f32, in lanes 0..5 of eight (the rest 0), so that a sum of entries is
     /// one lane-wise add. With `F16C` the CPU converts all five at once (the caller must have
     /// checked that it can); the bits are the same either way, conversion to f32 being exact.

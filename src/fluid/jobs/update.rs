@@ -172,7 +172,8 @@ fn usable(np: Vec2, nv: Vec2, p: &StepParams) -> bool {
     np.is_finite() && nv.is_finite() && !outside
 }
 
-/// The per-material tables cut to one length, asserted not zero, as is the field: material
+/// The per-material tables cut to one length, asserted not zero, as is the field (`Sim::new`
+/// refuses an empty table; fields come from validated maps of at least one pixel): material
 /// reads clamped into them (ids are validated, so this changes nothing) then carry no bounds
 /// test, which lets the lane loops vectorise.
 fn cut_tables<'a>(p: &StepParams<'a>, mass: &'a [f32], field: &DistanceField) -> (StepParams<'a>, &'a [f32]) {
