@@ -115,8 +115,10 @@ struct Moves {
     free: [f32; RUN],
     key: [u32; RUN],
     clear: [bool; RUN],
-    /// What [`run_effects`] stores (one of [`STORE`], [`FADED`], [`LOST`]).
+    /// What [`run_effects`] stores (one of [`STORE`], [`FADED`], [`LOST`]), and each free move's
+    /// motion-event strength (see [`effects_one`]).
     fate: [u8; RUN],
+    change: [f32; RUN],
 }
 
 /// A particle's fate in [`run_effects`]: stored (its new position and velocity in [`Moves`]),
@@ -129,7 +131,7 @@ const LOST: u8 = 2;
 impl Default for Moves {
     fn default() -> Self {
         let f = [0.0; RUN];
-        Moves { nx: f, ny: f, qx: f, qy: f, free: f, key: [0; RUN], clear: [false; RUN], fate: [STORE; RUN] }
+        Moves { nx: f, ny: f, qx: f, qy: f, free: f, key: [0; RUN], clear: [false; RUN], fate: [STORE; RUN], change: f }
     }
 }
 
@@ -163,6 +165,13 @@ fn motion(mut v: Vec2, mat: usize, p: &StepParams) -> Vec2 {
     let speed = l2.sqrt();
     let limit = l2 > p.max_speed * p.max_speed && speed > p.max_speed;
     v * if limit { p.max_speed / speed } else { 1.0 }
+}
+
+/// A motion event's strength: the change of a particle's velocity from `v` to `nv` beyond
+/// gravity's steady pull (impacts, pressure shocks, splashes).
+#[inline(always)]
+fn motion_change(nv: Vec2, v: Vec2, mat: usize, p: &StepParams) -> f32 {
+    (nv - v - p.gravity * p.gravity_scale[mat]).length()
 }
 
 /// Whether a move's result can be kept: finite, and not beyond the stage by more than a pixel.
@@ -308,6 +317,7 @@ pub(crate) fn run_effects(
             (mv.nx[j], mv.ny[j]) = (x[j] + w.x, y[j] + w.y);
             mv.free[j] = free;
             mv.clear[j] = terrain_contact::moves_freely(w, free);
+            mv.change[j] = motion_change(w, v, mt, p);
         }
         for j in 0..m {
             effects_one(field, &mut o, &mut fx, (p, e), (&run, &mut mv), k0 + j, j);
@@ -387,8 +397,8 @@ fn effects_one(
         if let (Some(th), Some(strength)) = (e.motion_threshold, fx.strength.as_deref_mut())
             && e.liquid[mat]
         {
-            // The change beyond gravity's steady pull: impacts, pressure shocks, splashes.
-            let change = (nv - v - p.gravity * p.gravity_scale[mat]).length();
+            // A free move's velocity is its motion's, whose change the run's lanes took.
+            let change = if mv.clear[j] { mv.change[j] } else { motion_change(nv, v, mat, p) };
             if change > th {
                 o.flags[k] |= FLAG_EVENT;
                 strength[k] = change;
