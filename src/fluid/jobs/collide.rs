@@ -79,18 +79,24 @@ impl LocalStore {
     /// Grows every buffer to hold a list of `n` at once, so that which worker meets the longest
     /// list first (a scheduling accident) never decides whether a frame allocates.
     pub(crate) fn reserve(&mut self, n: usize) {
-        let (floats, words, touch) = self.buffers();
-        for v in floats {
-            grow_to(v, n);
-        }
-        for v in words {
-            grow_to(v, n);
-        }
-        grow_to(touch, n);
+        self.size(n, Sizing::Capacity);
     }
 
-    /// Every buffer, by element type: inputs and outputs alike, so that [`LocalStore::reserve`]
-    /// and [`LocalStore::load`] size the same set.
+    /// Sizes every buffer, inputs and outputs alike, so that [`LocalStore::reserve`] and
+    /// [`LocalStore::load`] size the same set.
+    #[inline(always)]
+    fn size(&mut self, n: usize, how: Sizing) {
+        let (floats, words, touch) = self.buffers();
+        for v in floats {
+            how.apply(v, n);
+        }
+        for v in words {
+            how.apply(v, n);
+        }
+        how.apply(touch, n);
+    }
+
+    /// Every buffer, by element type.
     fn buffers(&mut self) -> ([&mut Vec<f32>; 13], [&mut Vec<u32>; 4], &mut Vec<u64>) {
         (
             [
@@ -122,14 +128,7 @@ impl LocalStore {
         // Padding lanes sit far away: the distance test rejects them.
         let padded = n.div_ceil(LANES) * LANES + LANES;
         // The outputs are padded too: the vectorised pair step adds to LANES of them at a time.
-        let (floats, words, touch) = self.buffers();
-        for v in floats {
-            lengthen(v, padded);
-        }
-        for v in words {
-            lengthen(v, padded);
-        }
-        lengthen(touch, padded);
+        self.size(padded, Sizing::Length);
         // One gather per field, each a tight loop the compiler turns into vector gathers.
         let list = &list[..n];
         gather(&mut self.x[..n], list, inp.x, |x| x);
@@ -189,10 +188,22 @@ fn gather2(dst: &mut [f32], list: &[u32], (a, b): (&[f32], &[f32]), f: impl Fn(f
     }
 }
 
-/// Lengthens `v` to `n` elements (new ones zero) if it is shorter; never shortens it.
-fn lengthen<T: Copy + Default>(v: &mut Vec<T>, n: usize) {
-    if v.len() < n {
-        v.resize(n, T::default());
+/// How [`LocalStore::size`] sizes a buffer: room for `n` elements ahead of a frame (exactly,
+/// see [`grow_to`]), or `n` elements (new ones zero) before a cell; neither ever shrinks one.
+#[derive(Clone, Copy)]
+enum Sizing {
+    Capacity,
+    Length,
+}
+
+impl Sizing {
+    #[inline(always)]
+    fn apply<T: Copy + Default>(self, v: &mut Vec<T>, n: usize) {
+        match self {
+            Sizing::Capacity => grow_to(v, n),
+            Sizing::Length if v.len() < n => v.resize(n, T::default()),
+            Sizing::Length => {}
+        }
     }
 }
 
