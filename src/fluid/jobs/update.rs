@@ -323,8 +323,9 @@ pub(crate) fn run_effects(
             effects_one(field, &mut o, &mut fx, (p, e), (&run, &mut mv), k0 + j, j);
         }
         // What is stored, lane by lane (as in `run`), from each particle's fate and its
-        // material after the reactions. Written out in both: one helper for the two stopped the
-        // compiler vectorising `run`'s lane loops (0.39 -> 0.67 ms on the dam break).
+        // material after the reactions. Written out in both, with `run` keeping its result as a
+        // bool in `clear`: recording it as a fate there, which one write-back for the two needs,
+        // stops the compiler vectorising `run`'s lane loops (0.39 -> 0.65 ms on the dam break).
         let r = k0..k0 + m;
         let (mat, x, y) = (&o.material[r.clone()], &o.x[r.clone()], &o.y[r.clone()]);
         let (px, py, key) = (&o.px[r.clone()], &o.py[r.clone()], &o.key[r.clone()]);
