@@ -87,6 +87,7 @@ struct Scratch {
     t32: Option<Taps<u32>>,
     tf: Option<Taps<f32>>,
     exact: exact::ExactScratch,
+    jfa: Option<JfaRun>,
 }
 
 /// Computes fields with reused buffers and keeps what an incremental update needs.
@@ -123,7 +124,8 @@ impl FieldEngine {
         let full = wall.bounds();
         match self.settings.algorithm {
             Algorithm::Jfa | Algorithm::JfaPlus1 | Algorithm::OnePlusJfa => {
-                let mut run = JfaRun::new(wall, self.settings.algorithm, band);
+                let run = self.scratch.jfa.get_or_insert_with(|| JfaRun::new(wall, self.settings.algorithm, band));
+                run.restart(wall, self.settings.algorithm, band);
                 run.run(usize::MAX);
                 run.finish_into(field);
             }
