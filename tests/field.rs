@@ -324,6 +324,21 @@ fn arb_blobs(max: usize) -> impl Strategy<Value = WallMap> {
     )
 }
 
+/// Wide maps of blobs, walls in free space or free caves in rock: rows of whole 32-pixel chunks,
+/// of one class and of both, for the exact field's vectorised row search.
+fn arb_wide_blobs() -> impl Strategy<Value = WallMap> {
+    (33usize..=100, 4usize..=24, any::<bool>(), prop::collection::vec((0.0f32..1.0, 0.0f32..1.0, 0.5f32..12.0), 1..6))
+        .prop_map(|(w, h, invert, discs)| {
+            map_where(w, h, |x, y| {
+                let inside = discs.iter().any(|&(u, v, r)| {
+                    let (cx, cy) = (u * w as f32, v * h as f32);
+                    (x as f32 + 0.5 - cx).powi(2) + (y as f32 + 0.5 - cy).powi(2) <= r * r
+                });
+                inside != invert
+            })
+        })
+}
+
 /// Fixed-seed cases for the empirical bounds (see `ratio_bounds`).
 fn fixed(cases: u32) -> ProptestConfig {
     ProptestConfig {
@@ -344,6 +359,13 @@ proptest! {
             let f = compute(&wall, FieldSettings::new(Algorithm::Exact, Some(band)).unwrap()).unwrap();
             assert_exact(&wall, &f);
         }
+    }
+
+    #[test]
+    fn exact_equals_brute_force_on_wide_maps(wall in arb_wide_blobs()) {
+        assert_exact(&wall, &full(&wall, Algorithm::Exact));
+        let f = compute(&wall, FieldSettings::new(Algorithm::Exact, Some(4.0)).unwrap()).unwrap();
+        assert_exact(&wall, &f);
     }
 
 }

@@ -153,6 +153,19 @@ fn offset(a: &mut [u16; 32], m: &[u16; 32], ww: &[u16], wf: &[u16], max_reach: u
     }
 }
 
+/// [`offset`] for a chunk whose pixels are all of one class, so that all take plane `g`: the
+/// same values without the per-lane choice of plane.
+#[inline(always)]
+fn offset_one(a: &mut [u16; 32], g: &[u16], max_reach: usize, j: usize) {
+    const C: usize = 32;
+    let sq = (j * j).min(FAR as usize) as u16;
+    let (l, r) = (max_reach - j, max_reach + j);
+    let (lg, rg) = (&g[l..l + C], &g[r..r + C]);
+    for i in 0..C {
+        a[i] = a[i].min(lg[i].saturating_add(sq)).min(rg[i].saturating_add(sq));
+    }
+}
+
 /// For every x: `best[x]` = min(`none`, min over |j| <= `max_reach` of j² + g[pad + x + j]), where
 /// `g` is the squared vertical distance plane of x's other class (`gf` for a wall pixel, `gw` for
 /// a free one; `cls` holds the classes). Each lane picks its plane once per load, so one plane's
@@ -186,13 +199,28 @@ fn search_adaptive(
         let span = 2 * max_reach + C;
         let base = pad + x0 - max_reach;
         let (ww, wf) = (&gw[base..base + span], &gf[base..base + span]);
+        // A chunk of one class (most are) reads one plane: free pixels measure to walls, wall
+        // pixels to free space.
+        let one = if m.iter().all(|&v| v == 0) {
+            Some(ww)
+        } else if m.iter().all(|&v| v == u16::MAX) {
+            Some(wf)
+        } else {
+            None
+        };
         let mut j0 = 0;
-        let (worst, reached) = loop {
+        let reached = loop {
             let j1 = (j0 + STEP).min(max_reach + 1);
             if j1 - j0 == STEP {
                 // A fixed count, so that the offsets unroll.
-                for t in 0..STEP {
-                    offset(&mut a, &m, ww, wf, max_reach, j0 + t);
+                if let Some(g) = one {
+                    for t in 0..STEP {
+                        offset_one(&mut a, g, max_reach, j0 + t);
+                    }
+                } else {
+                    for t in 0..STEP {
+                        offset(&mut a, &m, ww, wf, max_reach, j0 + t);
+                    }
                 }
             } else {
                 for j in j0..j1 {
@@ -200,11 +228,15 @@ fn search_adaptive(
                 }
             }
             j0 = j1;
-            let worst = a.iter().copied().fold(0, u16::max);
-            if (worst != none && (worst as usize) <= j0 * j0) || j0 > max_reach {
-                break (worst, j0);
+            // Every pixel settled: found something (below `none`) no farther offset can beat.
+            // A compare per lane, not a reduction to the worst value, which costs more.
+            let t = (j0 * j0).min(none as usize - 1) as u16;
+            let settled = a.iter().fold(true, |ok, &v| ok & (v <= t));
+            if settled || j0 > max_reach {
+                break j0;
             }
         };
+        let worst = a.iter().copied().fold(0, u16::max);
         // Final only when no farther column could offer less (always so at the full reach of
         // 255, since the u16 values are below 256²).
         found &= worst != none && (worst as usize) <= reached * reached;
