@@ -189,6 +189,25 @@ fn pass_row(cls: &[u8], cur: &[u32], w: usize, h: usize, y: usize, k: usize, out
         target_feature = "avx512bw",
         target_feature = "avx512vl"
     ));
+    if avx512 {
+        // SAFETY: `avx512` is set only where the CPU has AVX-512 F, BW and VL.
+        unsafe { row_avx512(cls, cur, (w, h), y, k, out) };
+    } else {
+        pass_row_portable(cls, cur, (w, h), y, k, out, best);
+    }
+}
+
+/// [`pass_row`] offer direction by offer direction (`best` is scratch, `w` long).
+#[inline(always)]
+fn pass_row_portable(
+    cls: &[u8],
+    cur: &[u32],
+    (w, h): (usize, usize),
+    y: usize,
+    k: usize,
+    out: &mut [u32],
+    best: &mut [i32],
+) {
     let row = y * w;
     let yi = y as i32;
     out.copy_from_slice(&cur[row..row + w]);
@@ -218,13 +237,7 @@ fn pass_row(cls: &[u8], cur: &[u32], w: usize, h: usize, y: usize, k: usize, out
             let (ncls, near) = (&cls[n0..n0 + len], &cur[n0..n0 + len]);
             let (nyi, dxi) = (ny as i32, dxo as i32);
             let (b, o, me) = (&mut best[lo..hi], &mut out[lo..hi], &own[lo..hi]);
-            if avx512 {
-                // SAFETY: `avx512` is set only where the CPU has AVX-512 F, BW and VL; the
-                // slices all hold `len` elements.
-                unsafe { offers_avx512(ncls, near, me, b, o, lo as i32, (dxi, nyi, yi)) };
-            } else {
-                offers(ncls, near, me, b, o, lo as i32, (dxi, nyi, yi));
-            }
+            offers(ncls, near, me, b, o, lo as i32, (dxi, nyi, yi));
         }
     }
 }
@@ -254,52 +267,78 @@ fn offers(
     }
 }
 
-/// [`offers`] 16 pixels at a time in AVX-512. A difference of two packed points is
-/// one 16-bit subtraction (exact: see [`NONE`]) and its squared length one multiply-add, the
-/// same integers as [`dist2`], so the same result.
+/// [`pass_row`] in AVX-512, 16 pixels at a time through all their offers, in the same order, the
+/// best so far kept in registers: the same comparisons on the same integers as [`offers`], so the
+/// same points. Lanes whose neighbour lies outside the map are masked off, as the portable
+/// loops leave them out.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-unsafe fn offers_avx512(
-    ncls: &[u8],
-    near: &[u32],
-    me: &[u8],
-    b: &mut [i32],
-    o: &mut [u32],
-    x0: i32,
-    (dxi, nyi, yi): (i32, i32, i32),
-) {
+unsafe fn row_avx512(cls: &[u8], cur: &[u32], (w, h): (usize, usize), y: usize, k: usize, out: &mut [u32]) {
     use std::arch::x86_64::*;
-    let len = ncls.len().min(near.len()).min(me.len()).min(b.len()).min(o.len());
-    // SAFETY: the caller checked the CPU; every access is masked to the first `len` elements.
+    assert!(cls.len() >= w * h && cur.len() >= w * h && out.len() >= w && y < h && w < 1 << 15);
+    let (yi, ki, wi) = (y as i32, k as i32, w as i32);
+    let rows: [Option<usize>; 3] = [y.checked_sub(k), Some(y), Some(y + k).filter(|&r| r < h)];
+    // (neighbour row if inside the map, column offset -k / 0 / +k as 0 / 1 / 2).
+    let mut dirs = [(None, 1u8); 8];
+    let mut t = 0;
+    for (dy, &ny) in rows.iter().enumerate() {
+        for dx in 0..3u8 {
+            if !(dx == 1 && dy == 1) {
+                dirs[t] = (ny, dx);
+                t += 1;
+            }
+        }
+    }
+    // SAFETY: the caller checked the CPU; every load and store is masked to lanes whose pixel,
+    // and whose neighbour, lies inside the map (asserted above to be inside the slices).
     unsafe {
         let iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-        // Pixel x and its neighbour's own position, packed: x and x + dxi are in 0..w, so the
-        // packing is an addition.
-        let (own_row, offer_row) = (_mm512_set1_epi32(yi << 16), _mm512_set1_epi32((nyi << 16) + dxi));
-        let mut i = 0;
-        while i < len {
-            let m: __mmask16 = if len - i >= 16 { 0xFFFF } else { (1u16 << (len - i)) - 1 };
-            let nc = _mm_maskz_loadu_epi8(m, ncls.as_ptr().add(i).cast());
-            let mc = _mm_maskz_loadu_epi8(m, me.as_ptr().add(i).cast());
-            let other = _mm_mask_cmpneq_epi8_mask(m, nc, mc);
-            let xs = _mm512_add_epi32(_mm512_set1_epi32(x0 + i as i32), iota);
-            let nr = _mm512_maskz_loadu_epi32(m, near.as_ptr().add(i).cast());
-            let q = _mm512_mask_blend_epi32(other, nr, _mm512_add_epi32(xs, offer_row));
-            let diff = _mm512_sub_epi16(q, _mm512_add_epi32(xs, own_row));
-            let d2 = _mm512_madd_epi16(diff, diff);
-            let bp = b.as_mut_ptr().add(i);
-            let better = _mm512_mask_cmplt_epi32_mask(m, d2, _mm512_maskz_loadu_epi32(m, bp.cast()));
-            _mm512_mask_storeu_epi32(bp.cast(), better, d2);
-            _mm512_mask_storeu_epi32(o.as_mut_ptr().add(i).cast(), better, q);
-            i += 16;
+        let own_row = _mm512_set1_epi32(yi << 16);
+        let mut x0 = 0;
+        while x0 < w {
+            let m: __mmask16 = if w - x0 >= 16 { 0xFFFF } else { (1u16 << (w - x0)) - 1 };
+            let xs = _mm512_add_epi32(_mm512_set1_epi32(x0 as i32), iota);
+            let me_pos = _mm512_add_epi32(xs, own_row);
+            let at = y * w + x0;
+            let mut o = _mm512_maskz_loadu_epi32(m, cur.as_ptr().add(at).cast());
+            let diff = _mm512_sub_epi16(o, me_pos);
+            let mut b = _mm512_madd_epi16(diff, diff);
+            let me = _mm_maskz_loadu_epi8(m, cls.as_ptr().add(at).cast());
+            // Lanes with a neighbour k to the left / right inside the row.
+            let left = _mm512_mask_cmpge_epi32_mask(m, xs, _mm512_set1_epi32(ki));
+            let right =
+                _mm512_mask_cmplt_epi32_mask(m, _mm512_add_epi32(xs, _mm512_set1_epi32(ki)), _mm512_set1_epi32(wi));
+            // The 8 offers in their fixed order, unrolled, so that the chunks' chains overlap.
+            for &(ny, dx) in &dirs {
+                let (valid, dxi) = match (ny, dx) {
+                    (None, _) => (0, 0),
+                    (_, 0) => (left, -ki),
+                    (_, 1) => (m, 0),
+                    _ => (right, ki),
+                };
+                let ny = ny.unwrap_or(y);
+                // The neighbour's index; masked-off lanes are never read, so the pointer may
+                // point before the row.
+                let n = (ny * w + x0) as isize + dxi as isize;
+                let nc = _mm_maskz_loadu_epi8(valid, cls.as_ptr().wrapping_offset(n).cast());
+                let nr = _mm512_maskz_loadu_epi32(valid, cur.as_ptr().wrapping_offset(n).cast());
+                let other = _mm_mask_cmpneq_epi8_mask(valid, nc, me);
+                let offer = _mm512_add_epi32(xs, _mm512_set1_epi32(((ny as i32) << 16) + dxi));
+                let q = _mm512_mask_blend_epi32(other, nr, offer);
+                let diff = _mm512_sub_epi16(q, me_pos);
+                let d2 = _mm512_madd_epi16(diff, diff);
+                let better = _mm512_mask_cmplt_epi32_mask(valid, d2, b);
+                b = _mm512_mask_mov_epi32(b, better, d2);
+                o = _mm512_mask_mov_epi32(o, better, q);
+            }
+            _mm512_mask_storeu_epi32(out.as_mut_ptr().add(x0).cast(), m, o);
+            x0 += 16;
         }
     }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-#[allow(clippy::too_many_arguments)]
-unsafe fn offers_avx512(_: &[u8], _: &[u32], _: &[u8], _: &mut [i32], _: &mut [u32], _: i32, _: (i32, i32, i32)) {
+unsafe fn row_avx512(_: &[u8], _: &[u32], _: (usize, usize), _: usize, _: usize, _: &mut [u32]) {
     unreachable!("AVX-512 is only selected on x86_64")
 }
 
@@ -307,11 +346,12 @@ unsafe fn offers_avx512(_: &[u8], _: &[u32], _: &[u8], _: &mut [i32], _: &mut [u
 mod tests {
     use super::*;
 
-    /// The AVX-512 offers equal the portable ones on random runs: classes, points (NONE among
-    /// them), offsets up to ±4096 and runs of every length mod 16. Integers throughout, so equal
-    /// means bit for bit.
+    /// The AVX-512 row equals the portable one on random maps and states: classes, points (NONE
+    /// among them, and many near the pixels, so that ties, which keep the earlier offer, are
+    /// common), every step from 1 to past the map's size, rows at the top, middle and bottom,
+    /// widths of every length mod 16. Integers throughout, so equal means bit for bit.
     #[test]
-    fn avx512_offers_equal_the_portable_ones() {
+    fn avx512_rows_equal_the_portable_ones() {
         let cpu = std::arch::is_x86_feature_detected!("avx512f")
             && std::arch::is_x86_feature_detected!("avx512bw")
             && std::arch::is_x86_feature_detected!("avx512vl");
@@ -326,35 +366,27 @@ mod tests {
             seed ^= seed << 5;
             seed
         };
-        for len in 0..70usize {
-            for _ in 0..20 {
-                let w = 8192;
-                // Every other round nearby: small offsets and points close to the pixels, so
-                // that ties (which keep the earlier offer) are common.
-                let near_by = rnd() % 2 == 0;
-                let reach = if near_by { 9 } else { 8193 };
-                let dxi = (rnd() % reach) as i32 - (reach / 2) as i32;
-                let x0 = (rnd() % (w as u32 - len as u32)) as i32;
-                // Keep every pixel's neighbour x + dxi inside the row, as a pass does.
-                let dxi = dxi.clamp(-x0, w - 1 - x0 - len as i32);
-                let yi = (rnd() % 8192) as i32;
-                let nyi = if near_by { (yi + (rnd() % 9) as i32 - 4).clamp(0, 8191) } else { (rnd() % 8192) as i32 };
-                let point = |r: u32| match r % 5 {
-                    0 => pack(NONE, NONE),
-                    1 | 2 if near_by => pack(x0 + (r >> 3 & 63) as i32, yi + (r >> 9 & 7) as i32 - 4),
-                    _ => pack((r % 8192) as i32, (r >> 13 & 8191) as i32),
-                };
-                let ncls: Vec<u8> = (0..len).map(|_| (rnd() % 2) as u8).collect();
-                let me: Vec<u8> = (0..len).map(|_| (rnd() % 2) as u8).collect();
-                let near: Vec<u32> = (0..len).map(|_| point(rnd())).collect();
-                let o0: Vec<u32> = (0..len).map(|_| point(rnd())).collect();
-                let b0: Vec<i32> = (0..len).enumerate().map(|(i, _)| dist2(o0[i], pack(x0 + i as i32, yi))).collect();
-                let (mut b1, mut o1, mut b2, mut o2) = (b0.clone(), o0.clone(), b0.clone(), o0.clone());
-                offers(&ncls, &near, &me, &mut b1, &mut o1, x0, (dxi, nyi, yi));
+        for round in 0..400 {
+            let (w, h) = (1 + (rnd() % 70) as usize, 1 + (rnd() % 40) as usize);
+            let cls: Vec<u8> = (0..w * h).map(|_| (rnd() % 2) as u8).collect();
+            let cur: Vec<u32> = (0..w * h)
+                .map(|i| {
+                    let r = rnd();
+                    let (x, y) = ((i % w) as i32, (i / w) as i32);
+                    match r % 4 {
+                        0 => pack(NONE, NONE),
+                        1 | 2 => pack(x + (r >> 3 & 7) as i32 - 3, y + (r >> 6 & 7) as i32 - 3),
+                        _ => pack((r >> 2) as i32 % w as i32, (r >> 16) as i32 % h as i32),
+                    }
+                })
+                .collect();
+            let k = 1 + (rnd() as usize % (2 * w.max(h)));
+            for y in [0, h / 2, h - 1, (rnd() as usize) % h] {
+                let (mut a, mut b) = (vec![0u32; w], vec![0u32; w]);
+                pass_row_portable(&cls, &cur, (w, h), y, k, &mut a, &mut vec![0i32; w]);
                 // SAFETY: the CPU was checked above.
-                unsafe { offers_avx512(&ncls, &near, &me, &mut b2, &mut o2, x0, (dxi, nyi, yi)) };
-                assert_eq!((&b1, &o1), (&b2, &o2), "len {len}, x0 {x0}, dxi {dxi}");
-                assert!(b1.iter().zip(&b0).all(|(a, b)| a <= b));
+                unsafe { row_avx512(&cls, &cur, (w, h), y, k, &mut b) };
+                assert_eq!(a, b, "round {round}: {w}×{h}, row {y}, step {k}");
             }
         }
     }
