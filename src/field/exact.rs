@@ -85,7 +85,7 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch, out: &mut [f3
         square_u16(gf, &mut s.gf16[pad..pad + w]);
         // Each chunk of the row searches outwards (writing every pixel's best) until no pixel of
         // it can still improve.
-        let fallback = !search_adaptive(&s.gw16, &s.gf16, row, pad, &mut s.best[..w], MAX_ROW_REACH, FAR);
+        let fallback = !search_adaptive::<true>(&s.gw16, &s.gf16, row, pad, &mut s.best[..w], MAX_ROW_REACH, FAR);
         if fallback {
             // Free pixels measure to walls, wall pixels to free space.
             row_envelope(gw, row, false, d2, &mut s.v, &mut s.z);
@@ -172,9 +172,10 @@ fn offset_one(a: &mut [u16; 32], g: &[u16], max_reach: usize, j: usize) {
 /// work is done instead of two. Each chunk of 32 pixels stops as soon as j² for the next offset j
 /// is at least its worst pixel's best (no farther column can offer less), which makes a chunk's
 /// cost its own farthest pixel's distance. False when some pixel found nothing below `none`, or
-/// might still find less beyond `max_reach`.
+/// might still find less beyond `max_reach`. With `ONE_PLANE`, a chunk of one class reads only
+/// its plane (the full field's long searches gain; the band's short ones measured slower with it).
 #[inline(always)]
-fn search_adaptive(
+fn search_adaptive<const ONE_PLANE: bool>(
     gw: &[u16],
     gf: &[u16],
     cls: &[u8],
@@ -201,7 +202,9 @@ fn search_adaptive(
         let (ww, wf) = (&gw[base..base + span], &gf[base..base + span]);
         // A chunk of one class (most are) reads one plane: free pixels measure to walls, wall
         // pixels to free space.
-        let one = if m.iter().all(|&v| v == 0) {
+        let one = if !ONE_PLANE {
+            None
+        } else if m.iter().all(|&v| v == 0) {
             Some(ww)
         } else if m.iter().all(|&v| v == u16::MAX) {
             Some(wf)
@@ -381,7 +384,7 @@ pub(crate) fn banded(wall: &WallMap, out_rect: Rect, k: usize, values: &mut [f32
         // The classes padded to whole chunks (the padding's results are ignored).
         s.row_cls[..ow].copy_from_slice(row);
         // As in `envelope`, up to the band's reach (beyond it every value clamps anyway).
-        search_adaptive(gw, gf, &s.row_cls, k, &mut s.best[..ow32], k, capsq);
+        search_adaptive::<false>(gw, gf, &s.row_cls, k, &mut s.best[..ow32], k, capsq);
         let vrow = &mut values[y * w + out_rect.x0..y * w + out_rect.x1];
         for ((v, &c), &d2) in vrow.iter_mut().zip(row).zip(&s.best[..ow]) {
             // d2 < 2¹⁶: the f32 square root is exact-rounded, as `sqrt_d2` does.
