@@ -48,15 +48,26 @@ pub(crate) fn count(
     counts.fill(0);
     let gw = shape.gw;
     let mut listed = 0;
+    // A region without cells lists nothing.
+    let Some(last) = counts.len().checked_sub(1) else { return 0 };
+    // Branch-free: every key adds to its four cells, 0 where the range has no second column
+    // or row or a row lies outside the region (at an index clamped into the counts, where
+    // adding 0 changes nothing).
+    let (y0, y1) = (gy0 as isize, gy1 as isize);
     for &k in chunks_in(keys, rows, gy0, gy1).flat_map(|(_, c)| c) {
         let k = Key(k);
-        let (ya, yb) = (k.cy0().max(gy0), (k.cy1() + 1).min(gy1));
-        for cy in ya..yb {
-            for cx in k.cx0()..=k.cx1() {
-                counts[(cy - gy0) * gw + cx] += 1;
-                listed += 1;
-            }
-        }
+        let (cx, cy) = (k.cx0() as isize, k.cy0() as isize);
+        let wide = (k.cx1() > k.cx0()) as u32;
+        let tall = (k.cy1() > k.cy0()) as u32;
+        let r0 = (cy >= y0 && cy < y1) as u32;
+        let r1 = tall & (cy + 1 >= y0 && cy + 1 < y1) as u32;
+        let i0 = ((cy - y0) * gw as isize + cx).clamp(0, last as isize) as usize;
+        let i1 = ((cy + 1 - y0) * gw as isize + cx).clamp(0, last as isize) as usize;
+        counts[i0] += r0;
+        counts[(i0 + 1).min(last)] += r0 & wide;
+        counts[i1] += r1;
+        counts[(i1 + 1).min(last)] += r1 & wide;
+        listed += r0 + (r0 & wide) + r1 + (r1 & wide);
     }
     listed
 }
@@ -92,4 +103,52 @@ pub(crate) fn fill(
         }
     }
     entries.len() as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The branch-free count equals the plain definition (every cell of every key's range that
+    /// lies in the region) on random keys, grids and regions, including ranges that straddle a
+    /// region's first or last row.
+    #[test]
+    fn count_equals_the_definition() {
+        let mut seed = 0x9e37_79b9_u32;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as usize
+        };
+        for _ in 0..300 {
+            let (gw, gh) = (1 + rnd() % 20, 1 + rnd() % 20);
+            let shape = GridShape { gw, gh, inv_cell: 1.0 };
+            let keys: Vec<u32> = (0..rnd() % 2000)
+                .map(|_| {
+                    let (cx, cy) = (rnd() % gw, rnd() % gh);
+                    Key::new(cx, cy, cx + 1 < gw && rnd() % 2 == 0, cy + 1 < gh && rnd() % 2 == 0).0
+                })
+                .collect();
+            let mut rows = Vec::new();
+            chunk_rows(&keys, &mut rows);
+            let gy0 = rnd() % gh;
+            let gy1 = gy0 + 1 + rnd() % (gh - gy0);
+            let mut want = vec![0u32; (gy1 - gy0) * gw];
+            for &k in &keys {
+                let k = Key(k);
+                for cy in k.cy0()..=k.cy1() {
+                    for cx in k.cx0()..=k.cx1() {
+                        if (gy0..gy1).contains(&cy) {
+                            want[(cy - gy0) * gw + cx] += 1;
+                        }
+                    }
+                }
+            }
+            let mut got = vec![7u32; want.len()];
+            let listed = count(&keys, &rows, &shape, gy0, gy1, &mut got);
+            assert_eq!(got, want, "{gw}×{gh}, rows {gy0}..{gy1}");
+            assert_eq!(listed, want.iter().sum::<u32>());
+        }
+    }
 }
