@@ -16,3 +16,5 @@ pub mod stage;
 pub mod stitch;
 pub mod template;
 pub mod terrain;
+#[cfg(test)]
+mod test_rng;

@@ -626,17 +626,10 @@ mod tests {
     /// to 40 and flag patterns from a fixed generator (sparse, dense, none, words of zeros).
     #[test]
     fn flag_scans_find_what_a_plain_search_finds() {
-        let mut seed = 0x1234_5678u32;
+        let mut rnd = crate::test_rng::xorshift32(0x1234_5678);
         for len in 0..40 {
             for pattern in 0..12 {
-                let f: Vec<u8> = (0..len)
-                    .map(|_| {
-                        seed ^= seed << 13;
-                        seed ^= seed >> 17;
-                        seed ^= seed << 5;
-                        (seed % 12 < pattern) as u8
-                    })
-                    .collect();
+                let f: Vec<u8> = (0..len).map(|_| (rnd() % 12 < pattern) as u8).collect();
                 for t in 0..len {
                     assert_eq!(next_flag(&f, t), (t..len).find(|&k| f[k] != 0), "next {f:?} from {t}");
                     assert_eq!(prev_flag(&f, t), (0..=t).rev().find(|&k| f[k] != 0), "prev {f:?} from {t}");

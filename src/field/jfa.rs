@@ -359,13 +359,7 @@ mod tests {
             eprintln!("no AVX-512 BW/VL here: only the portable path runs");
             return;
         }
-        let mut seed = 0x2545_f491_u32;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed
-        };
+        let mut rnd = crate::test_rng::xorshift32(0x2545_f491);
         for round in 0..400 {
             let (w, h) = (1 + (rnd() % 70) as usize, 1 + (rnd() % 40) as usize);
             let cls: Vec<u8> = (0..w * h).map(|_| (rnd() % 2) as u8).collect();

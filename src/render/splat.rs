@@ -256,13 +256,7 @@ mod tests {
     fn the_vector_splat_gives_the_portable_bits() {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
-            let mut seed = 0x9e37_79b9u32;
-            let mut next = move || {
-                seed ^= seed << 13;
-                seed ^= seed >> 17;
-                seed ^= seed << 5;
-                seed
-            };
+            let mut next = crate::test_rng::xorshift32(0x9e37_79b9);
             let verts: Vec<Vertex> = (0..3000)
                 .map(|i| {
                     let (a, b) = (next(), next());

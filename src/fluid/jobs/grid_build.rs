@@ -114,13 +114,8 @@ mod tests {
     /// region's first or last row.
     #[test]
     fn count_equals_the_definition() {
-        let mut seed = 0x9e37_79b9_u32;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed as usize
-        };
+        let mut next = crate::test_rng::xorshift32(0x9e37_79b9);
+        let mut rnd = move || next() as usize;
         for _ in 0..300 {
             let (gw, gh) = (1 + rnd() % 20, 1 + rnd() % 20);
             let shape = GridShape { gw, gh, inv_cell: 1.0 };
