@@ -69,7 +69,7 @@ impl JfaRun {
     }
 
     /// Prepares a new run, as [`JfaRun::new`] does, in this run's buffers (a field engine keeps
-    /// one, so that a compute allocates nothing once warmed up).
+    /// one, so that a compute does not allocate and zero its planes again).
     pub fn restart(&mut self, wall: &WallMap, variant: Algorithm, band: Option<f32>) {
         let (w, h) = (wall.width(), wall.height());
         let n = w.max(h).next_power_of_two();
