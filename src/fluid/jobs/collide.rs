@@ -606,15 +606,7 @@ fn pair<const FX: bool>(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &
 mod tests {
     use super::*;
 
-    /// A reproducible stream of pseudo-random words (xorshift32) for the randomised tests.
-    fn xorshift(mut h: u32) -> impl FnMut() -> u32 {
-        move || {
-            h ^= h << 13;
-            h ^= h >> 17;
-            h ^= h << 5;
-            h
-        }
-    }
+    use crate::test_rng::xorshift32 as xorshift;
 
     /// The AVX-512 pair test gives the portable one's mask, bit for bit, on random lanes built
     /// to straddle both tests (distances around the reach, cells around the cell), with ties.
