@@ -128,6 +128,20 @@ const STORE: u8 = 0;
 const FADED: u8 = 1;
 const LOST: u8 = 2;
 
+impl Moves {
+    /// Copies what the lanes worked out as stored — position, previous position, key — into the
+    /// particles of range `r` (the lanes' first `r.len()`).
+    #[inline(always)]
+    fn write_back(&self, o: &mut Outputs, r: std::ops::Range<usize>) {
+        let m = r.len();
+        o.x[r.clone()].copy_from_slice(&self.nx[..m]);
+        o.y[r.clone()].copy_from_slice(&self.ny[..m]);
+        o.px[r.clone()].copy_from_slice(&self.qx[..m]);
+        o.py[r.clone()].copy_from_slice(&self.qy[..m]);
+        o.key[r].copy_from_slice(&self.key[..m]);
+    }
+}
+
 impl Default for Moves {
     fn default() -> Self {
         let f = [0.0; RUN];
@@ -204,14 +218,15 @@ pub(crate) fn run(
     shape: &GridShape,
     pressure: Option<&PressureGrid>,
     mass: &[f32],
-    o: Outputs,
+    mut o: Outputs,
     p: &StepParams,
 ) -> u32 {
     let n = o.x.len();
     let mut run = Run::default();
     let mut mv = Moves::default();
     let (p, mass) = &cut_tables(p, mass, field);
-    let (last, last_mass) = (mass.len() - 1, mass.len() - 1);
+    // The tables are cut to one length: one last index for all of them.
+    let last = mass.len() - 1;
     for k0 in (0..n).step_by(RUN) {
         let m = run.take(&o, k0, pressure, p.pic);
         let Run { vx, vy, kx, ky } = &mut run;
@@ -219,7 +234,7 @@ pub(crate) fn run(
         let mat = &o.material[r.clone()];
         if pressure.is_some() {
             for j in 0..m {
-                let w = mass[(mat[j] as usize).min(last_mass)];
+                let w = mass[(mat[j] as usize).min(last)];
                 vx[j] = buoyant(vx[j], kx[j], w);
                 vy[j] = buoyant(vy[j], ky[j], w);
             }
@@ -259,11 +274,7 @@ pub(crate) fn run(
             mv.key[j] = if ok { new_key } else { key[j] };
             mv.clear[j] = ok;
         }
-        o.x[r.clone()].copy_from_slice(&mv.nx[..m]);
-        o.y[r.clone()].copy_from_slice(&mv.ny[..m]);
-        o.px[r.clone()].copy_from_slice(&mv.qx[..m]);
-        o.py[r.clone()].copy_from_slice(&mv.qy[..m]);
-        o.key[r.clone()].copy_from_slice(&mv.key[..m]);
+        mv.write_back(&mut o, r.clone());
         for (f, &ok) in o.flags[r].iter_mut().zip(&mv.clear[..m]) {
             *f |= if ok { 0 } else { FLAG_DELETE };
         }
@@ -352,11 +363,7 @@ pub(crate) fn run_effects(
             mv.ny[j] = if store { np.y } else { y[j] };
             mv.key[j] = if store { new_key } else { key[j] };
         }
-        o.x[r.clone()].copy_from_slice(&mv.nx[..m]);
-        o.y[r.clone()].copy_from_slice(&mv.ny[..m]);
-        o.px[r.clone()].copy_from_slice(&mv.qx[..m]);
-        o.py[r.clone()].copy_from_slice(&mv.qy[..m]);
-        o.key[r.clone()].copy_from_slice(&mv.key[..m]);
+        mv.write_back(&mut o, r.clone());
         for (f, &fate) in o.flags[r].iter_mut().zip(&mv.fate[..m]) {
             *f |= if fate == STORE { 0 } else { FLAG_DELETE };
         }
