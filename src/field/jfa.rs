@@ -54,7 +54,15 @@ pub struct JfaRun {
 impl JfaRun {
     /// Prepares a run of `variant` (one of the three JFA algorithms) on `wall`.
     pub fn new(wall: &WallMap, variant: Algorithm, band: Option<f32>) -> JfaRun {
-        let mut run = JfaRun {
+        let mut run = JfaRun::empty();
+        run.restart(wall, variant, band);
+        run
+    }
+
+    /// A run of a 0 × 0 map, its buffers unallocated: what a field engine keeps before its first
+    /// compute [`JfaRun::restart`]s it.
+    pub(crate) fn empty() -> JfaRun {
+        JfaRun {
             w: 0,
             h: 0,
             cls: Vec::new(),
@@ -63,13 +71,12 @@ impl JfaRun {
             steps: Vec::new(),
             done: 0,
             saturation: 0.0,
-        };
-        run.restart(wall, variant, band);
-        run
+        }
     }
 
     /// Prepares a new run, as [`JfaRun::new`] does, in this run's buffers (a field engine keeps
-    /// one, so that a compute does not allocate and zero its planes again).
+    /// one, so that a compute does not allocate and zero its planes again; the portable pass
+    /// still makes its rows' scratch each pass, the AVX-512 one needs none).
     pub fn restart(&mut self, wall: &WallMap, variant: Algorithm, band: Option<f32>) {
         let (w, h) = (wall.width(), wall.height());
         let n = w.max(h).next_power_of_two();
@@ -130,7 +137,7 @@ impl JfaRun {
         self.next
             .par_chunks_mut(w)
             .enumerate()
-            .for_each_init(|| vec![0i32; w], |best, (y, out)| pass_row(cls, cur, w, h, y, k, out, best));
+            .for_each_init(Vec::new, |best, (y, out)| pass_row(cls, cur, w, h, y, k, out, best));
         std::mem::swap(&mut self.cur, &mut self.next);
     }
 
@@ -182,7 +189,7 @@ fn finish_row(points: &[u32], cls: &[u8], y: usize, sat: f32, out: &mut [f32]) {
 /// other class is the neighbour itself; of one of the same class, its point.
 #[allow(clippy::too_many_arguments)]
 #[multiversion(targets = "simd")]
-fn pass_row(cls: &[u8], cur: &[u32], w: usize, h: usize, y: usize, k: usize, out: &mut [u32], best: &mut [i32]) {
+fn pass_row(cls: &[u8], cur: &[u32], w: usize, h: usize, y: usize, k: usize, out: &mut [u32], best: &mut Vec<i32>) {
     let avx512 = multiversion::target::target_cfg_f!(all(
         target_arch = "x86_64",
         target_feature = "avx512f",
@@ -193,7 +200,9 @@ fn pass_row(cls: &[u8], cur: &[u32], w: usize, h: usize, y: usize, k: usize, out
         // SAFETY: `avx512` is set only where the CPU has AVX-512 F, BW and VL.
         unsafe { row_avx512(cls, cur, (w, h), y, k, out) };
     } else {
-        pass_row_portable(cls, cur, (w, h), y, k, out, best);
+        // Only this path needs the row's best distances in memory (made once per rayon task).
+        best.resize(w, 0);
+        pass_row_portable(cls, cur, (w, h), y, k, out, &mut best[..w]);
     }
 }
 

@@ -124,7 +124,7 @@ impl FieldEngine {
         let full = wall.bounds();
         match self.settings.algorithm {
             Algorithm::Jfa | Algorithm::JfaPlus1 | Algorithm::OnePlusJfa => {
-                let run = self.scratch.jfa.get_or_insert_with(|| JfaRun::new(wall, self.settings.algorithm, band));
+                let run = self.scratch.jfa.get_or_insert_with(JfaRun::empty);
                 run.restart(wall, self.settings.algorithm, band);
                 run.run(usize::MAX);
                 run.finish_into(field);
