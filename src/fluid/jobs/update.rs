@@ -345,20 +345,19 @@ pub(crate) fn run_effects(
             let (store, lost) = (mv.fate[j] == STORE, mv.fate[j] == LOST);
             let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
             let new_key = shape.key(np.x, np.y, radius[mt] + margin).0;
-            mv.qx[j] = if store {
-                np.x - nv.x
-            } else if lost {
-                x[j]
-            } else {
-                px[j]
+            // The previous position: the Verlet pair's when stored, the position when lost (its
+            // state kept finite until it goes), as it was when faded.
+            let prev = |new: f32, v: f32, pos: f32, old: f32| {
+                if store {
+                    new - v
+                } else if lost {
+                    pos
+                } else {
+                    old
+                }
             };
-            mv.qy[j] = if store {
-                np.y - nv.y
-            } else if lost {
-                y[j]
-            } else {
-                py[j]
-            };
+            mv.qx[j] = prev(np.x, nv.x, x[j], px[j]);
+            mv.qy[j] = prev(np.y, nv.y, y[j], py[j]);
             mv.nx[j] = if store { np.x } else { x[j] };
             mv.ny[j] = if store { np.y } else { y[j] };
             mv.key[j] = if store { new_key } else { key[j] };
