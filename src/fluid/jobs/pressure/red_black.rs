@@ -1,0 +1,147 @@
+//! The pressure solve's red-black Gauss–Seidel sweeps, with each colour packed into its own array
+//! (see [`Checker`]). Owns the packed copies of the pressure and its stencil between pack and
+//! unpack; reads the cell kinds only to find the fluid's runs; knows nothing of particles or faces.
+
+use super::FLUID;
+
+/// The per-cell coefficients of the Jacobi sweep (padded layout).
+pub(super) struct Stencil<'a> {
+    pub(super) inv_open: &'a [f32],
+    pub(super) rhs: &'a [f32],
+}
+
+/// The red-black solve with each colour packed into its own array, so that a colour's pass is a
+/// plain loop over contiguous cells (one cell's neighbours are all of the other colour). Padded
+/// cell (I, J) has colour `(I + J) & 1` and sits at `colour[J · w2 + (I + J) / 2]`: skewed by half a
+/// cell per row, so that a cell's four neighbours are at the same offsets in every row (which
+/// depend only on its colour) and a run of rows is one loop, not one short loop per row.
+#[derive(Default)]
+pub(super) struct Checker {
+    w2: usize,
+    rows: usize,
+    p: [Vec<f32>; 2],
+    inv_open: [Vec<f32>; 2],
+    rhs: [Vec<f32>; 2],
+    /// Runs of packed cells `lo..hi` covering every fluid cell, of either colour: a row's span
+    /// from its first to its last fluid cell, joined with the next row's when little lies
+    /// between. Cells in them that are not fluid (and the slots between rows) have `inv_open`
+    /// 0 and come out 0, as they were.
+    runs: Vec<(u32, u32)>,
+}
+
+/// Where [`Checker`] packs padded cell (i, j), in rows of `w2`.
+#[inline(always)]
+fn skewed(w2: usize, i: usize, j: usize) -> usize {
+    j * w2 + (i + j) / 2
+}
+
+/// Runs of the red-black sweep closer than this many packed cells are joined into one loop.
+const RUN_GAP: usize = 24;
+
+impl Checker {
+    #[inline(always)]
+    fn at(&self, i: usize, j: usize) -> usize {
+        skewed(self.w2, i, j)
+    }
+
+    pub(super) fn pack(&mut self, pad: &[f32], st: &Stencil, (pw, ph): (usize, usize), pool: &rayon::ThreadPool) {
+        // pw / 2 + 1 keeps rows from overlapping despite the skew; more gives no gain.
+        self.w2 = pw / 2 + 1;
+        self.rows = ph;
+        let n = ph * self.w2 + (pw + ph) / 2 + 2;
+        for c in 0..2 {
+            for v in [&mut self.p[c], &mut self.inv_open[c], &mut self.rhs[c]] {
+                v.clear();
+                v.resize(n, 0.0);
+            }
+        }
+        // The two colours side by side (each fills only its own arrays).
+        let w2 = self.w2;
+        let fill = |c: usize, p: &mut [f32], so: &mut [f32], sh: &mut [f32]| {
+            for j in 0..ph {
+                for i in ((c ^ (j & 1))..pw).step_by(2) {
+                    let (q, k) = (j * pw + i, skewed(w2, i, j));
+                    p[k] = pad[q];
+                    so[k] = st.inv_open[q];
+                    sh[k] = st.rhs[q];
+                }
+            }
+        };
+        let ([p0, p1], [o0, o1], [r0, r1]) = (&mut self.p, &mut self.inv_open, &mut self.rhs);
+        pool.install(|| rayon::join(|| fill(0, p0, o0, r0), || fill(1, p1, o1, r1)));
+    }
+
+    pub(super) fn unpack(&self, pad: &mut [f32], pw: usize, pool: &rayon::ThreadPool) {
+        use rayon::prelude::*;
+        pool.install(|| {
+            pad.par_chunks_mut(pw).take(self.rows).enumerate().for_each(|(j, row)| {
+                for (i, v) in row.iter_mut().enumerate() {
+                    *v = self.p[(i + j) & 1][self.at(i, j)];
+                }
+            })
+        });
+    }
+
+    /// One red-black sweep over the runs (cells outside them are not fluid and stay at 0
+    /// whatever a sweep does, so leaving them out changes no bit).
+    pub(super) fn sweep(&mut self, omega: f32) {
+        for c in 0..2 {
+            let [a, b] = &mut self.p;
+            let (mine, other) = if c == 0 { (a, &*b) } else { (b, &*a) };
+            checker_pass(mine, other, &self.inv_open[c], &self.rhs[c], self.w2, &self.runs, c, omega);
+        }
+    }
+
+    /// The runs over the fluid cells, from the grid's cell kinds (`gw` wide, padded by one).
+    pub(super) fn find_runs(&mut self, kind: &[u8], gw: usize) {
+        self.runs.clear();
+        for (j, row) in kind.chunks(gw).enumerate() {
+            let first = row.iter().position(|&k| k == FLUID);
+            let last = row.iter().rposition(|&k| k == FLUID);
+            if let (Some(a), Some(b)) = (first, last) {
+                // Grid cell (i, j) is padded cell (i + 1, j + 1).
+                let (lo, hi) = (self.at(a + 1, j + 1), self.at(b + 1, j + 1) + 1);
+                match self.runs.last_mut() {
+                    Some(run) if lo <= run.1 as usize + RUN_GAP => run.1 = hi as u32,
+                    _ => self.runs.push((lo as u32, hi as u32)),
+                }
+            }
+        }
+    }
+}
+
+/// One colour's pass: every cell of colour `c` in the runs from its four neighbours of the other
+/// colour.
+#[allow(clippy::too_many_arguments)]
+#[multiversion::multiversion(targets = "simd")]
+fn checker_pass(
+    p: &mut [f32],
+    o: &[f32],
+    inv_open: &[f32],
+    rhs: &[f32],
+    w2: usize,
+    runs: &[(u32, u32)],
+    c: usize,
+    omega: f32,
+) {
+    for &(lo, hi) in runs {
+        // Cell k of colour c has its left neighbour at k + c - 1, its right one just after,
+        // the one above w2 before the left and the one below w2 after the right (the skew).
+        let (k0, k1) = (lo as usize, hi as usize);
+        let n = k1 - k0;
+        let base = k0 + c - 1;
+        let (left, right) = (&o[base..base + n], &o[base + 1..base + 1 + n]);
+        let (up, down) = (&o[base - w2..base - w2 + n], &o[base + w2 + 1..base + w2 + 1 + n]);
+        let (so, sh) = (&inv_open[k0..k1], &rhs[k0..k1]);
+        let pc = &mut p[k0..k1];
+        for k in 0..n {
+            // Neighbours that are not fluid (air, solid, the padding) hold exactly 0, so the
+            // plain sum is the sum over the fluid neighbours.
+            let sum = left[k] + right[k] + up[k] + down[k];
+            let target = (sum - sh[k]) * so[k];
+            let v = pc[k] + omega * (target - pc[k]);
+            // Pressure pushes, never pulls; cells that are not fluid (inv_open 0) stay at 0.
+            pc[k] = if so[k] > 0.0 { v.max(0.0) } else { 0.0 };
+        }
+    }
+}
