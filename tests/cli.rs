@@ -389,3 +389,24 @@ fn bench_render_quick_json_has_every_pass() {
     assert!(sr > 0.0 && sr <= frame, "simulation + render {sr} ms of a {frame} ms frame");
     assert_eq!(e["target_ms"], 8.0);
 }
+
+/// A reader that stops early (`caldera run --json | head -c 100`) ends the run quietly, as it
+/// would any Unix tool: no panic, no backtrace, and the status says the pipe closed (SIGPIPE).
+/// Here the reader is gone before the run starts, so its first print meets the closed pipe.
+#[cfg(unix)]
+#[test]
+fn output_cut_short_by_its_reader_ends_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::{Command, Stdio};
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    let o = Command::new(env!("CARGO_BIN_EXE_caldera"))
+        .args(["run", "--scene", "dam-break", "--frames", "2", "--json"])
+        .stdout(writer)
+        .stderr(Stdio::piped())
+        .output()
+        .expect("run caldera");
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    // SIGPIPE is 13 on Linux and the BSDs.
+    assert_eq!(o.status.signal(), Some(13), "{:?} {}", o.status, stderr(&o));
+}
