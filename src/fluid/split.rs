@@ -1,6 +1,7 @@
 //! Cutting a job's outputs into disjoint packets and running the packets in parallel without
-//! allocating: a recursive split along the packet bounds with `rayon::join`. Every packet writes
-//! only its own slice, so the result cannot depend on which worker ran what.
+//! allocating: a recursive split along the packet bounds with `rayon::join` (kept awake, see
+//! [`join_awake`]). Every packet writes only its own slice, so the result cannot depend on which
+//! worker ran what.
 
 /// Something that can be cut in two at an element index (a slice, or several slices cut alike).
 pub(crate) trait Split: Sized + Send {
@@ -70,8 +71,51 @@ where
     }
     let mid = n / 2;
     let (left, right) = data.split_at(bounds[mid] - bounds[0]);
-    rayon::join(
+    join_awake(
         || run_packets(left, &bounds[..=mid], packet0, f),
         || run_packets(right, &bounds[mid..], packet0 + mid, f),
+    );
+}
+
+/// `rayon::join`, except that a thread done with `a` while another still runs `b` keeps looking
+/// for work instead of going to sleep. A rayon worker that waits on a stolen job falls asleep
+/// after some 30 empty rounds, and waking it when `b` ends costs the frame 50-200 us on this
+/// kind of machine (seen in the timeline as gaps between jobs) whenever the packets end unevenly.
+/// If nobody has taken `b` when `a` ends, `join` runs it here as usual.
+fn join_awake<A: FnOnce() + Send, B: FnOnce() + Send>(a: A, b: B) {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    /// Marks `b` finished however it ends (a panic included, which `join` then passes on).
+    struct Finished<'a>(&'a AtomicBool);
+    impl Drop for Finished<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Release);
+        }
+    }
+    let (started, done) = (AtomicBool::new(false), AtomicBool::new(false));
+    rayon::join(
+        || {
+            a();
+            if !started.load(Ordering::Acquire) {
+                return;
+            }
+            // Busy: run what the pool has (b's own packets among it), and give the core up now
+            // and then, for the case of more workers than cores.
+            let mut idle = 0u32;
+            while !done.load(Ordering::Acquire) {
+                if rayon::yield_now() == Some(rayon::Yield::Executed) {
+                    idle = 0;
+                } else if idle < 64 {
+                    idle += 1;
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::yield_now();
+                }
+            }
+        },
+        || {
+            started.store(true, Ordering::Release);
+            let _finished = Finished(&done);
+            b();
+        },
     );
 }
