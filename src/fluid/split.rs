@@ -77,12 +77,24 @@ where
     );
 }
 
+/// `f` on every element of `items`, in parallel, split in halves with [`join_awake`].
+pub(crate) fn each_awake<T: Send>(items: &mut [T], f: &(impl Fn(&mut T) + Sync)) {
+    match items {
+        [] => {}
+        [one] => f(one),
+        _ => {
+            let (a, b) = items.split_at_mut(items.len() / 2);
+            join_awake(|| each_awake(a, f), || each_awake(b, f));
+        }
+    }
+}
+
 /// `rayon::join`, except that a thread done with `a` while another still runs `b` keeps looking
 /// for work instead of going to sleep. A rayon worker that waits on a stolen job falls asleep
 /// after some 30 empty rounds, and waking it when `b` ends costs the frame 50-200 us on this
 /// kind of machine (seen in the timeline as gaps between jobs) whenever the packets end unevenly.
 /// If nobody has taken `b` when `a` ends, `join` runs it here as usual.
-fn join_awake<A: FnOnce() + Send, B: FnOnce() + Send>(a: A, b: B) {
+pub(crate) fn join_awake<A: FnOnce() + Send, B: FnOnce() + Send>(a: A, b: B) {
     use std::sync::atomic::{AtomicBool, Ordering};
     /// Marks `b` finished however it ends (a panic included, which `join` then passes on).
     struct Finished<'a>(&'a AtomicBool);

@@ -9,6 +9,7 @@
 use glam::Vec2;
 
 use crate::field::DistanceField;
+use crate::fluid::split::{each_awake, join_awake};
 
 mod red_black;
 use red_black::{Checker, Stencil};
@@ -406,12 +407,11 @@ impl PressureGrid {
         };
         let sp = SplatInput { grid: (gw, gh, 1.0 / h), order: &self.order, starts: &self.bin_start, x, y, px, py };
         pool.install(|| {
-            use rayon::prelude::*;
-            parts.par_iter_mut().for_each(|band| {
+            each_awake(&mut parts, &|band| {
                 if band.r0 < band.r1 {
                     splat_band(band, &sp);
                 }
-            });
+            })
         });
         // The face velocities, and a copy of them to take the projection's change against (as
         // FLIP does): a face on a wall loses its wall-ward flow, which is what holds the fluid
@@ -423,7 +423,7 @@ impl PressureGrid {
             }
         }
         let (u, du, uw, v, dv, vw) = (&mut self.u, &mut self.du, &self.uw, &mut self.v, &mut self.dv, &self.vw);
-        pool.install(|| rayon::join(|| average(u, du, uw), || average(v, dv, vw)));
+        pool.install(|| join_awake(|| average(u, du, uw), || average(v, dv, vw)));
         // Cells: solid where the field says wall at the centre (kept until the field changes),
         // fluid where dense enough. Rows in parallel here and below: each writes only its own row.
         use rayon::prelude::*;
@@ -596,7 +596,7 @@ impl PressureGrid {
                 c[row(i) + 1] += 1;
             }
         };
-        pool.install(|| rayon::join(|| count(c0, halves[0].clone()), || count(c1, halves[1].clone())));
+        pool.install(|| join_awake(|| count(c0, halves[0].clone()), || count(c1, halves[1].clone())));
         self.bin_start.clear();
         self.bin_start.resize(gh + 1, 0);
         for j in 0..gh {
@@ -619,7 +619,7 @@ impl PressureGrid {
                 *c += 1;
             }
         };
-        pool.install(|| rayon::join(|| place(c0, halves[0].clone()), || place(c1, halves[1].clone())));
+        pool.install(|| join_awake(|| place(c0, halves[0].clone()), || place(c1, halves[1].clone())));
     }
 
     /// The new velocities of a run of particles at (`x`, `y`) moving at (`vx`, `vy`) (px per

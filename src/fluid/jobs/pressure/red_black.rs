@@ -3,6 +3,7 @@
 //! unpack; reads the cell kinds only to find the fluid's runs; knows nothing of particles or faces.
 
 use super::FLUID;
+use crate::fluid::split::join_awake;
 
 /// The per-cell coefficients of the Jacobi sweep (padded layout).
 pub(super) struct Stencil<'a> {
@@ -68,7 +69,7 @@ impl Checker {
             }
         };
         let ([p0, p1], [o0, o1], [r0, r1]) = (&mut self.p, &mut self.inv_open, &mut self.rhs);
-        pool.install(|| rayon::join(|| fill(0, p0, o0, r0), || fill(1, p1, o1, r1)));
+        pool.install(|| join_awake(|| fill(0, p0, o0, r0), || fill(1, p1, o1, r1)));
     }
 
     pub(super) fn unpack(&self, pad: &mut [f32], pw: usize, pool: &rayon::ThreadPool) {
