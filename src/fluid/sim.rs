@@ -728,13 +728,18 @@ impl Sim {
     fn size_effect_buffers(&mut self) {
         let n = self.particles.len();
         let plan = self.plan;
-        self.out_fx.clear();
+        // Collide writes every grid entry's record and gather every particle's touch mask before
+        // anything reads them, so these keep last step's values and only a longer buffer has its
+        // new tail filled (filling all of them was ~1 MB of serial stores a step).
         if plan.pair_effects() {
             self.out_fx.resize(self.grid.entries.len(), EntryFx::default());
+        } else {
+            self.out_fx.clear();
         }
-        self.touched.clear();
         if plan.contacts {
             self.touched.resize(n, 0);
+        } else {
+            self.touched.clear();
         }
         let on = plan.motion_events;
         self.strength.clear();
