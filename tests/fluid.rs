@@ -348,3 +348,28 @@ fn bad_input_is_refused_and_changes_nothing() {
     assert!(caldera::fluid::Emitter::new(Vec2::new(f32::NAN, 0.0), Vec2::ZERO, 1.0, WATER).is_err());
     assert!(matches!(scenes::by_name("no-such-scene", 1), Err(FluidError::UnknownScene(_))));
 }
+
+/// Memory per particle holds at any count, not only at powers of two (where a doubling `Vec`
+/// happens to fit exactly): a stage's particles get exactly their room, and particles added one
+/// at a time (emitters) grow the arrays by an eighth, never by doubling.
+#[test]
+fn memory_per_particle_holds_at_any_count() {
+    let per_particle = |sim: &Sim| sim.particle_bytes() as f64 / sim.particles().len() as f64;
+    // 150,000 (the scaling target's count): at 131,072 the bench measures 61.1 B, and doubled
+    // arrays gave 87 B here. The 64 B bound is the target.
+    let sim = run(scenes::dam_break(150_000, 1), 2, 2, 256 << 10);
+    assert!(per_particle(&sim) <= 64.0, "{:.1} B per particle", per_particle(&sim));
+    // One at a time: every buffer holds at most an eighth more than its peak, so at most
+    // 9/8 of the batch figure (and a doubled array would have been up to twice it).
+    let batch = per_particle(&run(scenes::dam_break(20_000, 1), 2, 2, 256 << 10));
+    let s = scenes::dam_break(20_000, 1);
+    let mut sim = Sim::new(s.wall, s.materials, s.settings).unwrap();
+    for p in &s.particles {
+        sim.spawn(*p).unwrap();
+    }
+    for _ in 0..2 {
+        sim.step();
+    }
+    assert_eq!(sim.particles().len(), 20_000);
+    assert!(per_particle(&sim) <= batch * 9.0 / 8.0 + 0.5, "{:.1} B against {batch:.1}", per_particle(&sim));
+}

@@ -7,7 +7,7 @@ use std::collections::BinaryHeap;
 
 use glam::Vec2;
 
-use super::capacity::grow_to;
+use super::capacity::{grow_to, reserve_with_headroom};
 use super::error::{FluidError, finite, in_range};
 use super::grid::Key;
 
@@ -166,6 +166,38 @@ impl Particles {
         self.slot_index.capacity() * 4 + self.slot_gen.capacity() + self.free_slots.capacity() * 4
     }
 
+    /// Room for `n` more particles in every per-particle array (and the id table): exactly that
+    /// many for a batch (a stage's particles, `exact`), else an eighth more than needed (one
+    /// particle at a time, as emitters add them). A `Vec` left to grow itself doubles, which
+    /// holds up to twice the memory for good: 150,000 particles took 87 B each instead of 61.
+    pub(crate) fn reserve(&mut self, n: usize, exact: bool) {
+        fn room<T>(v: &mut Vec<T>, n: usize, exact: bool) {
+            if exact {
+                grow_to(v, v.len() + n);
+            } else {
+                reserve_with_headroom(v, v.len() + n);
+            }
+        }
+        room(&mut self.x, n, exact);
+        room(&mut self.y, n, exact);
+        room(&mut self.px, n, exact);
+        room(&mut self.py, n, exact);
+        room(&mut self.bias, n, exact);
+        room(&mut self.material, n, exact);
+        room(&mut self.flags, n, exact);
+        room(&mut self.id, n, exact);
+        room(&mut self.key, n, exact);
+        if !self.owner.is_empty() {
+            room(&mut self.owner, n, exact);
+        }
+        if self.temp_on {
+            room(&mut self.temp, n, exact);
+        }
+        let new_slots = n.saturating_sub(self.free_slots.len());
+        room(&mut self.slot_index, new_slots, exact);
+        room(&mut self.slot_gen, new_slots, exact);
+    }
+
     /// Appends a particle (validated: finite position and velocity). `cap` is the particle limit.
     pub(crate) fn push(&mut self, p: NewParticle, cap: usize, default_temp: f32) -> Result<ParticleId, FluidError> {
         finite("particle x", p.pos.x)?;
@@ -177,6 +209,11 @@ impl Particles {
         }
         if self.len() >= cap {
             return Err(FluidError::Full { cap });
+        }
+        if self.x.len() == self.x.capacity()
+            || (self.free_slots.is_empty() && self.slot_index.len() == self.slot_index.capacity())
+        {
+            self.reserve(1, false);
         }
         let slot = match self.free_slots.pop() {
             Some(Reverse(s)) => s,

@@ -480,6 +480,7 @@ impl Sim {
         if self.particles.len() + ps.len() > self.settings.max_particles {
             return Err(FluidError::Full { cap: self.settings.max_particles });
         }
+        self.particles.reserve(ps.len(), true);
         for p in ps {
             self.spawn(*p)?;
         }

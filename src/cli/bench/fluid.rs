@@ -69,8 +69,8 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         }
         rows.push(row);
     }
-    // Scaling with the particle count (2 workers).
-    let counts: &[usize] = if a.quick { &[8_192, 32_768] } else { &[8_192, 32_768, 131_072, 262_144] };
+    // Scaling with the particle count (2 workers); 150,000 is the target's count (within 8 ms).
+    let counts: &[usize] = if a.quick { &[8_192, 32_768] } else { &[8_192, 32_768, 131_072, 150_000, 262_144] };
     for &n in counts {
         let mut sim = sim_of(scenes::dam_break(n, 1), 2)?;
         let (ms, _) = time(&mut sim, warm.min(30), frames.min(40));
