@@ -50,8 +50,35 @@ fn allocations(name: &str, workers: usize, warm: usize, frames: usize) -> usize 
     ALLOCS.load(Ordering::SeqCst)
 }
 
+/// Allocations made by adding `batches` batches of `per` particles (each `Sim::spawn_many`) to a
+/// running dam break.
+fn batch_allocations(batches: usize, per: usize) -> usize {
+    let mut sim = scenes::by_name("dam-break", 1).expect("built-in scene").into_sim().expect("scene builds");
+    sim.step();
+    let new: Vec<_> = (0..batches * per)
+        .map(|k| caldera::fluid::NewParticle::at(glam::Vec2::new(10.0 + (k % 200) as f32, 10.0 + (k / 200) as f32), 0))
+        .collect();
+    ALLOCS.store(0, Ordering::SeqCst);
+    COUNTING.store(true, Ordering::SeqCst);
+    for b in new.chunks(per) {
+        sim.spawn_many(b).expect("room for them");
+    }
+    COUNTING.store(false, Ordering::SeqCst);
+    ALLOCS.load(Ordering::SeqCst)
+}
+
 fn main() {
     let mut failed = 0;
+    // Batches added to a running simulation grow its arrays by an eighth when they must grow, not
+    // to the exact new length each time (which would copy every array per batch): 20,000
+    // particles onto 32,768 in 200 batches need at most ln(52,768 / 32,768) / ln(9/8) + 1 = 5
+    // growths of each of the 13 per-particle arrays and id tables (6 allowed).
+    let n = batch_allocations(200, 100);
+    let verdict = if n <= 13 * 6 { "ok" } else { "FAILED" };
+    println!("alloc: 200 batches of 100 particles added: {n} allocations (at most 78) ... {verdict}");
+    if n > 13 * 6 {
+        failed += 1;
+    }
     // The dam break is in full motion after 60 frames: cells fill and empty every frame, which is
     // what would make a buffer grow. The deep pool is checked once it has settled.
     for (name, workers, warm, frames) in

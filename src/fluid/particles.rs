@@ -167,8 +167,8 @@ impl Particles {
     }
 
     /// Room for `n` more particles in every per-particle array (and the id table): exactly that
-    /// many for a batch (a stage's particles, `exact`), else an eighth more than needed (one
-    /// particle at a time, as emitters add them). A `Vec` left to grow itself doubles, which
+    /// many with `exact` (a stage's particles), else an eighth more than needed when they have to
+    /// grow (later batches, and particles added one at a time, as emitters do). A `Vec` left to grow itself doubles, which
     /// holds up to twice the memory for good: 150,000 particles took 87 B each instead of 61.
     pub(crate) fn reserve(&mut self, n: usize, exact: bool) {
         fn room<T>(v: &mut Vec<T>, n: usize, exact: bool) {

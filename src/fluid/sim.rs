@@ -480,7 +480,10 @@ impl Sim {
         if self.particles.len() + ps.len() > self.settings.max_particles {
             return Err(FluidError::Full { cap: self.settings.max_particles });
         }
-        self.particles.reserve(ps.len(), true);
+        // A stage's particles into an empty simulation get exactly their room; later batches (a
+        // game's, every few frames) an eighth more, so that repeated small ones do not each
+        // copy every array to a new one.
+        self.particles.reserve(ps.len(), self.particles.is_empty());
         for p in ps {
             self.spawn(*p)?;
         }
