@@ -210,11 +210,9 @@ impl Particles {
         if self.len() >= cap {
             return Err(FluidError::Full { cap });
         }
-        if self.x.len() == self.x.capacity()
-            || (self.free_slots.is_empty() && self.slot_index.len() == self.slot_index.capacity())
-        {
-            self.reserve(1, false);
-        }
+        // Every array checks its own room: those made later (owners, temperatures) start at the
+        // exact length and would otherwise double on their first push.
+        self.reserve(1, false);
         let slot = match self.free_slots.pop() {
             Some(Reverse(s)) => s,
             None => {
@@ -446,5 +444,44 @@ fn permute<T: Copy>(v: &mut [T], order: &[u32], tmp: &mut [u32], to: fn(T) -> u3
     }
     for (d, &w) in v.iter_mut().zip(tmp.iter()) {
         *d = from(w);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Particles added one at a time keep every array within an eighth of their count, the ones
+    /// made later (owners, temperatures, at the exact length then) as much as the others: none
+    /// doubles.
+    #[test]
+    fn one_at_a_time_growth_stays_within_an_eighth() {
+        let mut p = Particles::default();
+        let n = 20_000;
+        for k in 0..n {
+            p.push(NewParticle::at(Vec2::new((k % 100) as f32, 1.0), 0), usize::MAX, 20.0).unwrap();
+            if k == 12_000 {
+                p.set_owner(k, 7);
+                p.keep_temperatures(&[20.0]);
+            }
+        }
+        let caps = [
+            ("x", p.x.capacity()),
+            ("y", p.y.capacity()),
+            ("px", p.px.capacity()),
+            ("py", p.py.capacity()),
+            ("bias", p.bias.capacity()),
+            ("material", p.material.capacity()),
+            ("flags", p.flags.capacity()),
+            ("id", p.id.capacity()),
+            ("key", p.key.capacity()),
+            ("owner", p.owner.capacity()),
+            ("temp", p.temp.capacity()),
+            ("slot_index", p.slot_index.capacity()),
+            ("slot_gen", p.slot_gen.capacity()),
+        ];
+        for (name, cap) in caps {
+            assert!((n..=n + n / 8 + 1).contains(&cap), "{name}: capacity {cap} for {n}");
+        }
     }
 }
