@@ -41,11 +41,18 @@ fn allocations(name: &str, workers: usize, warm: usize, frames: usize) -> usize 
     for _ in 0..warm {
         sim.step();
     }
+    counted(|| {
+        for _ in 0..frames {
+            sim.step();
+        }
+    })
+}
+
+/// Allocations made by `f`.
+fn counted(f: impl FnOnce()) -> usize {
     ALLOCS.store(0, Ordering::SeqCst);
     COUNTING.store(true, Ordering::SeqCst);
-    for _ in 0..frames {
-        sim.step();
-    }
+    f();
     COUNTING.store(false, Ordering::SeqCst);
     ALLOCS.load(Ordering::SeqCst)
 }
@@ -58,13 +65,11 @@ fn batch_allocations(batches: usize, per: usize) -> usize {
     let new: Vec<_> = (0..batches * per)
         .map(|k| caldera::fluid::NewParticle::at(glam::Vec2::new(10.0 + (k % 200) as f32, 10.0 + (k / 200) as f32), 0))
         .collect();
-    ALLOCS.store(0, Ordering::SeqCst);
-    COUNTING.store(true, Ordering::SeqCst);
-    for b in new.chunks(per) {
-        sim.spawn_many(b).expect("room for them");
-    }
-    COUNTING.store(false, Ordering::SeqCst);
-    ALLOCS.load(Ordering::SeqCst)
+    counted(|| {
+        for b in new.chunks(per) {
+            sim.spawn_many(b).expect("room for them");
+        }
+    })
 }
 
 fn main() {
