@@ -17,6 +17,11 @@ pub(crate) const MAX_BANDED_REACH: usize = 48;
 /// Reusable buffers.
 #[derive(Default)]
 pub(crate) struct ExactScratch {
+    /// Each pixel's vertical distance to the nearest pixel of the other class in its column
+    /// ([`NONE16`] if none): a free pixel's to a wall, a wall pixel's to free space. One plane
+    /// holds both, since a pixel's distance to its own class is 0.
+    g_other: Vec<u16>,
+    /// One row of the two classes' vertical distances as u32, for the envelope fallback.
     g_wall: Vec<u32>,
     g_free: Vec<u32>,
     d2: Vec<u32>,
@@ -32,6 +37,9 @@ pub(crate) struct ExactScratch {
 }
 
 const NONE: u32 = u32::MAX;
+/// "No pixel of the other class in this column" in [`ExactScratch::g_other`] (sides are at most
+/// `MAX_SIDE`, far below it).
+const NONE16: u16 = u16::MAX;
 
 /// The band's reach K: any pixel with sdf below R is within distance K of its nearest other pixel.
 pub(crate) fn reach(band: f32) -> usize {
@@ -50,14 +58,14 @@ const FAR: u16 = u16::MAX;
 /// changes no bit.
 pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactScratch) {
     let (w, h) = (wall.width(), wall.height());
-    // The column pass writes every element: only a new size needs the buffers (re)made.
-    for g in [&mut s.g_wall, &mut s.g_free] {
-        if g.len() != w * h {
-            g.clear();
-            g.resize(w * h, NONE);
-        }
+    // The column pass writes every element: only a new size needs the buffer (re)made.
+    if s.g_other.len() != w * h {
+        s.g_other.clear();
+        s.g_other.resize(w * h, NONE16);
     }
-    column_pass(wall, &mut s.g_wall, &mut s.g_free);
+    column_pass(wall, &mut s.g_other);
+    s.g_wall.resize(w, NONE);
+    s.g_free.resize(w, NONE);
     // One row of squared distances: each row is turned into values as soon as it is done.
     s.d2.clear();
     s.d2.resize(w, NONE);
@@ -79,32 +87,47 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch, out: &mut [f3
     let (w, h) = (wall.width(), wall.height());
     for y in 0..h {
         let row = wall.row(y);
-        let d2 = &mut s.d2[..w];
-        let (gw, gf) = (&s.g_wall[y * w..(y + 1) * w], &s.g_free[y * w..(y + 1) * w]);
-        square_u16(gw, &mut s.gw16[pad..pad + w]);
-        square_u16(gf, &mut s.gf16[pad..pad + w]);
+        let g = &s.g_other[y * w..(y + 1) * w];
+        square_planes(g, row, &mut s.gw16[pad..pad + w], &mut s.gf16[pad..pad + w]);
         // Each chunk of the row searches outwards (writing every pixel's best) until no pixel of
         // it can still improve.
         let fallback = !search_adaptive::<true>(&s.gw16, &s.gf16, row, pad, &mut s.best[..w], MAX_ROW_REACH, FAR);
+        let vals = &mut out[y * w..(y + 1) * w];
         if fallback {
+            let d2 = &mut s.d2[..w];
+            let (gw, gf) = (&mut s.g_wall[..w], &mut s.g_free[..w]);
+            for (((a, b), &d), &c) in gw.iter_mut().zip(gf.iter_mut()).zip(g).zip(row) {
+                let v = if d == NONE16 { NONE } else { d as u32 };
+                (*a, *b) = if c != 0 { (0, v) } else { (v, 0) };
+            }
             // Free pixels measure to walls, wall pixels to free space.
             row_envelope(gw, row, false, d2, &mut s.v, &mut s.z);
             row_envelope(gf, row, true, d2, &mut s.v, &mut s.z);
+            to_values(row, d2, sat, vals);
         } else {
-            for (o, &b) in d2.iter_mut().zip(&s.best) {
-                *o = b as u32;
-            }
+            to_values_u16(row, &s.best[..w], sat, vals);
         }
-        to_values(row, d2, sat, &mut out[y * w..(y + 1) * w]);
     }
 }
 
-/// `out[x] = g[x]²`, or [`FAR`] when that does not fit (or there is no pixel).
+/// The two search planes of one row: `gw[x]` = the squared vertical distance to a wall (0 on a
+/// wall pixel), `gf[x]` the same to free space, each [`FAR`] when it does not fit (or there is no
+/// pixel); `g` is the row of [`ExactScratch::g_other`].
 #[inline(always)]
-fn square_u16(g: &[u32], out: &mut [u16]) {
-    for (o, &v) in out.iter_mut().zip(g) {
-        let sq = (v.min(256) * v.min(256)).min(FAR as u32);
-        *o = sq as u16;
+fn square_planes(g: &[u16], cls: &[u8], gw: &mut [u16], gf: &mut [u16]) {
+    for (((a, b), &d), &c) in gw.iter_mut().zip(gf.iter_mut()).zip(g).zip(cls) {
+        // 255² fits below FAR; 256 and beyond (and NONE16) do not.
+        let sq = if d >= 256 { FAR } else { d * d };
+        (*a, *b) = if c != 0 { (0, sq) } else { (sq, 0) };
+    }
+}
+
+/// [`to_values`] for a row the search settled: every square below [`FAR`], so the f32 square
+/// root is exact-rounded, as [`sqrt_d2`] gives.
+#[inline(always)]
+fn to_values_u16(cells: &[u8], d2: &[u16], sat: f32, out: &mut [f32]) {
+    for ((o, &c), &q) in out.iter_mut().zip(cells).zip(d2) {
+        *o = signed_value(c != 0, (q as f32).sqrt(), sat);
     }
 }
 
@@ -262,31 +285,28 @@ fn search_adaptive<const ONE_PLANE: bool>(
     found
 }
 
-/// Vertical distance to the nearest wall / free pixel in the same column (NONE if the column has
-/// none), by a down and an up sweep vectorised across the row.
+/// Each pixel's vertical distance to the nearest pixel of the other class in its column
+/// ([`NONE16`] if the column has none), by a down and an up sweep vectorised across the row: a
+/// pixel below one of its own class is one farther than it, below the other class at 1.
 #[multiversion(targets = "simd")]
-fn column_pass(wall: &WallMap, gw: &mut [u32], gf: &mut [u32]) {
+fn column_pass(wall: &WallMap, g: &mut [u16]) {
     let (w, h) = (wall.width(), wall.height());
-    // NONE is u32::MAX: saturating_add keeps "no pixel in this column" absorbing.
-    for (a, (b, &c)) in gw[..w].iter_mut().zip(gf[..w].iter_mut().zip(wall.row(0))) {
-        *a = if c != 0 { 0 } else { NONE };
-        *b = if c != 0 { NONE } else { 0 };
-    }
+    // NONE16 is u16::MAX: saturating_add keeps "no pixel in this column" absorbing.
+    g[..w].fill(NONE16);
     for y in 1..h {
-        let (pw, cw) = gw.split_at_mut(y * w);
-        let (pf, cf) = gf.split_at_mut(y * w);
-        let (pw, pf) = (&pw[(y - 1) * w..], &pf[(y - 1) * w..]);
-        for ((((a, b), &c), &u), &v) in cw[..w].iter_mut().zip(cf[..w].iter_mut()).zip(wall.row(y)).zip(pw).zip(pf) {
-            *a = if c != 0 { 0 } else { u.saturating_add(1) };
-            *b = if c != 0 { v.saturating_add(1) } else { 0 };
+        let (prev, cur) = g.split_at_mut(y * w);
+        let prev = &prev[(y - 1) * w..];
+        let (above, here) = (wall.row(y - 1), wall.row(y));
+        for (((o, &u), &a), &c) in cur[..w].iter_mut().zip(prev).zip(above).zip(here) {
+            *o = if (a != 0) == (c != 0) { u.saturating_add(1) } else { 1 };
         }
     }
     for y in (0..h.saturating_sub(1)).rev() {
-        let (cw, bw) = gw.split_at_mut((y + 1) * w);
-        let (cf, bf) = gf.split_at_mut((y + 1) * w);
-        for (((a, b), &u), &v) in cw[y * w..].iter_mut().zip(cf[y * w..].iter_mut()).zip(&bw[..w]).zip(&bf[..w]) {
-            *a = (*a).min(u.saturating_add(1));
-            *b = (*b).min(v.saturating_add(1));
+        let (cur, next) = g.split_at_mut((y + 1) * w);
+        let (below, here) = (wall.row(y + 1), wall.row(y));
+        for (((o, &u), &b), &c) in cur[y * w..].iter_mut().zip(&next[..w]).zip(below).zip(here) {
+            let from_below = if (b != 0) == (c != 0) { u.saturating_add(1) } else { 1 };
+            *o = (*o).min(from_below);
         }
     }
 }
