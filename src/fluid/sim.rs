@@ -24,7 +24,7 @@ use super::materials::MaterialTable;
 use super::particles::{FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch};
 use super::settings::{FRAME_DT, SimSettings};
 use super::split::run_packets;
-use super::spu_pool::SpuPool;
+use super::spu_pool::{self, SpuPool};
 use super::timeline::{FrameTiming, Job, PacketRecord};
 use crate::field::{DistanceField, FieldEngine};
 use crate::terrain::{Rect, TerrainError, WallMap};
@@ -795,13 +795,13 @@ impl Sim {
             materials: self.mat.len(),
         };
         let (grid, shape, cells, bounds) = (&self.grid, &self.shape, &self.bounds.collide_cells, &self.bounds.collide);
-        let (pool, scratch, records, frame_start) = (self.spu.rayon(), &self.scratch, &self.records, self.frame_start);
+        let (pool, scratch, records, frame_start) = (&*self.spu, &self.scratch, &self.records, self.frame_start);
         let fx = (!self.out_fx.is_empty()).then_some(&mut self.out_fx[..]);
         let out = (&mut self.out[..], fx);
         pool.install(|| {
             run_packets(out, bounds, 0, &|k, e0, (out, fx): (&mut [EntryOut], Option<&mut [EntryFx]>)| {
                 let start = Instant::now();
-                let w = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+                let w = spu_pool::worker_index() % scratch.len();
                 let mut s = scratch[w].lock().unwrap_or_else(|e| e.into_inner());
                 let n = jobs::collide::run(grid, shape, cells[k], e0, out, fx, &inputs, &params, &mut s.ls);
                 drop(s);
@@ -835,11 +835,11 @@ impl Sim {
         };
         let (grid, shape, out, bias) = (&self.grid, &self.shape, &self.out, &self.settings.bias);
         let bounds = &self.bounds.gather;
-        let (pool, scratch, records, frame_start) = (self.spu.rayon(), &self.scratch, &self.records, self.frame_start);
+        let (pool, scratch, records, frame_start) = (&*self.spu, &self.scratch, &self.records, self.frame_start);
         pool.install(|| {
             run_packets(data, bounds, 0, &|_k, i0, ((x, y), (px, py), (b, (temp, touched))): Gathered| {
                 let start = Instant::now();
-                let w = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+                let w = spu_pool::worker_index() % scratch.len();
                 let mut s = scratch[w].lock().unwrap_or_else(|e| e.into_inner());
                 let items = jobs::gather::run(
                     grid,
@@ -873,7 +873,7 @@ impl Sim {
             &self.field,
             self.rest_weight,
             &self.settings.pressure,
-            self.spu.rayon(),
+            &self.spu,
             self.plan.non_liquids.then_some((&p.material[..], &self.mat.liquid[..])),
         );
         push_record(&self.records, self.frame_start, Job::Pressure, t, self.pressure.cells() as u32);
@@ -936,7 +936,7 @@ impl Sim {
         let pressure = self.settings.pressure.enabled.then_some(&self.pressure);
         let mass = &self.mat.mass;
         let bounds = &self.bounds.update;
-        let (pool, records, frame_start) = (self.spu.rayon(), &self.records, self.frame_start);
+        let (pool, records, frame_start) = (&*self.spu, &self.records, self.frame_start);
         let effects = plan.particle_effects();
         pool.install(|| {
             run_packets((data, fx_data), bounds, 0, &|_k,
@@ -1109,7 +1109,7 @@ impl Sim {
         let keys = &self.particles.key;
         let key_rows = &self.bounds.key_rows;
         let shape = &self.shape;
-        let (pool, records, frame_start) = (self.spu.rayon(), &self.records, self.frame_start);
+        let (pool, records, frame_start) = (&*self.spu, &self.records, self.frame_start);
         let rows = &self.bounds.region_rows;
         let cells = &self.bounds.region_cells;
         let counts = &mut self.grid.start[1..];
@@ -1143,7 +1143,7 @@ impl Sim {
                 let start = Instant::now();
                 let (c0, c1) = (rows[k] * gw, rows[k + 1] * gw);
                 let local: &[u32] = &starts[c0..c1];
-                let w = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+                let w = spu_pool::worker_index() % scratch.len();
                 let mut s = scratch[w].lock().unwrap_or_else(|e| e.into_inner());
                 let WorkerScratch { fill_starts, fill_cursor, .. } = &mut *s;
                 // Starts relative to this region's slice.
@@ -1253,7 +1253,7 @@ fn terrain_bits(wall: &WallMap) -> u64 {
 fn push_record(records: &Mutex<Vec<PacketRecord>>, frame_start: Instant, job: Job, start: Instant, items: u32) {
     let rec = PacketRecord {
         job,
-        worker: rayon::current_thread_index().unwrap_or(0) as u16,
+        worker: spu_pool::worker_index() as u16,
         start_ns: start.duration_since(frame_start).as_nanos() as u64,
         end_ns: frame_start.elapsed().as_nanos() as u64,
         items,

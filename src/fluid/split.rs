@@ -94,8 +94,14 @@ pub(crate) fn each_awake<T: Send>(items: &mut [T], f: &(impl Fn(&mut T) + Sync))
 /// after some 30 empty rounds, and waking it when `b` ends costs the frame 50-200 us on this
 /// kind of machine (seen in the timeline as gaps between jobs) whenever the packets end unevenly.
 /// If nobody has taken `b` when `a` ends, `join` runs it here as usual.
+/// In an inline frame (one worker, see `spu_pool`), `a` then `b` on this thread.
 pub(crate) fn join_awake<A: FnOnce() + Send, B: FnOnce() + Send>(a: A, b: B) {
     use std::sync::atomic::{AtomicBool, Ordering};
+    if super::spu_pool::inline_frame() {
+        a();
+        b();
+        return;
+    }
     /// Marks `b` finished however it ends (a panic included, which `join` then passes on).
     struct Finished<'a>(&'a AtomicBool);
     impl Drop for Finished<'_> {

@@ -12,8 +12,13 @@
 //! solve's) are longer than that. Parked workers run no other rayon work, so the pool is used
 //! only inside [`SpuPool::run`]. Owns only the threads and the hand-off; knows nothing of
 //! particles or jobs.
+//!
+//! A pool of one worker has no threads: the frame runs on the caller's own thread ("inline"),
+//! every split serially. Handing a frame to a parked driver and back costs two wake-ups, which
+//! on this kind of machine are 50-150 us each, and one worker gains nothing from them.
 
 use std::any::Any;
+use std::cell::Cell;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
@@ -53,12 +58,45 @@ impl Shared {
 }
 
 pub(crate) struct SpuPool {
-    pool: rayon::ThreadPool,
-    shared: Arc<Shared>,
+    /// The workers and the hand-off to the driver; `None` for one worker (inline frames).
+    threads: Option<(rayon::ThreadPool, Arc<Shared>)>,
+}
+
+thread_local! {
+    /// This thread is running an inline frame (see the module's comment).
+    static INLINE: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Whether the current thread runs a frame inline, where every split is serial.
+pub(crate) fn inline_frame() -> bool {
+    INLINE.with(|c| c.get())
+}
+
+/// The index of the worker running this code inside a frame (0 in an inline frame).
+pub(crate) fn worker_index() -> usize {
+    if inline_frame() { 0 } else { rayon::current_thread_index().unwrap_or(0) }
+}
+
+/// Sets [`INLINE`] for its lifetime (a panic included), restoring what it was.
+struct InlineGuard(bool);
+
+impl InlineGuard {
+    fn enter() -> InlineGuard {
+        InlineGuard(INLINE.with(|c| c.replace(true)))
+    }
+}
+
+impl Drop for InlineGuard {
+    fn drop(&mut self) {
+        INLINE.with(|c| c.set(self.0));
+    }
 }
 
 impl SpuPool {
     pub(crate) fn new(workers: usize) -> Result<SpuPool, rayon::ThreadPoolBuildError> {
+        if workers <= 1 {
+            return Ok(SpuPool { threads: None });
+        }
         let pool =
             rayon::ThreadPoolBuilder::new().num_threads(workers).thread_name(|i| format!("caldera-spu-{i}")).build()?;
         let shared = Arc::new(Shared::default());
@@ -80,19 +118,51 @@ impl SpuPool {
             slot = shared.done.wait(slot).unwrap_or_else(|e| e.into_inner());
         }
         drop(slot);
-        Ok(SpuPool { pool, shared })
+        Ok(SpuPool { threads: Some((pool, shared)) })
     }
 
-    /// The rayon pool, for jobs that split themselves with `join`, inside [`SpuPool::run`] only
-    /// (they run on the calling worker without entering the pool from outside; outside a frame
-    /// every worker may be parked, and a job entered from outside would wait forever).
-    pub(crate) fn rayon(&self) -> &rayon::ThreadPool {
-        assert!(self.pool.current_thread_index().is_some(), "the SPU pool is used only inside SpuPool::run");
-        &self.pool
+    /// Runs `f` inside the frame's pool, for jobs that split themselves with `join`, inside
+    /// [`SpuPool::run`] only: on the calling worker, without entering the pool from outside
+    /// (outside a frame every worker may be parked, and a job entered from outside would wait
+    /// forever); in an inline frame, on this thread.
+    pub(crate) fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.threads {
+            None => {
+                assert!(inline_frame(), "the SPU pool is used only inside SpuPool::run");
+                f()
+            }
+            Some((pool, _)) => {
+                assert!(pool.current_thread_index().is_some(), "the SPU pool is used only inside SpuPool::run");
+                pool.install(f)
+            }
+        }
     }
 
-    /// Runs `f` on the driver worker and returns its result; a panic in `f` is re-raised here.
+    /// `par` (a rayon parallel iterator's work) inside the pool, or `seq`, the same work as a
+    /// plain iterator, in an inline frame: rayon's iterators outside a pool would enter the
+    /// global one.
+    /// Both take `data`, the slices the work writes.
+    pub(crate) fn rows<D: Send, R: Send>(
+        &self,
+        data: D,
+        par: impl FnOnce(D) -> R + Send,
+        seq: impl FnOnce(D) -> R,
+    ) -> R {
+        if self.threads.is_none() {
+            assert!(inline_frame(), "the SPU pool is used only inside SpuPool::run");
+            seq(data)
+        } else {
+            self.install(move || par(data))
+        }
+    }
+
+    /// Runs `f` on the driver worker (inline, on this thread, for one worker) and returns its
+    /// result; a panic in `f` is re-raised here.
     pub(crate) fn run<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        let Some((_, shared)) = &self.threads else {
+            let _inline = InlineGuard::enter();
+            return f();
+        };
         let mut f = Some(f);
         let mut out: Option<R> = None;
         let mut call = || {
@@ -105,14 +175,14 @@ impl SpuPool {
         // this function returns, and nothing else touches `call` meanwhile, so the borrow never
         // outlives its referent.
         let task: *mut (dyn FnMut() + Send + 'static) = unsafe { std::mem::transmute(short) };
-        let mut slot = self.shared.lock();
+        let mut slot = shared.lock();
         slot.task = Some(TaskPtr(task));
         slot.finished = false;
-        self.shared.frame.store(true, Ordering::Release);
-        self.shared.go.notify_one();
-        self.shared.help.notify_all();
+        shared.frame.store(true, Ordering::Release);
+        shared.go.notify_one();
+        shared.help.notify_all();
         while !slot.finished {
-            slot = self.shared.done.wait(slot).unwrap_or_else(|e| e.into_inner());
+            slot = shared.done.wait(slot).unwrap_or_else(|e| e.into_inner());
         }
         let panic = slot.panic.take();
         drop(slot);
@@ -125,9 +195,11 @@ impl SpuPool {
 
 impl Drop for SpuPool {
     fn drop(&mut self) {
-        self.shared.lock().quit = true;
-        self.shared.go.notify_one();
-        self.shared.help.notify_all();
+        if let Some((_, shared)) = &self.threads {
+            shared.lock().quit = true;
+            shared.go.notify_one();
+            shared.help.notify_all();
+        }
     }
 }
 
@@ -202,7 +274,7 @@ mod tests {
             let sum = pool.run(|| {
                 assert!(rayon::current_thread_index().is_some(), "the task runs on a worker");
                 let (a, b) = v.split_at_mut(500);
-                pool.rayon().install(|| {
+                pool.install(|| {
                     rayon::join(|| a.iter_mut().for_each(|x| *x = k), || b.iter_mut().for_each(|x| *x = 2 * k))
                 });
                 v.iter().sum::<u64>()

@@ -10,6 +10,7 @@ use glam::Vec2;
 
 use crate::field::DistanceField;
 use crate::fluid::split::{each_awake, join_awake};
+use crate::fluid::spu_pool::SpuPool;
 
 mod red_black;
 use red_black::{Checker, Stencil};
@@ -369,7 +370,7 @@ impl PressureGrid {
         field: &DistanceField,
         rest: f32,
         s: &PressureSettings,
-        pool: &rayon::ThreadPool,
+        pool: &SpuPool,
         only: Option<(&[u8], &[bool])>,
     ) {
         let (gw, gh, h) = (self.gw, self.gh, self.h);
@@ -429,13 +430,16 @@ impl PressureGrid {
         use rayon::prelude::*;
         if self.solid.len() != gw * gh {
             self.solid.resize(gw * gh, false);
-            pool.install(|| {
-                self.solid.par_chunks_mut(gw).enumerate().for_each(|(j, row)| {
-                    for (i, k) in row.iter_mut().enumerate() {
-                        *k = field.sample(Vec2::new((i as f32 + 0.5) * h, (j as f32 + 0.5) * h)) > 0.0;
-                    }
-                })
-            });
+            let cells = &|(j, row): (usize, &mut [bool])| {
+                for (i, k) in row.iter_mut().enumerate() {
+                    *k = field.sample(Vec2::new((i as f32 + 0.5) * h, (j as f32 + 0.5) * h)) > 0.0;
+                }
+            };
+            pool.rows(
+                &mut self.solid[..],
+                |solid| solid.par_chunks_mut(gw).enumerate().for_each(cells),
+                |solid| solid.chunks_mut(gw).enumerate().for_each(cells),
+            );
         }
         let fluid_mass = s.fluid_fraction * rest;
         for ((k, &solid), &m) in self.kind.iter_mut().zip(&self.solid).zip(&self.mass) {
@@ -450,30 +454,39 @@ impl PressureGrid {
         // Faces touching a solid carry no flow; so do the faces on the grid's border (beyond it
         // counts as solid).
         let kinds = &self.kind;
-        pool.install(|| {
-            self.u.par_chunks_mut(gw + 1).zip(kinds.par_chunks(gw)).for_each(|(u, row)| {
-                let (first, last) = (0, gw);
-                u[first] = 0.0;
-                u[last] = 0.0;
-                for (u, pair) in u[1..gw].iter_mut().zip(row.windows(2)) {
-                    if pair[0] == SOLID || pair[1] == SOLID {
-                        *u = 0.0;
-                    }
+        let u_faces = &|(u, row): (&mut [f32], &[u8])| {
+            let (first, last) = (0, gw);
+            u[first] = 0.0;
+            u[last] = 0.0;
+            for (u, pair) in u[1..gw].iter_mut().zip(row.windows(2)) {
+                if pair[0] == SOLID || pair[1] == SOLID {
+                    *u = 0.0;
                 }
-            });
-            self.v.par_chunks_mut(gw).enumerate().for_each(|(j, v)| {
-                if j == 0 || j == gh {
-                    v.fill(0.0);
-                    return;
+            }
+        };
+        let v_faces = &|(j, v): (usize, &mut [f32])| {
+            if j == 0 || j == gh {
+                v.fill(0.0);
+                return;
+            }
+            let (above, below) = (&kinds[(j - 1) * gw..j * gw], &kinds[j * gw..(j + 1) * gw]);
+            for ((v, &t), &b) in v.iter_mut().zip(above).zip(below) {
+                if t == SOLID || b == SOLID {
+                    *v = 0.0;
                 }
-                let (above, below) = (&kinds[(j - 1) * gw..j * gw], &kinds[j * gw..(j + 1) * gw]);
-                for ((v, &t), &b) in v.iter_mut().zip(above).zip(below) {
-                    if t == SOLID || b == SOLID {
-                        *v = 0.0;
-                    }
-                }
-            });
-        });
+            }
+        };
+        pool.rows(
+            (&mut self.u[..], &mut self.v[..]),
+            |(uf, vf)| {
+                uf.par_chunks_mut(gw + 1).zip(kinds.par_chunks(gw)).for_each(u_faces);
+                vf.par_chunks_mut(gw).enumerate().for_each(v_faces);
+            },
+            |(uf, vf)| {
+                uf.chunks_mut(gw + 1).zip(kinds.chunks(gw)).for_each(u_faces);
+                vf.chunks_mut(gw).enumerate().for_each(v_faces);
+            },
+        );
         // Per fluid cell: how many neighbours are open (fluid or air; a solid drops out, and so
         // does the outside of the grid) and the right-hand side h · div (with the push out of
         // over-dense cells). Non-fluid cells get open = 0 and stay at 0, so a neighbour's
@@ -484,41 +497,47 @@ impl PressureGrid {
         let (u, v, kinds, mass) = (&self.u, &self.v, &self.kind, &self.mass);
         let inner = pw..pw * (gh + 1);
         let (so, rhs, pad) = (&mut self.so[inner.clone()], &mut self.rhs[inner.clone()], &mut self.pad[inner]);
-        let padded = so.par_chunks_mut(pw).zip(rhs.par_chunks_mut(pw)).zip(pad.par_chunks_mut(pw));
         let open_at = |k: Option<&u8>| if k.is_some_and(|&k| k != SOLID) { 1.0f32 } else { 0.0 };
-        pool.install(|| {
-            self.div.par_chunks_mut(gw).zip(self.p.par_chunks_mut(gw)).zip(padded).enumerate().for_each(
-                |(j, ((div, p), ((so, rhs), pad)))| {
-                    let row = &kinds[j * gw..(j + 1) * gw];
-                    let above = j.checked_sub(1).map(|a| &kinds[a * gw..(a + 1) * gw]);
-                    let below = kinds.get((j + 1) * gw..(j + 2) * gw);
-                    let (urow, vtop, vbot) = (
-                        &u[j * (gw + 1)..(j + 1) * (gw + 1)],
-                        &v[j * gw..(j + 1) * gw],
-                        &v[(j + 1) * gw..(j + 2) * gw],
-                    );
-                    for i in 0..gw {
-                        let mut open = 0.0;
-                        if row[i] == FLUID {
-                            // Left, right, up, down.
-                            open += open_at(i.checked_sub(1).map(|l| &row[l]));
-                            open += open_at(row.get(i + 1));
-                            open += open_at(above.map(|a| &a[i]));
-                            open += open_at(below.map(|b| &b[i]));
-                            let d = urow[i + 1] - urow[i] + vbot[i] - vtop[i];
-                            let excess = (mass[j * gw + i] / rest - 1.0).max(0.0);
-                            div[i] = h * (d - s.density_push * excess * h);
-                        } else {
-                            div[i] = 0.0;
-                            p[i] = 0.0;
-                        }
-                        so[i + 1] = if open > 0.0 { 1.0 / open } else { 0.0 };
-                        rhs[i + 1] = div[i];
-                        pad[i + 1] = p[i];
+        type CellRow<'r> = (usize, ((&'r mut [f32], &'r mut [f32]), ((&'r mut [f32], &'r mut [f32]), &'r mut [f32])));
+        let cell_row = &|(j, ((div, p), ((so, rhs), pad))): CellRow<'_>| {
+            {
+                let row = &kinds[j * gw..(j + 1) * gw];
+                let above = j.checked_sub(1).map(|a| &kinds[a * gw..(a + 1) * gw]);
+                let below = kinds.get((j + 1) * gw..(j + 2) * gw);
+                let (urow, vtop, vbot) =
+                    (&u[j * (gw + 1)..(j + 1) * (gw + 1)], &v[j * gw..(j + 1) * gw], &v[(j + 1) * gw..(j + 2) * gw]);
+                for i in 0..gw {
+                    let mut open = 0.0;
+                    if row[i] == FLUID {
+                        // Left, right, up, down.
+                        open += open_at(i.checked_sub(1).map(|l| &row[l]));
+                        open += open_at(row.get(i + 1));
+                        open += open_at(above.map(|a| &a[i]));
+                        open += open_at(below.map(|b| &b[i]));
+                        let d = urow[i + 1] - urow[i] + vbot[i] - vtop[i];
+                        let excess = (mass[j * gw + i] / rest - 1.0).max(0.0);
+                        div[i] = h * (d - s.density_push * excess * h);
+                    } else {
+                        div[i] = 0.0;
+                        p[i] = 0.0;
                     }
-                },
-            )
-        });
+                    so[i + 1] = if open > 0.0 { 1.0 / open } else { 0.0 };
+                    rhs[i + 1] = div[i];
+                    pad[i + 1] = p[i];
+                }
+            }
+        };
+        pool.rows(
+            (&mut self.div[..], &mut self.p[..], so, rhs, pad),
+            |(div, p, so, rhs, pad)| {
+                let padded = so.par_chunks_mut(pw).zip(rhs.par_chunks_mut(pw)).zip(pad.par_chunks_mut(pw));
+                div.par_chunks_mut(gw).zip(p.par_chunks_mut(gw)).zip(padded).enumerate().for_each(cell_row)
+            },
+            |(div, p, so, rhs, pad)| {
+                let padded = so.chunks_mut(pw).zip(rhs.chunks_mut(pw)).zip(pad.chunks_mut(pw));
+                div.chunks_mut(gw).zip(p.chunks_mut(gw)).zip(padded).enumerate().for_each(cell_row)
+            },
+        );
         // Red-black Gauss–Seidel with over-relaxation: p = max(0, p + ω((Σ p_n - h·div)/open - p)),
         // first on the cells with i + j even, then odd. Within a colour no cell reads another of
         // its colour, so the result does not depend on the order inside a pass.
@@ -549,37 +568,46 @@ impl PressureGrid {
             *u = new;
         }
         let (kinds, pres) = (&self.kind, &self.p);
-        pool.install(|| {
-            self.u.par_chunks_mut(gw + 1).zip(self.du.par_chunks_mut(gw + 1)).enumerate().for_each(|(j, (u, du))| {
-                let (row, prow) = (&kinds[j * gw..(j + 1) * gw], &pres[j * gw..(j + 1) * gw]);
-                for i in [0, gw] {
-                    face(&mut u[i], &mut du[i], (SOLID, SOLID), (0.0, 0.0), h);
+        let u_rows = &|(j, (u, du)): (usize, (&mut [f32], &mut [f32]))| {
+            let (row, prow) = (&kinds[j * gw..(j + 1) * gw], &pres[j * gw..(j + 1) * gw]);
+            for i in [0, gw] {
+                face(&mut u[i], &mut du[i], (SOLID, SOLID), (0.0, 0.0), h);
+            }
+            for i in 1..gw {
+                face(&mut u[i], &mut du[i], (row[i - 1], row[i]), (prow[i - 1], prow[i]), h);
+            }
+        };
+        let v_rows = &|(j, (v, dv)): (usize, (&mut [f32], &mut [f32]))| {
+            if j == 0 || j == gh {
+                for (v, dv) in v.iter_mut().zip(dv.iter_mut()) {
+                    face(v, dv, (SOLID, SOLID), (0.0, 0.0), h);
                 }
-                for i in 1..gw {
-                    face(&mut u[i], &mut du[i], (row[i - 1], row[i]), (prow[i - 1], prow[i]), h);
-                }
-            });
-            self.v.par_chunks_mut(gw).zip(self.dv.par_chunks_mut(gw)).enumerate().for_each(|(j, (v, dv))| {
-                if j == 0 || j == gh {
-                    for (v, dv) in v.iter_mut().zip(dv.iter_mut()) {
-                        face(v, dv, (SOLID, SOLID), (0.0, 0.0), h);
-                    }
-                    return;
-                }
-                let (above, below) = (&kinds[(j - 1) * gw..j * gw], &kinds[j * gw..(j + 1) * gw]);
-                let (pa, pb) = (&pres[(j - 1) * gw..j * gw], &pres[j * gw..(j + 1) * gw]);
-                for i in 0..gw {
-                    face(&mut v[i], &mut dv[i], (above[i], below[i]), (pa[i], pb[i]), h);
-                }
-            });
-        });
+                return;
+            }
+            let (above, below) = (&kinds[(j - 1) * gw..j * gw], &kinds[j * gw..(j + 1) * gw]);
+            let (pa, pb) = (&pres[(j - 1) * gw..j * gw], &pres[j * gw..(j + 1) * gw]);
+            for i in 0..gw {
+                face(&mut v[i], &mut dv[i], (above[i], below[i]), (pa[i], pb[i]), h);
+            }
+        };
+        pool.rows(
+            (&mut self.u[..], &mut self.du[..], &mut self.v[..], &mut self.dv[..]),
+            |(u, du, v, dv)| {
+                u.par_chunks_mut(gw + 1).zip(du.par_chunks_mut(gw + 1)).enumerate().for_each(u_rows);
+                v.par_chunks_mut(gw).zip(dv.par_chunks_mut(gw)).enumerate().for_each(v_rows);
+            },
+            |(u, du, v, dv)| {
+                u.chunks_mut(gw + 1).zip(du.chunks_mut(gw + 1)).enumerate().for_each(u_rows);
+                v.chunks_mut(gw).zip(dv.chunks_mut(gw)).enumerate().for_each(v_rows);
+            },
+        );
     }
 
     /// Bins the particles the pressure holds by the row of their cell stencil (a counting sort,
     /// in index order within a row) into `order`, row j's from `bin_start[j]`. The two halves of
     /// the particles are counted and placed side by side on `pool` (the first half's particles of
     /// a row before the second's, so the order is the same as one pass would give).
-    fn bin(&mut self, x: &[f32], y: &[f32], only: Option<(&[u8], &[bool])>, pool: &rayon::ThreadPool) {
+    fn bin(&mut self, x: &[f32], y: &[f32], only: Option<(&[u8], &[bool])>, pool: &SpuPool) {
         let (gw, gh, inv) = (self.gw, self.gh, 1.0 / self.h);
         let n = x.len().min(y.len());
         let kept = |i: usize| only.is_none_or(|(m, l)| l[m[i] as usize]);

@@ -4,6 +4,7 @@
 
 use super::FLUID;
 use crate::fluid::split::join_awake;
+use crate::fluid::spu_pool::SpuPool;
 
 /// The per-cell coefficients of the Jacobi sweep (padded layout).
 pub(super) struct Stencil<'a> {
@@ -45,7 +46,7 @@ impl Checker {
         skewed(self.w2, i, j)
     }
 
-    pub(super) fn pack(&mut self, pad: &[f32], st: &Stencil, (pw, ph): (usize, usize), pool: &rayon::ThreadPool) {
+    pub(super) fn pack(&mut self, pad: &[f32], st: &Stencil, (pw, ph): (usize, usize), pool: &SpuPool) {
         // pw / 2 + 1 keeps rows from overlapping despite the skew; more gives no gain.
         self.w2 = pw / 2 + 1;
         self.rows = ph;
@@ -72,15 +73,18 @@ impl Checker {
         pool.install(|| join_awake(|| fill(0, p0, o0, r0), || fill(1, p1, o1, r1)));
     }
 
-    pub(super) fn unpack(&self, pad: &mut [f32], pw: usize, pool: &rayon::ThreadPool) {
+    pub(super) fn unpack(&self, pad: &mut [f32], pw: usize, pool: &SpuPool) {
         use rayon::prelude::*;
-        pool.install(|| {
-            pad.par_chunks_mut(pw).take(self.rows).enumerate().for_each(|(j, row)| {
-                for (i, v) in row.iter_mut().enumerate() {
-                    *v = self.p[(i + j) & 1][self.at(i, j)];
-                }
-            })
-        });
+        let row_of = &|(j, row): (usize, &mut [f32])| {
+            for (i, v) in row.iter_mut().enumerate() {
+                *v = self.p[(i + j) & 1][self.at(i, j)];
+            }
+        };
+        pool.rows(
+            pad,
+            |pad| pad.par_chunks_mut(pw).take(self.rows).enumerate().for_each(row_of),
+            |pad| pad.chunks_mut(pw).take(self.rows).enumerate().for_each(row_of),
+        );
     }
 
     /// One red-black sweep over the runs (cells outside them are not fluid and stay at 0
