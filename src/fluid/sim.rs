@@ -908,9 +908,12 @@ impl Sim {
             height: self.wall.height() as f32,
         };
         let plan = self.plan;
+        let rules_of = effects::reactions::rules_by_material(&self.reactions.rules, plan.rules);
+        let calm = effects::reactions::Calm::new(&self.reactions.rules, &rules_of, &self.mat.transitions);
         let effect_params = jobs::update::EffectParams {
             rules: &self.reactions.rules,
-            rules_of: effects::reactions::rules_by_material(&self.reactions.rules, plan.rules),
+            rules_of,
+            calm: &calm,
             transitions: &self.mat.transitions,
             mobile: &self.mat.mobile,
             liquid: &self.mat.liquid,

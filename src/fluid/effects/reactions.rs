@@ -177,6 +177,64 @@ pub(crate) fn rules_by_material(rules: &[Rule], active: u64) -> [u64; 64] {
     of
 }
 
+/// Per material, what can make [`decide`] act on a particle of it, so that the update can tell
+/// in a lane loop which particles no rule or transition can touch this frame (most of them).
+pub(crate) struct Calm {
+    /// The materials whose touch one of its rules needs (as the reacting `a` or as the `b`).
+    touch: [u64; 64],
+    /// Whether one of its rules needs no touch at all: then it is never calm.
+    open: [bool; 64],
+    /// Its transitions' temperatures (±∞ where it has none): calm from `below` to `above`.
+    below: [f32; 64],
+    above: [f32; 64],
+}
+
+impl Calm {
+    /// From the per-material active rules (see [`rules_by_material`]) and the transitions.
+    pub(crate) fn new(
+        rules: &[Rule],
+        rules_of: &[u64; 64],
+        transitions: &[(Option<materials::Transition>, Option<materials::Transition>)],
+    ) -> Calm {
+        let mut c =
+            Calm { touch: [0; 64], open: [false; 64], below: [f32::NEG_INFINITY; 64], above: [f32::INFINITY; 64] };
+        for (mat, &of) in rules_of.iter().enumerate() {
+            let mut bits = of;
+            while bits != 0 {
+                let ri = bits.trailing_zeros();
+                bits &= bits - 1;
+                let Some(r) = rules.get(ri as usize) else { continue };
+                if r.a as usize == mat {
+                    match r.touching {
+                        Some(b) if b < 64 => c.touch[mat] |= 1 << b,
+                        _ => c.open[mat] = true,
+                    }
+                }
+                if r.touching == Some(mat as u8) && r.b_into.is_some() {
+                    c.touch[mat] |= 1u64.checked_shl(r.a as u32).unwrap_or(0);
+                    c.open[mat] |= r.a >= 64;
+                }
+            }
+            if let Some((above, below)) = transitions.get(mat) {
+                c.above[mat] = above.map_or(f32::INFINITY, |t| t.temperature);
+                c.below[mat] = below.map_or(f32::NEG_INFINITY, |t| t.temperature);
+            }
+        }
+        c
+    }
+
+    /// True only where [`decide`] (with the same rules, transitions, material, temperature and
+    /// touches) returns no decision: no rule's touch is there, none needs no touch, and no
+    /// transition's temperature is crossed (compared as `decide` compares).
+    #[inline(always)]
+    pub(crate) fn is_calm(&self, mat: usize, temp: f32, touched: u64) -> bool {
+        let m = mat.min(63);
+        let crossed = temp > self.above[m] || temp < self.below[m];
+        // `&`, not `&&`: a lane loop of these has no branch.
+        (mat < 64) & (touched & self.touch[m] == 0) & !self.open[m] & !crossed
+    }
+}
+
 /// The rules (and then the material's own transitions) for one particle of material `mat` at
 /// `temp` that touched the materials of mask `touched` this frame.
 #[inline]
@@ -282,6 +340,21 @@ mod tests {
                     }
                 }
             }
+            // Calm means no decision, and some cases are calm.
+            let calm = Calm::new(&rules, &of, &tr);
+            let mut calm_cases = 0;
+            for mat in 0..5u8 {
+                for touched in 0..32u64 {
+                    for (temp, id) in [(0.0, 1), (20.0, 7), (60.0, 11), (3.0, 12345), (f32::NAN, 3)] {
+                        if calm.is_calm(mat as usize, temp, touched) {
+                            calm_cases += 1;
+                            let d = decide(&rules, of[mat as usize], &tr, mat, temp, touched, id, 9);
+                            assert_eq!(d, Decision::default(), "calm material {mat} touching {touched:b} at {temp}");
+                        }
+                    }
+                }
+            }
+            assert!(calm_cases > 0, "active {active:b}: nothing calm");
             // The comparison means something: rules fire in it whenever any is active.
             assert_eq!(acted > 0, active != 0 || tr.iter().any(|t| t.1.is_some()));
         }
