@@ -250,49 +250,64 @@ impl Particles {
         self.flags[i] |= FLAG_DELETE;
     }
 
-    /// Removes the flagged particles, keeping the order of the others (so that the result does
-    /// not depend on anything but the flags), and keeps every surviving id valid. Returns the
-    /// number removed.
+    /// Removes the flagged particles and keeps every surviving id valid; returns the number
+    /// removed. Each hole is filled with the last survivor, so only as many particles move as
+    /// were removed (keeping the order would move every particle after the first hole: with a
+    /// few gas particles fading each frame, all of them, ~1 MB at 26,000 particles). The result
+    /// depends on nothing but the flags; the order the others lose is the cell order, which the
+    /// periodic sort restores.
     pub(crate) fn compact(&mut self, counts: &mut [u32]) -> usize {
         let n = self.len();
-        let mut w = 0;
-        let mut r = 0;
-        while r < n {
-            if self.flags[r] & FLAG_DELETE != 0 {
-                if let Some(c) = counts.get_mut(self.material[r] as usize) {
-                    *c = c.saturating_sub(1);
-                }
-                let slot = ParticleId(self.id[r]).slot();
-                self.slot_index[slot] = NO_INDEX;
-                self.slot_gen[slot] = self.slot_gen[slot].wrapping_add(1);
-                self.free_slots.push(Reverse(slot as u32));
-                r += 1;
+        let gone = |f: u8| f & FLAG_DELETE != 0;
+        let mut removed = 0;
+        for r in 0..n {
+            if !gone(self.flags[r]) {
                 continue;
             }
-            // A run of survivors moves down in one block per field.
-            let end = r + self.flags[r..].iter().position(|&f| f & FLAG_DELETE != 0).unwrap_or(n - r);
-            if w != r {
-                let run = r..end;
-                for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
-                    v.copy_within(run.clone(), w);
-                }
-                self.material.copy_within(run.clone(), w);
-                self.flags.copy_within(run.clone(), w);
-                self.id.copy_within(run.clone(), w);
-                self.key.copy_within(run.clone(), w);
-                if !self.owner.is_empty() {
-                    self.owner.copy_within(run.clone(), w);
-                }
-                if self.temp_on {
-                    self.temp.copy_within(run.clone(), w);
-                }
-                for k in w..w + (end - r) {
-                    self.slot_index[ParticleId(self.id[k]).slot()] = k as u32;
-                }
+            if let Some(c) = counts.get_mut(self.material[r] as usize) {
+                *c = c.saturating_sub(1);
             }
-            w += end - r;
-            r = end;
+            let slot = ParticleId(self.id[r]).slot();
+            self.slot_index[slot] = NO_INDEX;
+            self.slot_gen[slot] = self.slot_gen[slot].wrapping_add(1);
+            self.free_slots.push(Reverse(slot as u32));
+            removed += 1;
         }
+        if removed == 0 {
+            return 0;
+        }
+        // Survivors are 0..lo; hi.. are done with (moved or removed).
+        let (mut lo, mut hi) = (0, n);
+        loop {
+            while lo < hi && !gone(self.flags[lo]) {
+                lo += 1;
+            }
+            while hi > lo && gone(self.flags[hi - 1]) {
+                hi -= 1;
+            }
+            if lo == hi {
+                break;
+            }
+            // A hole at lo, a survivor at hi - 1 > lo.
+            let (to, from) = (lo, hi - 1);
+            for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
+                v[to] = v[from];
+            }
+            self.material[to] = self.material[from];
+            self.flags[to] = self.flags[from];
+            self.id[to] = self.id[from];
+            self.key[to] = self.key[from];
+            if !self.owner.is_empty() {
+                self.owner[to] = self.owner[from];
+            }
+            if self.temp_on {
+                self.temp[to] = self.temp[from];
+            }
+            self.slot_index[ParticleId(self.id[to]).slot()] = to as u32;
+            lo += 1;
+            hi -= 1;
+        }
+        let w = lo;
         for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
             v.truncate(w);
         }
@@ -306,7 +321,8 @@ impl Particles {
         if self.temp_on {
             self.temp.truncate(w);
         }
-        n - w
+        debug_assert_eq!(n - w, removed);
+        removed
     }
 
     /// Reorders the particles by the grid cell of their key's top-left corner (row-major cells
