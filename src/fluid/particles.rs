@@ -467,6 +467,54 @@ fn permute<T: Copy>(v: &mut [T], order: &[u32], tmp: &mut [u32], to: fn(T) -> u3
 mod tests {
     use super::*;
 
+    /// Compaction removes exactly the flagged particles, takes them off the counts, and leaves
+    /// every surviving id at a particle holding that id's own data (position, owner,
+    /// temperature); a removed id resolves to nothing. Random flags over many rounds, holes at
+    /// the ends and runs of them included.
+    #[test]
+    fn compaction_keeps_every_survivor_and_its_data_under_its_id() {
+        let mut rnd = crate::test_rng::xorshift32(0x00c0_ffee);
+        for round in 0..200 {
+            let mut p = Particles::default();
+            let n = 1 + (rnd() % 300) as usize;
+            let mut ids = Vec::new();
+            for k in 0..n {
+                let np = NewParticle::at(Vec2::new(k as f32, 2.0 * k as f32), (k % 3) as u8);
+                ids.push(p.push(np, usize::MAX, 20.0).unwrap());
+            }
+            p.set_owner(0, 9);
+            p.keep_temperatures(&[1.0, 2.0, 3.0]);
+            for k in 0..n {
+                p.temp[k] = k as f32;
+            }
+            let mut counts = [0u32; 3];
+            for k in 0..n {
+                counts[k % 3] += 1;
+            }
+            // Mostly sparse deletions, sometimes dense, sometimes all or none.
+            let density = [0, 3, 50, 100][(rnd() % 4) as usize];
+            let gone: Vec<bool> = (0..n).map(|_| rnd() % 100 < density).collect();
+            for k in (0..n).filter(|&k| gone[k]) {
+                p.mark_delete(k);
+            }
+            let removed = p.compact(&mut counts);
+            let kept = gone.iter().filter(|&&g| !g).count();
+            assert_eq!((removed, p.len()), (n - kept, kept), "round {round}");
+            let mut want = [0u32; 3];
+            for k in (0..n).filter(|&k| !gone[k]) {
+                want[k % 3] += 1;
+                let i = p.index_of(ids[k]).expect("a survivor's id resolves");
+                assert_eq!((p.x[i], p.y[i], p.temp[i]), (k as f32, 2.0 * k as f32, k as f32), "round {round}, {k}");
+                assert_eq!((p.material[i], p.owner[i]), ((k % 3) as u8, if k == 0 { 9 } else { 0 }));
+                assert_eq!(p.flags[i] & FLAG_DELETE, 0);
+            }
+            assert_eq!(counts, want, "round {round}");
+            for k in (0..n).filter(|&k| gone[k]) {
+                assert_eq!(p.index_of(ids[k]), None, "round {round}: removed {k} still resolves");
+            }
+        }
+    }
+
     /// Particles added one at a time keep every array within an eighth of their count, the ones
     /// made later (owners, temperatures, at the exact length then) as much as the others: none
     /// doubles.
