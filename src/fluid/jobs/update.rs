@@ -121,9 +121,8 @@ struct Moves {
     free: [f32; RUN],
     key: [u32; RUN],
     clear: [bool; RUN],
-    /// What [`run_effects`] stores (one of [`STORE`], [`SETTLED`], [`FADED`], [`LOST`];
-    /// [`UNDECIDED`] until decided), and each free move's motion-event strength (see
-    /// [`effects_one`]).
+    /// What [`run_effects`] stores (one of [`STORE`], [`FADED`], [`LOST`]; [`UNDECIDED`] until
+    /// decided), and each free move's motion-event strength (see [`effects_one`]).
     fate: [u8; RUN],
     change: [f32; RUN],
 }
@@ -136,8 +135,6 @@ const FADED: u8 = 1;
 const LOST: u8 = 2;
 /// Not yet known: [`effects_one`] decides.
 const UNDECIDED: u8 = 3;
-/// Stored where it is, with no velocity (a particle that does not move by itself).
-const SETTLED: u8 = 4;
 
 impl Moves {
     /// Copies what the lanes worked out as stored — position, previous position, key — into the
@@ -319,6 +316,7 @@ pub(crate) fn run_effects(
     // changes nothing), so that the lane loop reading them carries no bounds tests.
     let tables = e.liquid.len().min(e.mobile.len()).min(e.fade.len());
     assert!(tables > 0);
+    let last_table = tables - 1;
     let (liquid, mobile, fade) = (&e.liquid[..tables], &e.mobile[..tables], &e.fade[..tables]);
     // Read once: the compiler cannot tell that the per-particle calls below leave `p` alone, and
     // reading the table anew after them would bring back its bounds test.
@@ -346,11 +344,12 @@ pub(crate) fn run_effects(
             mv.clear[j] = terrain_contact::moves_freely(w, free);
             mv.change[j] = motion_change(w, v, mt, p);
         }
-        // The lanes whose fate needs no rule (most), decided here lane by lane as `effects_one`
-        // would: a fading particle's draw; a particle no rule or transition can act on that
-        // stays put (a solid: its position, no velocity) or moved freely to a usable place with
-        // no motion event (its free move as it stands). Only the others go through
-        // `effects_one`.
+        // The lanes whose fate needs no rule (most), decided here lane by lane, branch-free, as
+        // `effects_one` would: a fading particle's draw; a mobile particle that moved freely to
+        // a usable place with no motion event and nothing to react to (its free move as it
+        // stands). Only the others go through `effects_one`. Solids could be settled here too,
+        // but any handling of them in these loops (here, in a loop of its own, in the store
+        // loop) kept the compiler from vectorising the run's lane loops: 1.3 against 0.8 ms.
         let r = k0..k0 + m;
         // Copied into the run's lanes (0 where not kept), so that the lane loop has no branch.
         match fx.temp.as_deref() {
@@ -361,10 +360,24 @@ pub(crate) fn run_effects(
             Some(t) => run.touched[..m].copy_from_slice(&t[r.clone()]),
             None => run.touched[..m].fill(0),
         }
+        let (mat, ids) = (&o.material[r.clone()], &fx.id[r]);
         // No threshold (or nobody to take the strength): no change is above infinity.
         let th = if fx.strength.is_some() { e.motion_threshold.unwrap_or(f32::INFINITY) } else { f32::INFINITY };
-        let tables = (liquid, mobile, fade);
-        lane_fates(&mut mv, &run, (&o.material[r.clone()], &fx.id[r]), tables, th, (p, e));
+        for j in 0..m {
+            let mt = (mat[j] as usize).min(last_table);
+            let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
+            let event = liquid[mt] & (mv.change[j] > th);
+            let calm = !e.reactions | e.calm.is_calm(mat[j] as usize, run.t[j], run.touched[j]);
+            let faded = (fade[mt] > 0.0) & (chance_draw(ids[j], e.frame, 0xFADE) < fade[mt]);
+            let moved = mobile[mt] & mv.clear[j] & !event & calm & usable(np, nv, p);
+            mv.fate[j] = if faded {
+                FADED
+            } else if moved {
+                STORE
+            } else {
+                UNDECIDED
+            };
+        }
         for j in 0..m {
             if mv.fate[j] == UNDECIDED {
                 effects_one(field, &mut o, &mut fx, (p, e), (&run, &mut mv), k0 + j, j);
@@ -379,13 +392,8 @@ pub(crate) fn run_effects(
         let (px, py, key) = (&o.px[r.clone()], &o.py[r.clone()], &o.key[r.clone()]);
         for j in 0..m {
             let mt = (mat[j] as usize).min(last);
-            let settled = mv.fate[j] == SETTLED;
-            let (store, lost) = (mv.fate[j] == STORE || settled, mv.fate[j] == LOST);
-            let (np, nv) = if settled {
-                (Vec2::new(x[j], y[j]), Vec2::ZERO)
-            } else {
-                (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]))
-            };
+            let (store, lost) = (mv.fate[j] == STORE, mv.fate[j] == LOST);
+            let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
             let new_key = shape.key(np.x, np.y, radius[mt] + margin).0;
             // The previous position: the Verlet pair's when stored, the position when lost (its
             // state kept finite until it goes), as it was when faded.
@@ -406,49 +414,10 @@ pub(crate) fn run_effects(
         }
         mv.write_back(&mut o, r.clone());
         for (f, &fate) in o.flags[r].iter_mut().zip(&mv.fate[..m]) {
-            *f |= if fate == STORE || fate == SETTLED { 0 } else { FLAG_DELETE };
+            *f |= if fate == STORE { 0 } else { FLAG_DELETE };
         }
     }
     n as u32
-}
-
-/// The fates of a run's lanes that need no rule (see [`run_effects`]), into `mv.fate`; the
-/// others [`UNDECIDED`]. Branch-free, so that the loop vectorises; a function of its own, with
-/// its own instruction-set versions.
-#[multiversion::multiversion(targets = "simd")]
-fn lane_fates(
-    mv: &mut Moves,
-    run: &Run,
-    (mat, ids): (&[u8], &[u32]),
-    (liquid, mobile, fade): (&[bool], &[bool], &[f32]),
-    th: f32,
-    (p, e): (&StepParams, &EffectParams),
-) {
-    let m = mat.len().min(ids.len()).min(RUN);
-    let Some(last) = liquid.len().min(mobile.len()).min(fade.len()).checked_sub(1) else {
-        mv.fate = [UNDECIDED; RUN];
-        return;
-    };
-    for j in 0..m {
-        let mt = (mat[j] as usize).min(last);
-        let faded = (fade[mt] > 0.0) & (chance_draw(ids[j], e.frame, 0xFADE) < fade[mt]);
-        let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
-        let event = liquid[mt] & (mv.change[j] > th);
-        let calm = !e.reactions | e.calm.is_calm(mat[j] as usize, run.t[j], run.touched[j]);
-        let moved = mobile[mt] & mv.clear[j] & !event & usable(np, nv, p);
-        let settled = !mobile[mt] & calm & !faded;
-        // A settled particle's position and velocity are taken from the particle when it is
-        // stored, not written into the lanes here (that kept the loop before this one scalar).
-        mv.fate[j] = if faded {
-            FADED
-        } else if settled {
-            SETTLED
-        } else if calm & moved {
-            STORE
-        } else {
-            UNDECIDED
-        };
-    }
 }
 
 /// Particle `k` (lane `j` of its run) of [`run_effects`], from its run's lanes: its fate, and
