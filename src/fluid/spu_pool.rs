@@ -283,6 +283,35 @@ mod tests {
         }
     }
 
+    /// One worker: the task runs on the caller's thread, marked inline, as worker 0, and the
+    /// pool's `install` and `rows` run there too (serially); the mark ends with the task, a
+    /// panicking one included.
+    #[test]
+    fn one_worker_runs_tasks_inline_on_the_callers_thread() {
+        let pool = SpuPool::new(1).unwrap();
+        let caller = std::thread::current().id();
+        assert!(!inline_frame());
+        let (on_caller, marked, index, via_rows) = pool.run(|| {
+            let mut v = [0u32; 4];
+            let n = pool.rows(
+                &mut v[..],
+                |v| v.len(),
+                |v| {
+                    v.fill(7);
+                    v.len()
+                },
+            );
+            let same = pool.install(|| std::thread::current().id()) == caller;
+            (same, inline_frame(), worker_index(), (n, v))
+        });
+        assert!(on_caller && marked);
+        assert_eq!((index, via_rows), (0, (4, [7; 4])));
+        assert!(!inline_frame(), "the mark ends with the task");
+        let r = catch_unwind(AssertUnwindSafe(|| pool.run(|| panic!("boom"))));
+        assert!(r.is_err() && !inline_frame());
+        assert_eq!(pool.run(|| 7), 7);
+    }
+
     #[test]
     fn a_panic_in_a_task_reaches_the_caller_and_the_pool_still_works() {
         let pool = SpuPool::new(2).unwrap();
