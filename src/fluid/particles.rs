@@ -166,36 +166,36 @@ impl Particles {
         self.slot_index.capacity() * 4 + self.slot_gen.capacity() + self.free_slots.capacity() * 4
     }
 
-    /// Room for `n` more particles in every per-particle array (and the id table): exactly that
-    /// many with `exact` (a stage's particles), else an eighth more than needed when they have to
-    /// grow (later batches, and particles added one at a time, as emitters do). A `Vec` left to grow itself doubles, which
-    /// holds up to twice the memory for good: 150,000 particles took 87 B each instead of 61.
-    pub(crate) fn reserve(&mut self, n: usize, exact: bool) {
-        fn room<T>(v: &mut Vec<T>, n: usize, exact: bool) {
-            if exact {
-                grow_to(v, v.len() + n);
-            } else {
-                reserve_with_headroom(v, v.len() + n);
-            }
-        }
-        room(&mut self.x, n, exact);
-        room(&mut self.y, n, exact);
-        room(&mut self.px, n, exact);
-        room(&mut self.py, n, exact);
-        room(&mut self.bias, n, exact);
-        room(&mut self.material, n, exact);
-        room(&mut self.flags, n, exact);
-        room(&mut self.id, n, exact);
-        room(&mut self.key, n, exact);
+    /// `op` on every per-particle array the particles keep: owners once one is attached,
+    /// temperatures once kept. The one list of them for every operation that must reach all.
+    fn each_array(&mut self, op: &mut impl ArrayOp) {
+        op.on(&mut self.x);
+        op.on(&mut self.y);
+        op.on(&mut self.px);
+        op.on(&mut self.py);
+        op.on(&mut self.bias);
+        op.on(&mut self.material);
+        op.on(&mut self.flags);
+        op.on(&mut self.id);
+        op.on(&mut self.key);
         if !self.owner.is_empty() {
-            room(&mut self.owner, n, exact);
+            op.on(&mut self.owner);
         }
         if self.temp_on {
-            room(&mut self.temp, n, exact);
+            op.on(&mut self.temp);
         }
-        let new_slots = n.saturating_sub(self.free_slots.len());
-        room(&mut self.slot_index, new_slots, exact);
-        room(&mut self.slot_gen, new_slots, exact);
+    }
+
+    /// Room for `n` more particles in every per-particle array (and the id table): exactly that
+    /// many with `exact` (a stage's particles), else an eighth more than needed when they have to
+    /// grow (later batches, and particles added one at a time, as emitters do). A `Vec` left to
+    /// grow itself doubles, which holds up to twice the memory for good: 150,000 particles took
+    /// 87 B each instead of 61.
+    pub(crate) fn reserve(&mut self, n: usize, exact: bool) {
+        self.each_array(&mut Room { n, exact });
+        let mut slots = Room { n: n.saturating_sub(self.free_slots.len()), exact };
+        slots.on(&mut self.slot_index);
+        slots.on(&mut self.slot_gen);
     }
 
     /// Appends a particle (validated: finite position and velocity). `cap` is the particle limit.
@@ -290,38 +290,13 @@ impl Particles {
             }
             // A hole at lo, a survivor at hi - 1 > lo.
             let (to, from) = (lo, hi - 1);
-            for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
-                v[to] = v[from];
-            }
-            self.material[to] = self.material[from];
-            self.flags[to] = self.flags[from];
-            self.id[to] = self.id[from];
-            self.key[to] = self.key[from];
-            if !self.owner.is_empty() {
-                self.owner[to] = self.owner[from];
-            }
-            if self.temp_on {
-                self.temp[to] = self.temp[from];
-            }
+            self.each_array(&mut Move { to, from });
             self.slot_index[ParticleId(self.id[to]).slot()] = to as u32;
             lo += 1;
             hi -= 1;
         }
-        let w = lo;
-        for v in [&mut self.x, &mut self.y, &mut self.px, &mut self.py, &mut self.bias] {
-            v.truncate(w);
-        }
-        self.material.truncate(w);
-        self.flags.truncate(w);
-        self.id.truncate(w);
-        self.key.truncate(w);
-        if !self.owner.is_empty() {
-            self.owner.truncate(w);
-        }
-        if self.temp_on {
-            self.temp.truncate(w);
-        }
-        debug_assert_eq!(n - w, removed);
+        self.each_array(&mut Truncate(lo));
+        debug_assert_eq!(n - lo, removed);
         removed
     }
 
@@ -449,6 +424,49 @@ impl SortScratch {
     /// Bytes held.
     pub(crate) fn bytes(&self) -> usize {
         self.counts.capacity() * 4
+    }
+}
+
+/// An operation on one per-particle array, of any element type (see `Particles::each_array`).
+trait ArrayOp {
+    fn on<T: Copy>(&mut self, v: &mut Vec<T>);
+}
+
+/// Room for `n` more elements: exactly, or an eighth more than needed when it must grow.
+struct Room {
+    n: usize,
+    exact: bool,
+}
+
+impl ArrayOp for Room {
+    fn on<T: Copy>(&mut self, v: &mut Vec<T>) {
+        if self.exact {
+            grow_to(v, v.len() + self.n);
+        } else {
+            reserve_with_headroom(v, v.len() + self.n);
+        }
+    }
+}
+
+/// Element `from` copied over element `to`.
+struct Move {
+    to: usize,
+    from: usize,
+}
+
+impl ArrayOp for Move {
+    #[inline(always)]
+    fn on<T: Copy>(&mut self, v: &mut Vec<T>) {
+        v[self.to] = v[self.from];
+    }
+}
+
+/// Cut to the first `.0` elements.
+struct Truncate(usize);
+
+impl ArrayOp for Truncate {
+    fn on<T: Copy>(&mut self, v: &mut Vec<T>) {
+        v.truncate(self.0);
     }
 }
 
