@@ -293,20 +293,21 @@ fn column_pass(wall: &WallMap, g: &mut [u16]) {
     let (w, h) = (wall.width(), wall.height());
     // NONE16 is u16::MAX: saturating_add keeps "no pixel in this column" absorbing.
     g[..w].fill(NONE16);
+    // The distance offered by the neighbour in the row before (its `u`, its class `n`).
+    let offer = |u: u16, n: u8, c: u8| if (n != 0) == (c != 0) { u.saturating_add(1) } else { 1 };
     for y in 1..h {
         let (prev, cur) = g.split_at_mut(y * w);
         let prev = &prev[(y - 1) * w..];
         let (above, here) = (wall.row(y - 1), wall.row(y));
         for (((o, &u), &a), &c) in cur[..w].iter_mut().zip(prev).zip(above).zip(here) {
-            *o = if (a != 0) == (c != 0) { u.saturating_add(1) } else { 1 };
+            *o = offer(u, a, c);
         }
     }
     for y in (0..h.saturating_sub(1)).rev() {
         let (cur, next) = g.split_at_mut((y + 1) * w);
         let (below, here) = (wall.row(y + 1), wall.row(y));
         for (((o, &u), &b), &c) in cur[y * w..].iter_mut().zip(&next[..w]).zip(below).zip(here) {
-            let from_below = if (b != 0) == (c != 0) { u.saturating_add(1) } else { 1 };
-            *o = (*o).min(from_below);
+            *o = (*o).min(offer(u, b, c));
         }
     }
 }

@@ -140,8 +140,7 @@ impl SpuPool {
 
     /// `par` (a rayon parallel iterator's work) inside the pool, or `seq`, the same work as a
     /// plain iterator, in an inline frame: rayon's iterators outside a pool would enter the
-    /// global one.
-    /// Both take `data`, the slices the work writes.
+    /// global one. Both take `data`, the slices the work writes.
     pub(crate) fn rows<D: Send, R: Send>(
         &self,
         data: D,

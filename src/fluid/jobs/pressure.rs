@@ -500,31 +500,29 @@ impl PressureGrid {
         let open_at = |k: Option<&u8>| if k.is_some_and(|&k| k != SOLID) { 1.0f32 } else { 0.0 };
         type CellRow<'r> = (usize, ((&'r mut [f32], &'r mut [f32]), ((&'r mut [f32], &'r mut [f32]), &'r mut [f32])));
         let cell_row = &|(j, ((div, p), ((so, rhs), pad))): CellRow<'_>| {
-            {
-                let row = &kinds[j * gw..(j + 1) * gw];
-                let above = j.checked_sub(1).map(|a| &kinds[a * gw..(a + 1) * gw]);
-                let below = kinds.get((j + 1) * gw..(j + 2) * gw);
-                let (urow, vtop, vbot) =
-                    (&u[j * (gw + 1)..(j + 1) * (gw + 1)], &v[j * gw..(j + 1) * gw], &v[(j + 1) * gw..(j + 2) * gw]);
-                for i in 0..gw {
-                    let mut open = 0.0;
-                    if row[i] == FLUID {
-                        // Left, right, up, down.
-                        open += open_at(i.checked_sub(1).map(|l| &row[l]));
-                        open += open_at(row.get(i + 1));
-                        open += open_at(above.map(|a| &a[i]));
-                        open += open_at(below.map(|b| &b[i]));
-                        let d = urow[i + 1] - urow[i] + vbot[i] - vtop[i];
-                        let excess = (mass[j * gw + i] / rest - 1.0).max(0.0);
-                        div[i] = h * (d - s.density_push * excess * h);
-                    } else {
-                        div[i] = 0.0;
-                        p[i] = 0.0;
-                    }
-                    so[i + 1] = if open > 0.0 { 1.0 / open } else { 0.0 };
-                    rhs[i + 1] = div[i];
-                    pad[i + 1] = p[i];
+            let row = &kinds[j * gw..(j + 1) * gw];
+            let above = j.checked_sub(1).map(|a| &kinds[a * gw..(a + 1) * gw]);
+            let below = kinds.get((j + 1) * gw..(j + 2) * gw);
+            let (urow, vtop, vbot) =
+                (&u[j * (gw + 1)..(j + 1) * (gw + 1)], &v[j * gw..(j + 1) * gw], &v[(j + 1) * gw..(j + 2) * gw]);
+            for i in 0..gw {
+                let mut open = 0.0;
+                if row[i] == FLUID {
+                    // Left, right, up, down.
+                    open += open_at(i.checked_sub(1).map(|l| &row[l]));
+                    open += open_at(row.get(i + 1));
+                    open += open_at(above.map(|a| &a[i]));
+                    open += open_at(below.map(|b| &b[i]));
+                    let d = urow[i + 1] - urow[i] + vbot[i] - vtop[i];
+                    let excess = (mass[j * gw + i] / rest - 1.0).max(0.0);
+                    div[i] = h * (d - s.density_push * excess * h);
+                } else {
+                    div[i] = 0.0;
+                    p[i] = 0.0;
                 }
+                so[i + 1] = if open > 0.0 { 1.0 / open } else { 0.0 };
+                rhs[i + 1] = div[i];
+                pad[i + 1] = p[i];
             }
         };
         pool.rows(
