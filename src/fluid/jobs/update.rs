@@ -96,15 +96,11 @@ struct Run {
     vy: [f32; RUN],
     kx: [f32; RUN],
     ky: [f32; RUN],
-    /// The effects path's temperatures and touch masks of the run (see [`run_effects`]).
-    t: [f32; RUN],
-    touched: [u64; RUN],
 }
 
 impl Default for Run {
     fn default() -> Self {
-        let f = [0.0; RUN];
-        Run { vx: f, vy: f, kx: f, ky: f, t: f, touched: [0; RUN] }
+        Run { vx: [0.0; RUN], vy: [0.0; RUN], kx: [0.0; RUN], ky: [0.0; RUN] }
     }
 }
 
@@ -135,6 +131,10 @@ const FADED: u8 = 1;
 const LOST: u8 = 2;
 /// Not yet known: [`effects_one`] decides.
 const UNDECIDED: u8 = 3;
+
+/// A run's temperatures and touch masks where the stage keeps none.
+static NO_TEMPERATURES: [f32; RUN] = [0.0; RUN];
+static NO_TOUCHES: [u64; RUN] = [0; RUN];
 
 impl Moves {
     /// Copies what the lanes worked out as stored — position, previous position, key — into the
@@ -237,7 +237,7 @@ pub(crate) fn run(
     let last = mass.len() - 1;
     for k0 in (0..n).step_by(RUN) {
         let m = run.take(&o, k0, pressure, p.pic);
-        let Run { vx, vy, kx, ky, .. } = &mut run;
+        let Run { vx, vy, kx, ky } = &mut run;
         let r = k0..k0 + m;
         let mat = &o.material[r.clone()];
         if pressure.is_some() {
@@ -323,7 +323,7 @@ pub(crate) fn run_effects(
     let (radius, margin) = (p.radius, p.margin);
     for k0 in (0..n).step_by(RUN) {
         let m = run.take(&o, k0, pressure, p.pic);
-        let Run { vx, vy, kx, ky, .. } = &run;
+        let Run { vx, vy, kx, ky } = &run;
         // Every particle of the run as if mobile and far from walls, lane by lane (see `run`):
         // the kicked velocity after `motion` (kept in `qx`, `qy`), the free space, the free move.
         let r = k0..k0 + m;
@@ -351,15 +351,10 @@ pub(crate) fn run_effects(
         // but any handling of them in these loops (here, in a loop of its own, in the store
         // loop) kept the compiler from vectorising the run's lane loops: 1.3 against 0.8 ms.
         let r = k0..k0 + m;
-        // Copied into the run's lanes (0 where not kept), so that the lane loop has no branch.
-        match fx.temp.as_deref() {
-            Some(t) => run.t[..m].copy_from_slice(&t[r.clone()]),
-            None => run.t[..m].fill(0.0),
-        }
-        match fx.touched {
-            Some(t) => run.touched[..m].copy_from_slice(&t[r.clone()]),
-            None => run.touched[..m].fill(0),
-        }
+        // Zeros where they are not kept (as `effects_one` reads them), so that the lane loop
+        // has no branch.
+        let temps = fx.temp.as_deref().map_or(&NO_TEMPERATURES[..m], |t| &t[r.clone()]);
+        let touches = fx.touched.map_or(&NO_TOUCHES[..m], |t| &t[r.clone()]);
         let (mat, ids) = (&o.material[r.clone()], &fx.id[r]);
         // No threshold (or nobody to take the strength): no change is above infinity.
         let th = if fx.strength.is_some() { e.motion_threshold.unwrap_or(f32::INFINITY) } else { f32::INFINITY };
@@ -367,7 +362,7 @@ pub(crate) fn run_effects(
             let mt = (mat[j] as usize).min(last_table);
             let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
             let event = liquid[mt] & (mv.change[j] > th);
-            let calm = !e.reactions | e.calm.is_calm(mat[j] as usize, run.t[j], run.touched[j]);
+            let calm = !e.reactions | e.calm.is_calm(mat[j] as usize, temps[j], touches[j]);
             let faded = (fade[mt] > 0.0) & (chance_draw(ids[j], e.frame, 0xFADE) < fade[mt]);
             let moved = mobile[mt] & mv.clear[j] & !event & calm & usable(np, nv, p);
             mv.fate[j] = if faded {
