@@ -5,6 +5,7 @@
 
 /// A binary16 value, as its bits.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(transparent)]
 pub(crate) struct Half(pub u16);
 
 /// The largest finite binary16, 65504.

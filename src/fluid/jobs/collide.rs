@@ -56,8 +56,9 @@ pub(crate) struct LocalStore {
     r: Vec<f32>,
     b: Vec<f32>,
     mat: Vec<u32>,
-    cx0: Vec<u32>,
-    cy0: Vec<u32>,
+    /// The first cell column and row of each particle's range, packed as `row << 16 | column`
+    /// ([`cell_word`]), so that the pair test compares both in one.
+    cxy: Vec<u32>,
     id: Vec<u32>,
     ofx: Vec<f32>,
     ofy: Vec<f32>,
@@ -97,7 +98,7 @@ impl LocalStore {
     }
 
     /// Every buffer, by element type.
-    fn buffers(&mut self) -> ([&mut Vec<f32>; 13], [&mut Vec<u32>; 4], &mut Vec<u64>) {
+    fn buffers(&mut self) -> ([&mut Vec<f32>; 13], [&mut Vec<u32>; 3], &mut Vec<u64>) {
         (
             [
                 &mut self.x,
@@ -114,7 +115,7 @@ impl LocalStore {
                 &mut self.t,
                 &mut self.oh,
             ],
-            [&mut self.mat, &mut self.cx0, &mut self.cy0, &mut self.id],
+            [&mut self.mat, &mut self.cxy, &mut self.id],
             &mut self.ot,
         )
     }
@@ -138,8 +139,7 @@ impl LocalStore {
         gather(&mut self.b[..n], list, inp.bias, |b| b);
         gather(&mut self.mat[..n], list, inp.material, |m| m as u32);
         gather(&mut self.r[..n], &self.mat[..n], p.radius, |r| r);
-        gather(&mut self.cx0[..n], list, inp.key, |k| Key(k).cx0() as u32);
-        gather(&mut self.cy0[..n], list, inp.key, |k| Key(k).cy0() as u32);
+        gather(&mut self.cxy[..n], list, inp.key, |k| cell_word(Key(k).cx0() as u32, Key(k).cy0() as u32));
         gather(&mut self.id[..n], list, inp.id, |id| id);
         for v in [&mut self.x, &mut self.y] {
             v[n..padded].fill(1e9);
@@ -147,9 +147,7 @@ impl LocalStore {
         for v in [&mut self.r, &mut self.b] {
             v[n..padded].fill(0.0);
         }
-        for v in [&mut self.cx0, &mut self.cy0] {
-            v[n..padded].fill(0);
-        }
+        self.cxy[n..padded].fill(0);
         for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq] {
             v[..n].fill(0.0);
         }
@@ -163,6 +161,14 @@ impl LocalStore {
             self.ot[..n].fill(0);
         }
     }
+}
+
+/// A cell's column and row as one word, `row << 16 | column` (a key's cell coordinates have 14
+/// bits, see `grid::MAX_CELLS`): the pair test's "top-left-most shared cell" compares the maxima of
+/// both halves, which AVX-512 takes in one 16-bit max and one 32-bit compare.
+#[inline(always)]
+fn cell_word(cx: u32, cy: u32) -> u32 {
+    (cy << 16) | (cx & 0xFFFF)
 }
 
 /// `dst[j] = f(src[list[j]])`. The reads are clamped into `src`, which changes nothing (a list
@@ -205,6 +211,93 @@ impl Sizing {
             Sizing::Length => {}
         }
     }
+}
+
+/// Where the words of 16 records sit among the five converted fields, for the three vectors
+/// (32 words each, the last half used) that [`pack_avx512`] stores: word `j` of the records is
+/// field `j % 5` of record `j / 5`; fields 0 and 1 side by side in one vector and 2 and 3 in
+/// another are words `16 · field + record` of the pair (a two-source permute), field 4 comes from
+/// a third by its record alone.
+const fn record_words() -> [[u16; 32]; 3] {
+    let mut idx = [[0u16; 32]; 3];
+    let mut j = 0;
+    while j < 96 {
+        let (record, field) = ((j / 5) % 16, j % 5);
+        idx[j / 32][j % 32] = if field < 4 { (16 * field + record) as u16 } else { record as u16 };
+        j += 1;
+    }
+    idx
+}
+
+/// Which words of each vector of [`record_words`] are field 4.
+const fn squeeze_words() -> [u32; 3] {
+    let mut m = [0u32; 3];
+    let mut j = 0;
+    while j < 96 {
+        if j % 5 == 4 {
+            m[j / 32] |= 1 << (j % 32);
+        }
+        j += 1;
+    }
+    m
+}
+
+/// [`EntryOut::pack`] of a cell's outputs into its records, 16 at a time in AVX-512: the same
+/// clamp and the same conversion (so the same bits), then three word permutes lay the five fields
+/// out as records, instead of building each record's vector from five scalars.
+///
+/// # Safety
+/// The CPU has AVX-512F, AVX-512BW and F16C, and the store's outputs hold `out.len()` rounded up
+/// to LANES (`load` pads them).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn pack_avx512(ls: &LocalStore, out: &mut [EntryOut]) {
+    use std::arch::x86_64::*;
+    const IDX: [[u16; 32]; 3] = record_words();
+    const SQUEEZE: [u32; 3] = squeeze_words();
+    let n = out.len();
+    let fields = [&ls.ofx, &ls.ofy, &ls.osx, &ls.osy, &ls.osq];
+    assert!(fields.iter().all(|f| f.len() >= n.div_ceil(LANES) * LANES));
+    // Records are `repr(C)`, five `Half` (transparent u16) each: 5n words.
+    let dst = out.as_mut_ptr().cast::<u16>();
+    // SAFETY: the caller's promise; the reads lie inside the outputs (asserted), the stores are
+    // masked to the 5n words of `out`.
+    unsafe {
+        let m = 65504.0;
+        let (lo, hi) = (_mm512_set1_ps(-m), _mm512_set1_ps(m));
+        let mut idx = [_mm512_setzero_si512(); 3];
+        for (v, words) in idx.iter_mut().zip(&IDX) {
+            *v = _mm512_loadu_si512(words.as_ptr().cast());
+        }
+        for k in (0..n).step_by(LANES) {
+            // A plain loop: `array::map`'s closure would be compiled outside this function's
+            // instruction set, each intrinsic a call.
+            let mut h = [_mm512_setzero_si512(); 5];
+            for (h, f) in h.iter_mut().zip(fields) {
+                let x = _mm512_max_ps(lo, _mm512_min_ps(hi, _mm512_loadu_ps(f.as_ptr().add(k))));
+                *h = _mm512_castsi256_si512(_mm512_cvtps_ph::<_MM_FROUND_TO_NEAREST_INT>(x));
+            }
+            let f01 = _mm512_inserti64x4::<1>(h[0], _mm512_castsi512_si256(h[1]));
+            let f23 = _mm512_inserti64x4::<1>(h[2], _mm512_castsi512_si256(h[3]));
+            let words = 5 * (n - k).min(LANES);
+            for (v, (idx, squeeze)) in idx.iter().zip(SQUEEZE).enumerate() {
+                let first = 32 * v;
+                if first >= words {
+                    break;
+                }
+                let rec = _mm512_permutex2var_epi16(f01, *idx, f23);
+                let rec = _mm512_mask_permutexvar_epi16(rec, squeeze, *idx, h[4]);
+                let left = words - first;
+                let keep = if left >= 32 { u32::MAX } else { (1u32 << left) - 1 };
+                _mm512_mask_storeu_epi16(dst.add(5 * k + first).cast(), keep, rec);
+            }
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn pack_avx512(_: &LocalStore, _: &mut [EntryOut]) {
+    unreachable!("AVX-512 is only selected on x86_64")
 }
 
 /// The set bits of `mask`, lowest first: the order in which a cell's pairs are summed.
@@ -254,7 +347,8 @@ pub(crate) fn run(
     ls: &mut LocalStore,
 ) -> u32 {
     let f16c = multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx"));
-    let avx512 = f16c && multiversion::target::target_cfg_f!(target_feature = "avx512f");
+    let avx512 =
+        f16c && multiversion::target::target_cfg_f!(all(target_feature = "avx512f", target_feature = "avx512bw"));
     match (fx, f16c, avx512) {
         (None, true, true) => cells::<false, true, true>(grid, shape, c0, e0, out, &mut [], inp, p, ls),
         (None, true, false) => cells::<false, true, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls),
@@ -288,8 +382,13 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
             ls.load::<FX>(&grid.entries[range.clone()], inp, p);
             cell_pairs::<FX, AVX512>(ls, range.len(), cx as u32, cy as u32, p);
             let (a, b) = (range.start - e0, range.end - e0);
-            for (k, o) in out[a..b].iter_mut().enumerate() {
-                *o = EntryOut::pack::<F16C>([ls.ofx[k], ls.ofy[k], ls.osx[k], ls.osy[k], ls.osq[k]]);
+            if AVX512 {
+                // SAFETY: `AVX512` is set only where the CPU has AVX-512F, BW and F16C (see `run`).
+                unsafe { pack_avx512(ls, &mut out[a..b]) };
+            } else {
+                for (k, o) in out[a..b].iter_mut().enumerate() {
+                    *o = EntryOut::pack::<F16C>([ls.ofx[k], ls.ofy[k], ls.osx[k], ls.osy[k], ls.osq[k]]);
+                }
             }
             if FX {
                 for (k, o) in fx[a..b].iter_mut().enumerate() {
@@ -316,9 +415,15 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
     let nm = p.materials;
     // A cell of one material (the common case) takes its pair constants once, not per pair.
     let one = ls.mat[..n].iter().all(|&m| m == ls.mat[0]);
+    let cell = cell_word(cx, cy);
+    if AVX512 {
+        // SAFETY: `AVX512` is set only where the CPU has AVX-512F.
+        unsafe { cell_pairs_avx512::<FX>(ls, n, cell, p, one) };
+        return;
+    }
     for a in 0..n {
         let (xa, ya, ra, ba) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a]);
-        let (ca, da) = (ls.cx0[a], ls.cy0[a]);
+        let ca = ls.cxy[a];
         let mut b0 = a + 1;
         while b0 < n {
             // The distance and cell tests of LANES pairs at once, as a bit mask.
@@ -328,37 +433,66 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
                 ys: &ls.y[lanes.clone()],
                 rs: &ls.r[lanes.clone()],
                 bs: &ls.b[lanes.clone()],
-                cxs: &ls.cx0[lanes.clone()],
-                cys: &ls.cy0[lanes],
+                cxys: &ls.cxy[lanes],
                 a: (xa, ya, ra, ba),
-                cell_a: (ca, da),
-                cell: (cx, cy),
+                cell_a: ca,
+                cell,
             };
-            let mut mask = if AVX512 {
-                // SAFETY: `AVX512` is set only where the CPU has AVX-512F; the slices hold LANES.
-                unsafe { lane_mask_avx512(&test) }
-            } else {
-                lane_mask(&test)
-            };
+            let mut mask = lane_mask(&test);
             // Lanes past the cell's last particle are padding.
             let live = n - b0;
             if live < LANES {
                 mask &= (1u32 << live) - 1;
             }
-            if AVX512 {
-                if mask != 0 {
-                    // SAFETY: `AVX512` is set only where the CPU has AVX-512F; the store's
-                    // buffers hold LANES past b0 (the padding).
-                    unsafe { pairs_avx512::<FX>(ls, a, b0, mask as u16, p, one) };
-                }
-            } else {
-                for k in set_bits(mask) {
-                    pair::<FX>(ls, a, b0 + k, nm, p);
-                }
+            for k in set_bits(mask) {
+                pair::<FX>(ls, a, b0 + k, nm, p);
             }
             b0 += LANES;
         }
     }
+}
+
+/// [`cell_pairs`] in AVX-512: the same tests in the same order, the partners' inputs read
+/// through pointers taken once per cell (indexing the store's vectors in the loop had the
+/// compiler reload each vector's pointer and length and test the bounds at every step, as many
+/// instructions as the test itself).
+///
+/// # Safety
+/// The CPU has AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell: u32, p: &PairParams, one: bool) {
+    // `load` padded the inputs to a whole number of LANES past the last particle, so a test at
+    // any b0 < n reads inside them; said here once, for the pointer reads below.
+    let padded = n.div_ceil(LANES) * LANES + LANES;
+    assert!(ls.x.len() >= padded && ls.y.len() >= padded && ls.r.len() >= padded);
+    assert!(ls.b.len() >= padded && ls.cxy.len() >= padded);
+    // The pair step writes only the outputs; these vectors are neither written nor moved while
+    // the pointers are in use.
+    let lanes =
+        LanePtrs { xs: ls.x.as_ptr(), ys: ls.y.as_ptr(), rs: ls.r.as_ptr(), bs: ls.b.as_ptr(), cxys: ls.cxy.as_ptr() };
+    for a in 0..n {
+        let (xa, ya, ra, ba, ca) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a], ls.cxy[a]);
+        let mut b0 = a + 1;
+        while b0 < n {
+            // SAFETY: the CPU has AVX-512F (the caller's promise); b0 + LANES <= padded (above).
+            let mut mask = unsafe { lane_mask_avx512(&lanes, b0, (xa, ya, ra, ba), ca, cell) };
+            let live = n - b0;
+            if live < LANES {
+                mask &= (1u32 << live) - 1;
+            }
+            if mask != 0 {
+                // SAFETY: as above; the store's buffers hold LANES past b0 (the padding).
+                unsafe { pairs_avx512::<FX>(ls, a, b0, mask as u16, p, one) };
+            }
+            b0 += LANES;
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn cell_pairs_avx512<const FX: bool>(_: &mut LocalStore, _: usize, _: u32, _: &PairParams, _: bool) {
+    unreachable!("AVX-512 is only selected on x86_64")
 }
 
 /// Lanes of the pair test.
@@ -372,20 +506,21 @@ struct LaneTest<'a> {
     ys: &'a [f32],
     rs: &'a [f32],
     bs: &'a [f32],
-    cxs: &'a [u32],
-    cys: &'a [u32],
+    cxys: &'a [u32],
     /// Particle a: position, natural radius and bias; its first cell column and row.
     a: (f32, f32, f32, f32),
-    cell_a: (u32, u32),
+    cell_a: u32,
     /// The cell the test runs in.
-    cell: (u32, u32),
+    cell: u32,
 }
 
 /// Bit k is set when partner k's biased disc overlaps a's and the test's cell is the
 /// top-left-most one their cell ranges share.
 #[inline(always)]
 fn lane_mask(t: &LaneTest) -> u32 {
-    let LaneTest { xs, ys, rs, bs, cxs, cys, a: (xa, ya, ra, ba), cell_a: (ca, da), cell: (cx, cy) } = *t;
+    let LaneTest { xs, ys, rs, bs, cxys, a: (xa, ya, ra, ba), cell_a, cell } = *t;
+    let half = |w: u32| (w & 0xFFFF, w >> 16);
+    let ((ca, da), (cx, cy)) = (half(cell_a), half(cell));
     let mut mask = 0u32;
     for k in 0..LANES {
         let dx = xs[k] - xa;
@@ -393,45 +528,59 @@ fn lane_mask(t: &LaneTest) -> u32 {
         let reach = ra + rs[k] + ba + bs[k];
         let near = dx * dx + dy * dy < reach * reach;
         // Only in the top-left-most cell the two ranges share.
-        let mine = ca.max(cxs[k]) == cx && da.max(cys[k]) == cy;
+        let (cxk, cyk) = half(cxys[k]);
+        let mine = ca.max(cxk) == cx && da.max(cyk) == cy;
         mask |= ((near && mine) as u32) << k;
     }
     mask
 }
 
-/// [`lane_mask`] in AVX-512, with the same operations in the same order (so the same bits), its
-/// compares landing in a mask register: the portable loop's `mask |= bit << k` compiles to a
-/// compare and then a reduction across the vector.
+/// Where [`lane_mask_avx512`] reads the partners' positions, natural radii, biases and packed
+/// first cells ([`cell_word`]).
+#[derive(Clone, Copy)]
+struct LanePtrs {
+    xs: *const f32,
+    ys: *const f32,
+    rs: *const f32,
+    bs: *const f32,
+    cxys: *const u32,
+}
+
+/// [`lane_mask`] in AVX-512 for the partners `b0..b0 + LANES` of `lanes`, with the same
+/// operations in the same order (so the same bits), its compares landing in a mask register
+/// (the portable loop's `mask |= bit << k` compiles to a compare and then a reduction across the
+/// vector). The cell test takes one 16-bit max of the packed words: both halves' maxima at once.
+///
+/// # Safety
+/// The CPU has AVX-512F, and every pointer of `lanes` is valid for `b0 + LANES` values.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-unsafe fn lane_mask_avx512(t: &LaneTest) -> u32 {
+unsafe fn lane_mask_avx512(
+    lanes: &LanePtrs,
+    b0: usize,
+    (xa, ya, ra, ba): (f32, f32, f32, f32),
+    ca: u32,
+    cell: u32,
+) -> u32 {
     use std::arch::x86_64::*;
-    let LaneTest { xs, ys, rs, bs, cxs, cys, a: (xa, ya, ra, ba), cell_a: (ca, da), cell: (cx, cy) } = *t;
-    debug_assert!(xs.len() >= LANES && ys.len() >= LANES && rs.len() >= LANES && bs.len() >= LANES);
-    debug_assert!(cxs.len() >= LANES && cys.len() >= LANES);
-    // SAFETY: the caller checked the CPU; every slice holds at least LANES values.
+    // SAFETY: the caller's promise.
     unsafe {
-        let dx = _mm512_sub_ps(_mm512_loadu_ps(xs.as_ptr()), _mm512_set1_ps(xa));
-        let dy = _mm512_sub_ps(_mm512_loadu_ps(ys.as_ptr()), _mm512_set1_ps(ya));
+        let dx = _mm512_sub_ps(_mm512_loadu_ps(lanes.xs.add(b0)), _mm512_set1_ps(xa));
+        let dy = _mm512_sub_ps(_mm512_loadu_ps(lanes.ys.add(b0)), _mm512_set1_ps(ya));
         let reach = _mm512_add_ps(
-            _mm512_add_ps(_mm512_add_ps(_mm512_set1_ps(ra), _mm512_loadu_ps(rs.as_ptr())), _mm512_set1_ps(ba)),
-            _mm512_loadu_ps(bs.as_ptr()),
+            _mm512_add_ps(_mm512_add_ps(_mm512_set1_ps(ra), _mm512_loadu_ps(lanes.rs.add(b0))), _mm512_set1_ps(ba)),
+            _mm512_loadu_ps(lanes.bs.add(b0)),
         );
         let d2 = _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy));
         let near = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d2, _mm512_mul_ps(reach, reach));
-        let mx = _mm512_max_epu32(_mm512_set1_epi32(ca as i32), _mm512_loadu_si512(cxs.as_ptr().cast()));
-        let my = _mm512_max_epu32(_mm512_set1_epi32(da as i32), _mm512_loadu_si512(cys.as_ptr().cast()));
-        let mine = _mm512_mask_cmpeq_epi32_mask(
-            _mm512_cmpeq_epi32_mask(mx, _mm512_set1_epi32(cx as i32)),
-            my,
-            _mm512_set1_epi32(cy as i32),
-        );
+        let m = _mm512_max_epu16(_mm512_set1_epi32(ca as i32), _mm512_loadu_si512(lanes.cxys.add(b0).cast()));
+        let mine = _mm512_cmpeq_epi32_mask(m, _mm512_set1_epi32(cell as i32));
         (near & mine) as u32
     }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-unsafe fn lane_mask_avx512(_: &LaneTest) -> u32 {
+unsafe fn lane_mask_avx512(_: &LanePtrs, _: usize, _: (f32, f32, f32, f32), _: u32, _: u32) -> u32 {
     unreachable!("AVX-512 is only selected on x86_64")
 }
 
@@ -627,23 +776,23 @@ mod tests {
             let ys: Vec<f32> = (0..LANES).map(|k| if k % 5 == 0 { ya } else { f(next()) }).collect();
             let rs = [0.5f32; LANES];
             let bs: Vec<f32> = (0..LANES).map(|_| f(next()) / 8.0).collect();
-            let cxs: Vec<u32> = (0..LANES).map(|_| next() % 3).collect();
-            let cys: Vec<u32> = (0..LANES).map(|_| next() % 3).collect();
+            let cxys: Vec<u32> = (0..LANES).map(|_| cell_word(next() % 3, next() % 3)).collect();
             let (ca, da, cx, cy) = (next() % 3, next() % 3, 1 + round % 2, 1);
             let test = LaneTest {
                 xs: &xs,
                 ys: &ys,
                 rs: &rs,
                 bs: &bs,
-                cxs: &cxs,
-                cys: &cys,
+                cxys: &cxys,
                 a: (xa, ya, ra, ba),
-                cell_a: (ca, da),
-                cell: (cx, cy),
+                cell_a: cell_word(ca, da),
+                cell: cell_word(cx, cy),
             };
             let portable = lane_mask(&test);
+            let ptrs =
+                LanePtrs { xs: xs.as_ptr(), ys: ys.as_ptr(), rs: rs.as_ptr(), bs: bs.as_ptr(), cxys: cxys.as_ptr() };
             // SAFETY: checked above that the CPU has AVX-512F; every slice holds LANES.
-            let wide = unsafe { lane_mask_avx512(&test) };
+            let wide = unsafe { lane_mask_avx512(&ptrs, 0, test.a, test.cell_a, test.cell) };
             differing += (portable != wide) as u32;
             set_bits += portable.count_ones();
         }
@@ -747,6 +896,47 @@ mod tests {
         }
         // Most rounds have touching pairs (all-zero sums would compare equal and prove nothing).
         assert!(pairs_seen > 8000, "{pairs_seen} particles with contacts");
+    }
+
+    /// The AVX-512 record packing gives [`EntryOut::pack`]'s records, bit for bit, for every
+    /// length of a cell list up to past three vectors of records, with values that round, that
+    /// saturate (beyond ±65504), infinities and NaN; and it writes no record past the list's.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx512_record_packing_matches_the_scalar_one() {
+        let f16c = std::arch::is_x86_feature_detected!("f16c") && std::arch::is_x86_feature_detected!("avx");
+        if !(f16c && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw"))
+        {
+            return;
+        }
+        let mut next = xorshift(0x0bad_f00du32);
+        let specials = [f32::NAN, f32::INFINITY, -f32::INFINITY, 65504.0, 65520.0, -1e9, 1e-8, -0.0];
+        for n in 0..70usize {
+            let mut ls = LocalStore::default();
+            ls.size(n.div_ceil(LANES) * LANES + LANES, Sizing::Length);
+            for f in [&mut ls.ofx, &mut ls.ofy, &mut ls.osx, &mut ls.osy, &mut ls.osq] {
+                for v in f.iter_mut() {
+                    let r = next();
+                    *v = if r.is_multiple_of(9) {
+                        specials[(r / 9) as usize % specials.len()]
+                    } else {
+                        (r as i32) as f32 / 3e4
+                    };
+                }
+            }
+            let want: Vec<EntryOut> = (0..n)
+                .map(|k| EntryOut::pack::<false>([ls.ofx[k], ls.ofy[k], ls.osx[k], ls.osy[k], ls.osq[k]]))
+                .collect();
+            // One record more than the list, which the packing must leave alone.
+            let sentinel = EntryOut { fx: crate::fluid::half::Half(0x1234), ..Default::default() };
+            let mut got = vec![sentinel; n + 1];
+            // SAFETY: checked above that the CPU has AVX-512F, BW and F16C; the outputs are padded.
+            unsafe { pack_avx512(&ls, &mut got[..n]) };
+            let bits =
+                |v: &[EntryOut]| v.iter().map(|e| [e.fx.0, e.fy.0, e.sx.0, e.sy.0, e.squeeze.0]).collect::<Vec<_>>();
+            assert_eq!(bits(&got[..n]), bits(&want), "{n} records");
+            assert_eq!(got[n], sentinel, "{n} records: the next one was written");
+        }
     }
 
     /// Sharing the largest capacity among workers must be a fixed point: a store given another's
