@@ -97,6 +97,9 @@ pub(crate) struct PressureGrid {
     /// Per cell: the field says wall at its centre; emptied when the field changes
     /// ([`PressureGrid::walls_changed`]) or the grid is resized, and computed again when empty.
     solid: Vec<bool>,
+    /// The cell rows the last solve's particles reached (see [`PressureGrid::rows_to_solve`]);
+    /// `None` when every row must be worked on (a new grid, new walls).
+    last_rows: Option<(usize, usize)>,
 }
 
 /// Bands of grid rows the splat runs in parallel (few: each also reads the two rows of particles
@@ -349,11 +352,39 @@ impl PressureGrid {
         self.kind.clear();
         self.kind.resize(n, AIR);
         self.solid.clear();
+        self.last_rows = None;
     }
 
     /// The collision field changed: classify the cells against it again at the next solve.
     pub fn walls_changed(&mut self) {
         self.solid.clear();
+        self.last_rows = None;
+    }
+
+    /// The cell rows `a..b` this solve works on (u-faces the same rows, v-faces rows `a..=b`),
+    /// and the rows its particles reach, kept for the next solve. It works on the rows this
+    /// step's particles reach, with a row to spare on either side, and on those the last step's
+    /// reached. Everywhere else every lattice already holds what a solve of the whole grid would
+    /// write there (a pool's empty upper half is most of a stage): no weight, so no velocity and
+    /// no change; no pressure, no stencil; cell kinds that are air or solid as the walls say. By
+    /// induction: a row the last step's particles reached and this step's do not was worked on
+    /// by the last solve and is worked on by this one, which finds it empty and writes those
+    /// values; and nothing else writes the lattices. A new grid or new walls (`last_rows` `None`)
+    /// take every row.
+    fn rows_to_solve(&self) -> ((usize, usize), (usize, usize)) {
+        let gh = self.gh;
+        // A particle of row bin j reaches cell and u-face rows j, j + 1 and v-face rows up to
+        // j + 2 (see `Band::run`): rows j - 1..j + 3, with the rows to spare.
+        let first = self.bin_start.iter().position(|&s| s > 0).map(|r| r.saturating_sub(1));
+        let last = (0..gh).rev().find(|&j| self.bin_start[j + 1] > self.bin_start[j]);
+        let reached = match (first, last) {
+            (Some(f), Some(l)) => (f.saturating_sub(1), (l + 3).min(gh)),
+            _ => (0, 0),
+        };
+        let Some(before) = self.last_rows else { return ((0, gh), reached) };
+        let both = [reached, before].into_iter().filter(|(a, b)| a < b);
+        let rows = both.reduce(|x, y| (x.0.min(y.0), x.1.max(y.1))).unwrap_or_default();
+        (rows, reached)
     }
 
     /// Splats, classifies, solves. Velocities are px per step; `rest` is the particle weight a
@@ -375,9 +406,14 @@ impl PressureGrid {
     ) {
         let (gw, gh, h) = (self.gw, self.gh, self.h);
         self.bin(x, y, only, pool);
-        self.uw.fill([0.0; 2]);
-        self.vw.fill([0.0; 2]);
-        self.mass.fill(0.0);
+        // Cell rows a..b (u-faces the same, v-faces a..=b): see `rows_to_solve`.
+        let ((a, b), reached) = self.rows_to_solve();
+        let full = self.last_rows.is_none();
+        self.last_rows = Some(reached);
+        let vb = (b + 1).min(gh + 1);
+        self.uw[a * (gw + 1)..b * (gw + 1)].fill([0.0; 2]);
+        self.vw[a * gw..vb * gw].fill([0.0; 2]);
+        self.mass[a * gw..b * gw].fill(0.0);
         // Bands of about equal particle counts (fluid gathers at the bottom).
         let total = self.bin_start[gh] as usize;
         let mut cuts = [gh; BANDS + 1];
@@ -423,7 +459,9 @@ impl PressureGrid {
                 *du = *u;
             }
         }
-        let (u, du, uw, v, dv, vw) = (&mut self.u, &mut self.du, &self.uw, &mut self.v, &mut self.dv, &self.vw);
+        let (ur, vr) = (a * (gw + 1)..b * (gw + 1), a * gw..vb * gw);
+        let (u, du, uw) = (&mut self.u[ur.clone()], &mut self.du[ur.clone()], &self.uw[ur]);
+        let (v, dv, vw) = (&mut self.v[vr.clone()], &mut self.dv[vr.clone()], &self.vw[vr]);
         pool.install(|| join_awake(|| average(u, du, uw), || average(v, dv, vw)));
         // Cells: solid where the field says wall at the centre (kept until the field changes),
         // fluid where dense enough. Rows in parallel here and below: each writes only its own row.
@@ -442,7 +480,8 @@ impl PressureGrid {
             );
         }
         let fluid_mass = s.fluid_fraction * rest;
-        for ((k, &solid), &m) in self.kind.iter_mut().zip(&self.solid).zip(&self.mass) {
+        let cr = a * gw..b * gw;
+        for ((k, &solid), &m) in self.kind[cr.clone()].iter_mut().zip(&self.solid[cr.clone()]).zip(&self.mass[cr]) {
             *k = if solid {
                 SOLID
             } else if m >= fluid_mass {
@@ -465,6 +504,7 @@ impl PressureGrid {
             }
         };
         let v_faces = &|(j, v): (usize, &mut [f32])| {
+            let j = a + j;
             if j == 0 || j == gh {
                 v.fill(0.0);
                 return;
@@ -476,14 +516,15 @@ impl PressureGrid {
                 }
             }
         };
+        let (kinds_here, ur, vr) = (&kinds[a * gw..b * gw], a * (gw + 1)..b * (gw + 1), a * gw..vb * gw);
         pool.rows(
-            (&mut self.u[..], &mut self.v[..]),
+            (&mut self.u[ur], &mut self.v[vr]),
             |(uf, vf)| {
-                uf.par_chunks_mut(gw + 1).zip(kinds.par_chunks(gw)).for_each(u_faces);
+                uf.par_chunks_mut(gw + 1).zip(kinds_here.par_chunks(gw)).for_each(u_faces);
                 vf.par_chunks_mut(gw).enumerate().for_each(v_faces);
             },
             |(uf, vf)| {
-                uf.chunks_mut(gw + 1).zip(kinds.chunks(gw)).for_each(u_faces);
+                uf.chunks_mut(gw + 1).zip(kinds_here.chunks(gw)).for_each(u_faces);
                 vf.chunks_mut(gw).enumerate().for_each(v_faces);
             },
         );
@@ -492,14 +533,18 @@ impl PressureGrid {
         // over-dense cells). Non-fluid cells get open = 0 and stay at 0, so a neighbour's
         // pressure is simply its value.
         let pw = gw + 2;
-        self.pad.clear();
-        self.pad.resize(pw * (gh + 2), 0.0);
+        if full {
+            self.pad.clear();
+            self.pad.resize(pw * (gh + 2), 0.0);
+        }
         let (u, v, kinds, mass) = (&self.u, &self.v, &self.kind, &self.mass);
-        let inner = pw..pw * (gh + 1);
+        // Padded rows a + 1..b + 1.
+        let inner = pw * (a + 1)..pw * (b + 1);
         let (so, rhs, pad) = (&mut self.so[inner.clone()], &mut self.rhs[inner.clone()], &mut self.pad[inner]);
         let open_at = |k: Option<&u8>| if k.is_some_and(|&k| k != SOLID) { 1.0f32 } else { 0.0 };
         type CellRow<'r> = (usize, ((&'r mut [f32], &'r mut [f32]), ((&'r mut [f32], &'r mut [f32]), &'r mut [f32])));
         let cell_row = &|(j, ((div, p), ((so, rhs), pad))): CellRow<'_>| {
+            let j = a + j;
             let row = &kinds[j * gw..(j + 1) * gw];
             let above = j.checked_sub(1).map(|a| &kinds[a * gw..(a + 1) * gw]);
             let below = kinds.get((j + 1) * gw..(j + 2) * gw);
@@ -526,7 +571,7 @@ impl PressureGrid {
             }
         };
         pool.rows(
-            (&mut self.div[..], &mut self.p[..], so, rhs, pad),
+            (&mut self.div[a * gw..b * gw], &mut self.p[a * gw..b * gw], so, rhs, pad),
             |(div, p, so, rhs, pad)| {
                 let padded = so.par_chunks_mut(pw).zip(rhs.par_chunks_mut(pw)).zip(pad.par_chunks_mut(pw));
                 div.par_chunks_mut(gw).zip(p.par_chunks_mut(gw)).zip(padded).enumerate().for_each(cell_row)
@@ -540,14 +585,14 @@ impl PressureGrid {
         // first on the cells with i + j even, then odd. Within a colour no cell reads another of
         // its colour, so the result does not depend on the order inside a pass.
         let st = Stencil { inv_open: &self.so, rhs: &self.rhs };
-        self.checker.pack(&self.pad, &st, (gw + 2, gh + 2), pool);
+        self.checker.pack(&self.pad, &st, (gw + 2, gh + 2), (a + 1, b + 1), full, pool);
         // Only the runs of cells that cover the fluid ones.
         self.checker.find_runs(&self.kind, gw);
         for _ in 0..s.iterations {
             self.checker.sweep(s.omega);
         }
-        self.checker.unpack(&mut self.pad, gw + 2, pool);
-        for j in 0..gh {
+        self.checker.unpack(&mut self.pad, gw + 2, (a + 1, b + 1), pool);
+        for j in a..b {
             self.p[j * gw..(j + 1) * gw].copy_from_slice(&self.pad[(j + 1) * pw + 1..(j + 1) * pw + 1 + gw]);
         }
         // New face velocities: walls carry no flow, open faces get -(p_right - p_left) / h; the
@@ -567,6 +612,7 @@ impl PressureGrid {
         }
         let (kinds, pres) = (&self.kind, &self.p);
         let u_rows = &|(j, (u, du)): (usize, (&mut [f32], &mut [f32]))| {
+            let j = a + j;
             let (row, prow) = (&kinds[j * gw..(j + 1) * gw], &pres[j * gw..(j + 1) * gw]);
             for i in [0, gw] {
                 face(&mut u[i], &mut du[i], (SOLID, SOLID), (0.0, 0.0), h);
@@ -576,6 +622,7 @@ impl PressureGrid {
             }
         };
         let v_rows = &|(j, (v, dv)): (usize, (&mut [f32], &mut [f32]))| {
+            let j = a + j;
             if j == 0 || j == gh {
                 for (v, dv) in v.iter_mut().zip(dv.iter_mut()) {
                     face(v, dv, (SOLID, SOLID), (0.0, 0.0), h);
@@ -588,8 +635,9 @@ impl PressureGrid {
                 face(&mut v[i], &mut dv[i], (above[i], below[i]), (pa[i], pb[i]), h);
             }
         };
+        let (ur, vr) = (a * (gw + 1)..b * (gw + 1), a * gw..vb * gw);
         pool.rows(
-            (&mut self.u[..], &mut self.du[..], &mut self.v[..], &mut self.dv[..]),
+            (&mut self.u[ur.clone()], &mut self.du[ur], &mut self.v[vr.clone()], &mut self.dv[vr]),
             |(u, du, v, dv)| {
                 u.par_chunks_mut(gw + 1).zip(du.par_chunks_mut(gw + 1)).enumerate().for_each(u_rows);
                 v.par_chunks_mut(gw).zip(dv.par_chunks_mut(gw)).enumerate().for_each(v_rows);
@@ -735,4 +783,63 @@ fn lerp2(val: &[f32], (stride, rows): (usize, usize), i: usize, j: usize, f: f32
     let top = a + (b - a) * f;
     let bottom = c + (d - c) * f;
     top + (bottom - top) * g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::{Algorithm, FieldSettings};
+    use crate::terrain::{Rect, WallMap};
+
+    /// Working only on the rows the fluid reaches gives, lattice by lattice and bit for bit, what
+    /// a solve of every row gives, step after step, while a blob of particles falls down the
+    /// stage and another is taken away (rows that empty out), on one worker and on two; and the
+    /// restricted solve does leave rows out (else this would compare a solve with itself).
+    #[test]
+    fn solving_the_reached_rows_equals_solving_every_row() {
+        let mut wall = WallMap::new(96, 96).unwrap();
+        wall.fill_rect(Rect { x0: 0, y0: 88, x1: 96, y1: 96 }, 1);
+        wall.fill_rect(Rect { x0: 40, y0: 60, x1: 56, y1: 66 }, 1);
+        let field = crate::field::compute(&wall, FieldSettings::full(Algorithm::Exact)).unwrap();
+        let mut next = crate::test_rng::xorshift32(0x5eed_0001);
+        let mut rnd = move || (next() % 10_000) as f32 / 10_000.0;
+        // Two blobs, each a row of particles with velocities; the second leaves after 20 steps.
+        let mut blob = |x0: f32, y0: f32, n: usize| -> Vec<[f32; 4]> {
+            (0..n).map(|_| [x0 + rnd() * 20.0, y0 + rnd() * 12.0, (rnd() - 0.5) * 0.4, rnd() * 0.3]).collect()
+        };
+        let (mut falling, mut leaving) = (blob(10.0, 4.0, 500), blob(60.0, 30.0, 300));
+        let s = PressureSettings::default();
+        for workers in [1, 2] {
+            let pool = SpuPool::new(workers).unwrap();
+            let (mut part, mut every) = (PressureGrid::default(), PressureGrid::default());
+            for g in [&mut part, &mut every] {
+                g.resize(48, 48, 2.0);
+            }
+            let (mut left_out, mut before) = (0, (0, 0));
+            for step in 0..60 {
+                let ps: Vec<[f32; 4]> =
+                    falling.iter().chain(if step < 20 { &leaving[..] } else { &[] }).copied().collect();
+                let (x, y): (Vec<f32>, Vec<f32>) = ps.iter().map(|p| (p[0], p[1])).unzip();
+                let (px, py): (Vec<f32>, Vec<f32>) = ps.iter().map(|p| (p[0] - p[2], p[1] - p[3])).unzip();
+                every.last_rows = None;
+                for g in [&mut part, &mut every] {
+                    pool.run(|| g.solve(&x, &y, &px, &py, &field, 0.9 * 4.0, &s, &pool, None));
+                }
+                // The rows it worked on: those reached at this step and the last.
+                let now = part.last_rows.unwrap_or((0, 48));
+                left_out += 48 - (now.1.max(before.1) - now.0.min(before.0));
+                before = now;
+                let bits = |g: &PressureGrid| {
+                    let f = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    (f(&g.u), f(&g.du), f(&g.v), f(&g.dv), f(&g.p), f(&g.div), g.kind.clone(), f(&g.mass))
+                };
+                assert!(bits(&part) == bits(&every), "{workers} workers, step {step}");
+                for p in falling.iter_mut().chain(leaving.iter_mut()) {
+                    p[1] = (p[1] + 1.0).min(86.0);
+                    p[0] += p[2];
+                }
+            }
+            assert!(left_out > 500, "only {left_out} row-steps left out");
+        }
+    }
 }

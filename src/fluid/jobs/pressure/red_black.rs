@@ -46,21 +46,36 @@ impl Checker {
         skewed(self.w2, i, j)
     }
 
-    pub(super) fn pack(&mut self, pad: &[f32], st: &Stencil, (pw, ph): (usize, usize), pool: &SpuPool) {
+    /// Packs padded rows `j0..j1` of the pressure and its stencil. The rest of the packed arrays
+    /// keep what they hold, which must be what packing them would give (the solve sees to it,
+    /// see `PressureGrid::rows_to_solve`), unless `full`: then they are zeroed first and every
+    /// row is packed.
+    pub(super) fn pack(
+        &mut self,
+        pad: &[f32],
+        st: &Stencil,
+        (pw, ph): (usize, usize),
+        (j0, j1): (usize, usize),
+        full: bool,
+        pool: &SpuPool,
+    ) {
         // pw / 2 + 1 keeps rows from overlapping despite the skew; more gives no gain.
-        self.w2 = pw / 2 + 1;
-        self.rows = ph;
-        let n = ph * self.w2 + (pw + ph) / 2 + 2;
-        for c in 0..2 {
-            for v in [&mut self.p[c], &mut self.inv_open[c], &mut self.rhs[c]] {
-                v.clear();
-                v.resize(n, 0.0);
+        let (w2, n) = (pw / 2 + 1, ph * (pw / 2 + 1) + (pw + ph) / 2 + 2);
+        let (j0, j1) =
+            if full || self.w2 != w2 || self.rows != ph || self.p[0].len() != n { (0, ph) } else { (j0, j1) };
+        if (j0, j1) == (0, ph) {
+            for c in 0..2 {
+                for v in [&mut self.p[c], &mut self.inv_open[c], &mut self.rhs[c]] {
+                    v.clear();
+                    v.resize(n, 0.0);
+                }
             }
         }
+        self.w2 = w2;
+        self.rows = ph;
         // The two colours side by side (each fills only its own arrays).
-        let w2 = self.w2;
         let fill = |c: usize, p: &mut [f32], so: &mut [f32], sh: &mut [f32]| {
-            for j in 0..ph {
+            for j in j0..j1 {
                 for i in ((c ^ (j & 1))..pw).step_by(2) {
                     let (q, k) = (j * pw + i, skewed(w2, i, j));
                     p[k] = pad[q];
@@ -73,17 +88,21 @@ impl Checker {
         pool.install(|| join_awake(|| fill(0, p0, o0, r0), || fill(1, p1, o1, r1)));
     }
 
-    pub(super) fn unpack(&self, pad: &mut [f32], pw: usize, pool: &SpuPool) {
+    /// Unpacks padded rows `j0..j1` of the pressure into `pad`.
+    pub(super) fn unpack(&self, pad: &mut [f32], pw: usize, (j0, j1): (usize, usize), pool: &SpuPool) {
         use rayon::prelude::*;
+        let (j0, j1) = (j0.min(self.rows), j1.min(self.rows));
+        let pad = &mut pad[j0 * pw..j1 * pw];
         let row_of = &|(j, row): (usize, &mut [f32])| {
+            let j = j0 + j;
             for (i, v) in row.iter_mut().enumerate() {
                 *v = self.p[(i + j) & 1][self.at(i, j)];
             }
         };
         pool.rows(
             pad,
-            |pad| pad.par_chunks_mut(pw).take(self.rows).enumerate().for_each(row_of),
-            |pad| pad.chunks_mut(pw).take(self.rows).enumerate().for_each(row_of),
+            |pad| pad.par_chunks_mut(pw).enumerate().for_each(row_of),
+            |pad| pad.chunks_mut(pw).enumerate().for_each(row_of),
         );
     }
 
