@@ -464,7 +464,10 @@ impl PressureGrid {
         let (v, dv, vw) = (&mut self.v[vr.clone()], &mut self.dv[vr.clone()], &self.vw[vr]);
         pool.install(|| join_awake(|| average(u, du, uw), || average(v, dv, vw)));
         // Cells: solid where the field says wall at the centre (kept until the field changes),
-        // fluid where dense enough. Rows in parallel here and below: each writes only its own row.
+        // fluid where dense enough. The classification samples the field at every cell, rarely
+        // (new walls): rows in parallel. The passes over the cells below run on this worker
+        // alone: split by rows on two workers they were slower (~5 % of the solve, alternated
+        // in one process), their lattices crossing between the cores' caches at every pass.
         use rayon::prelude::*;
         if self.solid.len() != gw * gh {
             self.solid.resize(gw * gh, false);
@@ -517,17 +520,8 @@ impl PressureGrid {
             }
         };
         let (kinds_here, ur, vr) = (&kinds[a * gw..b * gw], a * (gw + 1)..b * (gw + 1), a * gw..vb * gw);
-        pool.rows(
-            (&mut self.u[ur], &mut self.v[vr]),
-            |(uf, vf)| {
-                uf.par_chunks_mut(gw + 1).zip(kinds_here.par_chunks(gw)).for_each(u_faces);
-                vf.par_chunks_mut(gw).enumerate().for_each(v_faces);
-            },
-            |(uf, vf)| {
-                uf.chunks_mut(gw + 1).zip(kinds_here.chunks(gw)).for_each(u_faces);
-                vf.chunks_mut(gw).enumerate().for_each(v_faces);
-            },
-        );
+        self.u[ur].chunks_mut(gw + 1).zip(kinds_here.chunks(gw)).for_each(u_faces);
+        self.v[vr].chunks_mut(gw).enumerate().for_each(v_faces);
         // Per fluid cell: how many neighbours are open (fluid or air; a solid drops out, and so
         // does the outside of the grid) and the right-hand side h · div (with the push out of
         // over-dense cells). Non-fluid cells get open = 0 and stay at 0, so a neighbour's
@@ -561,6 +555,12 @@ impl PressureGrid {
                     let d = urow[i + 1] - urow[i] + vbot[i] - vtop[i];
                     let excess = (mass[j * gw + i] / rest - 1.0).max(0.0);
                     div[i] = h * (d - s.density_push * excess * h);
+                    if open == 0.0 {
+                        // Walled in on every side: no pressure. The sweeps would give it 0 at
+                        // once; starting there is what lets them drop their test for such cells
+                        // (see `red_black::checker_pass`).
+                        p[i] = 0.0;
+                    }
                 } else {
                     div[i] = 0.0;
                     p[i] = 0.0;
@@ -570,17 +570,9 @@ impl PressureGrid {
                 pad[i + 1] = p[i];
             }
         };
-        pool.rows(
-            (&mut self.div[a * gw..b * gw], &mut self.p[a * gw..b * gw], so, rhs, pad),
-            |(div, p, so, rhs, pad)| {
-                let padded = so.par_chunks_mut(pw).zip(rhs.par_chunks_mut(pw)).zip(pad.par_chunks_mut(pw));
-                div.par_chunks_mut(gw).zip(p.par_chunks_mut(gw)).zip(padded).enumerate().for_each(cell_row)
-            },
-            |(div, p, so, rhs, pad)| {
-                let padded = so.chunks_mut(pw).zip(rhs.chunks_mut(pw)).zip(pad.chunks_mut(pw));
-                div.chunks_mut(gw).zip(p.chunks_mut(gw)).zip(padded).enumerate().for_each(cell_row)
-            },
-        );
+        let (div, p) = (&mut self.div[a * gw..b * gw], &mut self.p[a * gw..b * gw]);
+        let padded = so.chunks_mut(pw).zip(rhs.chunks_mut(pw)).zip(pad.chunks_mut(pw));
+        div.chunks_mut(gw).zip(p.chunks_mut(gw)).zip(padded).enumerate().for_each(cell_row);
         // Red-black Gauss–Seidel with over-relaxation: p = max(0, p + ω((Σ p_n - h·div)/open - p)),
         // first on the cells with i + j even, then odd. Within a colour no cell reads another of
         // its colour, so the result does not depend on the order inside a pass.
@@ -591,7 +583,7 @@ impl PressureGrid {
         for _ in 0..s.iterations {
             self.checker.sweep(s.omega);
         }
-        self.checker.unpack(&mut self.pad, gw + 2, (a + 1, b + 1), pool);
+        self.checker.unpack(&mut self.pad, gw + 2, (a + 1, b + 1));
         for j in a..b {
             self.p[j * gw..(j + 1) * gw].copy_from_slice(&self.pad[(j + 1) * pw + 1..(j + 1) * pw + 1 + gw]);
         }
@@ -636,17 +628,10 @@ impl PressureGrid {
             }
         };
         let (ur, vr) = (a * (gw + 1)..b * (gw + 1), a * gw..vb * gw);
-        pool.rows(
-            (&mut self.u[ur.clone()], &mut self.du[ur], &mut self.v[vr.clone()], &mut self.dv[vr]),
-            |(u, du, v, dv)| {
-                u.par_chunks_mut(gw + 1).zip(du.par_chunks_mut(gw + 1)).enumerate().for_each(u_rows);
-                v.par_chunks_mut(gw).zip(dv.par_chunks_mut(gw)).enumerate().for_each(v_rows);
-            },
-            |(u, du, v, dv)| {
-                u.chunks_mut(gw + 1).zip(du.chunks_mut(gw + 1)).enumerate().for_each(u_rows);
-                v.chunks_mut(gw).zip(dv.chunks_mut(gw)).enumerate().for_each(v_rows);
-            },
-        );
+        let (u, du) = (&mut self.u[ur.clone()], &mut self.du[ur]);
+        u.chunks_mut(gw + 1).zip(du.chunks_mut(gw + 1)).enumerate().for_each(u_rows);
+        let (v, dv) = (&mut self.v[vr.clone()], &mut self.dv[vr]);
+        v.chunks_mut(gw).zip(dv.chunks_mut(gw)).enumerate().for_each(v_rows);
     }
 
     /// Bins the particles the pressure holds by the row of their cell stencil (a counting sort,

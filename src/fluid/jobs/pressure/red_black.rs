@@ -89,8 +89,7 @@ impl Checker {
     }
 
     /// Unpacks padded rows `j0..j1` of the pressure into `pad`.
-    pub(super) fn unpack(&self, pad: &mut [f32], pw: usize, (j0, j1): (usize, usize), pool: &SpuPool) {
-        use rayon::prelude::*;
+    pub(super) fn unpack(&self, pad: &mut [f32], pw: usize, (j0, j1): (usize, usize)) {
         let (j0, j1) = (j0.min(self.rows), j1.min(self.rows));
         let pad = &mut pad[j0 * pw..j1 * pw];
         let row_of = &|(j, row): (usize, &mut [f32])| {
@@ -99,11 +98,7 @@ impl Checker {
                 *v = self.p[(i + j) & 1][self.at(i, j)];
             }
         };
-        pool.rows(
-            pad,
-            |pad| pad.par_chunks_mut(pw).enumerate().for_each(row_of),
-            |pad| pad.chunks_mut(pw).enumerate().for_each(row_of),
-        );
+        pad.chunks_mut(pw).enumerate().for_each(row_of);
     }
 
     /// One red-black sweep over the runs (cells outside them are not fluid and stay at 0
@@ -164,8 +159,11 @@ fn checker_pass(
             let sum = left[k] + right[k] + up[k] + down[k];
             let target = (sum - sh[k]) * so[k];
             let v = pc[k] + omega * (target - pc[k]);
-            // Pressure pushes, never pulls; cells that are not fluid (inv_open 0) stay at 0.
-            pc[k] = if so[k] > 0.0 { v.max(0.0) } else { 0.0 };
+            // Pressure pushes, never pulls. A cell with inv_open 0 (not fluid, or walled in) holds
+            // +0 (the solve packs it so), its target is ±0 (a finite sum times 0), and so it
+            // comes out +0 again, as a test for inv_open 0 would make it: the same bits without
+            // the test (~15 % of the pass).
+            pc[k] = v.max(0.0);
         }
     }
 }
