@@ -417,7 +417,7 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
     let one = ls.mat[..n].iter().all(|&m| m == ls.mat[0]);
     let cell = cell_word(cx, cy);
     if AVX512 {
-        // SAFETY: `AVX512` is set only where the CPU has AVX-512F.
+        // SAFETY: `AVX512` is set only where the CPU has AVX-512F and BW (see `run`).
         unsafe { cell_pairs_avx512::<FX>(ls, n, cell, p, one) };
         return;
     }
@@ -458,7 +458,7 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
 /// instructions as the test itself).
 ///
 /// # Safety
-/// The CPU has AVX-512F.
+/// The CPU has AVX-512F and AVX-512BW.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell: u32, p: &PairParams, one: bool) {
@@ -475,7 +475,8 @@ unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell:
         let (xa, ya, ra, ba, ca) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a], ls.cxy[a]);
         let mut b0 = a + 1;
         while b0 < n {
-            // SAFETY: the CPU has AVX-512F (the caller's promise); b0 + LANES <= padded (above).
+            // SAFETY: the CPU has AVX-512F and BW (the caller's promise); b0 + LANES <= padded
+            // (above).
             let mut mask = unsafe { lane_mask_avx512(&lanes, b0, (xa, ya, ra, ba), ca, cell) };
             let live = n - b0;
             if live < LANES {
@@ -552,7 +553,8 @@ struct LanePtrs {
 /// vector). The cell test takes one 16-bit max of the packed words: both halves' maxima at once.
 ///
 /// # Safety
-/// The CPU has AVX-512F, and every pointer of `lanes` is valid for `b0 + LANES` values.
+/// The CPU has AVX-512F and AVX-512BW, and every pointer of `lanes` is valid for `b0 + LANES`
+/// values.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn lane_mask_avx512(
@@ -762,7 +764,7 @@ mod tests {
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn avx512_pair_test_matches_the_portable_one() {
-        if !std::arch::is_x86_feature_detected!("avx512f") {
+        if !(std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw")) {
             return;
         }
         let mut next = xorshift(0x1234_5678u32);
@@ -791,7 +793,7 @@ mod tests {
             let portable = lane_mask(&test);
             let ptrs =
                 LanePtrs { xs: xs.as_ptr(), ys: ys.as_ptr(), rs: rs.as_ptr(), bs: bs.as_ptr(), cxys: cxys.as_ptr() };
-            // SAFETY: checked above that the CPU has AVX-512F; every slice holds LANES.
+            // SAFETY: checked above that the CPU has AVX-512F and BW; every slice holds LANES.
             let wide = unsafe { lane_mask_avx512(&ptrs, 0, test.a, test.cell_a, test.cell) };
             differing += (portable != wide) as u32;
             set_bits += portable.count_ones();
@@ -808,7 +810,7 @@ mod tests {
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn avx512_pair_step_matches_the_scalar_one() {
-        if !std::arch::is_x86_feature_detected!("avx512f") {
+        if !(std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw")) {
             return;
         }
         let mut next = xorshift(0x9e37_79b9u32);
