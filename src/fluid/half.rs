@@ -12,6 +12,11 @@ pub(crate) struct Half(pub u16);
 const MAX_FINITE: u16 = 0x7bff;
 
 impl Half {
+    /// The largest finite binary16 as an f32: the bound the vector conversions (which round
+    /// larger magnitudes to infinity) clamp to first, so that they saturate as [`Half::from_f32`]
+    /// does.
+    pub(crate) const MAX_F32: f32 = 65504.0;
+
     /// Rounds `x` to the nearest binary16 (ties to even). Values beyond ±65504 saturate to ±65504
     /// instead of becoming infinite, so that an absurd impulse stays a finite one; NaN stays NaN.
     #[inline(always)]

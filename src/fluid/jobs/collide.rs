@@ -263,7 +263,7 @@ unsafe fn pack_avx512(ls: &LocalStore, out: &mut [EntryOut]) {
     // SAFETY: the caller's promise; the reads lie inside the outputs (asserted), the stores are
     // masked to the 5n words of `out`.
     unsafe {
-        let m = 65504.0;
+        let m = crate::fluid::half::Half::MAX_F32;
         let (lo, hi) = (_mm512_set1_ps(-m), _mm512_set1_ps(m));
         let mut idx = [_mm512_setzero_si512(); 3];
         for (v, words) in idx.iter_mut().zip(&IDX) {

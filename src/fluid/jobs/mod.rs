@@ -43,7 +43,7 @@ impl EntryOut {
                 // The CPU rounds magnitudes from 65520 up to infinity; saturate first, as
                 // `from_f32` does. min/max return their second operand when either is NaN, so NaN
                 // stays NaN, as with `f32::clamp`.
-                let m = 65504.0;
+                let m = Half::MAX_F32;
                 let x = _mm256_setr_ps(v[0], v[1], v[2], v[3], v[4], 0.0, 0.0, 0.0);
                 let x = _mm256_max_ps(_mm256_set1_ps(-m), _mm256_min_ps(_mm256_set1_ps(m), x));
                 let h = _mm256_cvtps_ph::<_MM_FROUND_TO_NEAREST_INT>(x);
