@@ -375,8 +375,8 @@ impl PressureGrid {
         let gh = self.gh;
         // A particle of row bin j reaches cell and u-face rows j, j + 1 and v-face rows up to
         // j + 2 (see `Band::run`): rows j - 1..j + 3, with the rows to spare.
-        let first = self.bin_start.iter().position(|&s| s > 0).map(|r| r.saturating_sub(1));
-        let last = (0..gh).rev().find(|&j| self.bin_start[j + 1] > self.bin_start[j]);
+        let filled = |&j: &usize| self.bin_start[j + 1] > self.bin_start[j];
+        let (first, last) = ((0..gh).find(filled), (0..gh).rev().find(filled));
         let reached = match (first, last) {
             (Some(f), Some(l)) => (f.saturating_sub(1), (l + 3).min(gh)),
             _ => (0, 0),
@@ -410,10 +410,11 @@ impl PressureGrid {
         let ((a, b), reached) = self.rows_to_solve();
         let full = self.last_rows.is_none();
         self.last_rows = Some(reached);
-        let vb = (b + 1).min(gh + 1);
-        self.uw[a * (gw + 1)..b * (gw + 1)].fill([0.0; 2]);
-        self.vw[a * gw..vb * gw].fill([0.0; 2]);
-        self.mass[a * gw..b * gw].fill(0.0);
+        // Those rows of the u-face, v-face and cell lattices.
+        let (ur, vr, cr) = (a * (gw + 1)..b * (gw + 1), a * gw..(b + 1).min(gh + 1) * gw, a * gw..b * gw);
+        self.uw[ur.clone()].fill([0.0; 2]);
+        self.vw[vr.clone()].fill([0.0; 2]);
+        self.mass[cr.clone()].fill(0.0);
         // Bands of about equal particle counts (fluid gathers at the bottom).
         let total = self.bin_start[gh] as usize;
         let mut cuts = [gh; BANDS + 1];
@@ -459,9 +460,8 @@ impl PressureGrid {
                 *du = *u;
             }
         }
-        let (ur, vr) = (a * (gw + 1)..b * (gw + 1), a * gw..vb * gw);
-        let (u, du, uw) = (&mut self.u[ur.clone()], &mut self.du[ur.clone()], &self.uw[ur]);
-        let (v, dv, vw) = (&mut self.v[vr.clone()], &mut self.dv[vr.clone()], &self.vw[vr]);
+        let (u, du, uw) = (&mut self.u[ur.clone()], &mut self.du[ur.clone()], &self.uw[ur.clone()]);
+        let (v, dv, vw) = (&mut self.v[vr.clone()], &mut self.dv[vr.clone()], &self.vw[vr.clone()]);
         pool.install(|| join_awake(|| average(u, du, uw), || average(v, dv, vw)));
         // Cells: solid where the field says wall at the centre (kept until the field changes),
         // fluid where dense enough. The classification samples the field at every cell, rarely
@@ -483,8 +483,8 @@ impl PressureGrid {
             );
         }
         let fluid_mass = s.fluid_fraction * rest;
-        let cr = a * gw..b * gw;
-        for ((k, &solid), &m) in self.kind[cr.clone()].iter_mut().zip(&self.solid[cr.clone()]).zip(&self.mass[cr]) {
+        let cells = (&mut self.kind[cr.clone()], &self.solid[cr.clone()], &self.mass[cr.clone()]);
+        for ((k, &solid), &m) in cells.0.iter_mut().zip(cells.1).zip(cells.2) {
             *k = if solid {
                 SOLID
             } else if m >= fluid_mass {
@@ -519,9 +519,8 @@ impl PressureGrid {
                 }
             }
         };
-        let (kinds_here, ur, vr) = (&kinds[a * gw..b * gw], a * (gw + 1)..b * (gw + 1), a * gw..vb * gw);
-        self.u[ur].chunks_mut(gw + 1).zip(kinds_here.chunks(gw)).for_each(u_faces);
-        self.v[vr].chunks_mut(gw).enumerate().for_each(v_faces);
+        self.u[ur.clone()].chunks_mut(gw + 1).zip(kinds[cr.clone()].chunks(gw)).for_each(u_faces);
+        self.v[vr.clone()].chunks_mut(gw).enumerate().for_each(v_faces);
         // Per fluid cell: how many neighbours are open (fluid or air; a solid drops out, and so
         // does the outside of the grid) and the right-hand side h · div (with the push out of
         // over-dense cells). Non-fluid cells get open = 0 and stay at 0, so a neighbour's
@@ -570,7 +569,7 @@ impl PressureGrid {
                 pad[i + 1] = p[i];
             }
         };
-        let (div, p) = (&mut self.div[a * gw..b * gw], &mut self.p[a * gw..b * gw]);
+        let (div, p) = (&mut self.div[cr.clone()], &mut self.p[cr]);
         let padded = so.chunks_mut(pw).zip(rhs.chunks_mut(pw)).zip(pad.chunks_mut(pw));
         div.chunks_mut(gw).zip(p.chunks_mut(gw)).zip(padded).enumerate().for_each(cell_row);
         // Red-black Gauss–Seidel with over-relaxation: p = max(0, p + ω((Σ p_n - h·div)/open - p)),
@@ -627,7 +626,6 @@ impl PressureGrid {
                 face(&mut v[i], &mut dv[i], (above[i], below[i]), (pa[i], pb[i]), h);
             }
         };
-        let (ur, vr) = (a * (gw + 1)..b * (gw + 1), a * gw..vb * gw);
         let (u, du) = (&mut self.u[ur.clone()], &mut self.du[ur]);
         u.chunks_mut(gw + 1).zip(du.chunks_mut(gw + 1)).enumerate().for_each(u_rows);
         let (v, dv) = (&mut self.v[vr.clone()], &mut self.dv[vr]);
