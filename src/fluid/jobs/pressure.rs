@@ -6,6 +6,8 @@
 //! of a column has to cross it within a frame — and a grid pressure does, at a cost that does
 //! not grow with depth. Reads particles and the field; writes only its own grids.
 
+use std::ops::Range;
+
 use glam::Vec2;
 
 use crate::field::DistanceField;
@@ -87,12 +89,8 @@ pub(crate) struct PressureGrid {
     so: Vec<f32>,
     /// h · div on the padded grid.
     rhs: Vec<f32>,
-    /// The splat's particles binned by the row of their cell stencil, and where each row starts.
-    order: Vec<u32>,
-    bin_start: Vec<u32>,
-    /// Per half of the particles: counts per row, then where the half's next particle of a row
-    /// goes.
-    half_counts: [Vec<u32>; 2],
+    /// Each band's own splat sums (see [`BANDS`]).
+    bands: [BandSums; BANDS],
     checker: Checker,
     /// Per cell: the field says wall at its centre; emptied when the field changes
     /// ([`PressureGrid::walls_changed`]) or the grid is resized, and computed again when empty.
@@ -102,10 +100,11 @@ pub(crate) struct PressureGrid {
     last_rows: Option<(usize, usize)>,
 }
 
-/// Bands of grid rows the splat runs in parallel (few: each also reads the two rows of particles
-/// above it; 4 measured faster than 8 on one and two workers). Every face and cell belongs to one
-/// band, which adds its particles' shares in one fixed order (by row bin, then by index), so the
-/// sums do not depend on this number or on the pool.
+/// Bands of particles the splat runs in parallel: fixed index ranges (a quarter of the particles
+/// each), so that the sums do not depend on the worker count. Each band sums into lattices of its
+/// own, in index order, and the bands' sums are added in band order; the particles are kept in
+/// cell order (`Particles::sort_by_cell`), so a band's particles cover about a quarter of the rows
+/// and the bands overlap on few.
 const BANDS: usize = 4;
 
 /// The four 1-D stencils of a particle at grid coordinates (gx, gy): u-faces sit at
@@ -116,16 +115,18 @@ fn stencils(gx: f32, gy: f32, gw: usize, gh: usize) -> [(usize, f32); 4] {
     [stencil(gx, gw + 1), stencil(gy - 0.5, gh), stencil(gx - 0.5, gw), stencil(gy, gh + 1)]
 }
 
-/// One band's rows of the splat lattices: u and its weights (`(gw + 1)`-wide rows), v and its
-/// weights and the cell mass (`gw`-wide rows), from grid row `r0` on.
-struct Band<'a> {
-    /// Rows `r0..r1` (`r1` is `gh + 1` for the last band: the v-lattice's extra row).
-    r0: usize,
-    r1: usize,
-    /// Sums (velocity × weight, weight) on the u- and v-faces, and the cell mass.
-    u: &'a mut [[f32; 2]],
-    v: &'a mut [[f32; 2]],
-    mass: &'a mut [f32],
+/// One band's own splat sums over the whole grid: (velocity × weight, weight) on the u-faces
+/// ((gw + 1) × gh) and the v-faces (gw × (gh + 1)), and the cell weights (gw × gh). All zero
+/// between solves: the solve zeroes what it takes from them (see [`PressureGrid::add_bands`]).
+#[derive(Default)]
+struct BandSums {
+    u: Vec<[f32; 2]>,
+    v: Vec<[f32; 2]>,
+    mass: Vec<f32>,
+    /// The first and the last cell-stencil row (`ju`) of the band's particles, `None` if it
+    /// has none: its u-face and cell sums lie in rows first..=last + 1, its v-face sums in
+    /// first..=last + 2 (`jv` is `ju` or `ju + 1`).
+    rows: Option<(usize, usize)>,
 }
 
 /// A lattice value the splat sums into: a weight, or a (value × weight, weight) pair.
@@ -148,158 +149,120 @@ impl Splat for [f32; 2] {
     }
 }
 
-impl Band<'_> {
-    /// Adds `x` with bilinear weights around node (i, j) to a lattice of rows of `stride`
-    /// (`rows` in the whole lattice), for the corners whose row lies in this band (rows
-    /// `r0..r0 + here`). `CHECKED = false` when every corner is known to lie in the band and the
-    /// lattice is at least 2 × 2 (so that node i + 1, j + 1 exists and no corner is clamped).
-    #[inline(always)]
-    fn add<const CHECKED: bool, T: Splat>(
-        (r0, here): (usize, usize),
-        val: &mut [T],
-        (stride, rows): (usize, usize),
-        (i, f): (usize, f32),
-        (j, g): (usize, f32),
-        x: f32,
-    ) {
-        let w = [(1.0 - f) * (1.0 - g), f * (1.0 - g), (1.0 - f) * g, f * g];
-        if !CHECKED {
-            let base = (j - r0) * stride + i;
-            let top = &mut val[base..base + 2];
-            top[0].add(w[0], x);
-            top[1].add(w[1], x);
-            let bottom = &mut val[base + stride..base + stride + 2];
-            bottom[0].add(w[2], x);
-            bottom[1].add(w[3], x);
-            return;
-        }
-        let c = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)];
-        for k in 0..4 {
-            let (a, b) = (c[k].0.min(stride - 1), c[k].1.min(rows - 1));
-            let Some(local) = b.checked_sub(r0).filter(|&l| l < here) else {
-                continue;
-            };
-            val[local * stride + a].add(w[k], x);
-        }
+/// Adds `x` with bilinear weights around node (i, j) to a lattice of `(stride, rows)`.
+/// `CHECKED = false` when the lattice is at least 2 × 2, so that node (i + 1, j + 1) exists
+/// (the stencils keep i and j below the last node); otherwise corners beyond it are clamped
+/// onto it (their weight is 0 then).
+#[inline(always)]
+fn add_bilinear<const CHECKED: bool, T: Splat>(
+    val: &mut [T],
+    (stride, rows): (usize, usize),
+    (i, f): (usize, f32),
+    (j, g): (usize, f32),
+    x: f32,
+) {
+    let w = [(1.0 - f) * (1.0 - g), f * (1.0 - g), (1.0 - f) * g, f * g];
+    if !CHECKED {
+        let base = j * stride + i;
+        let top = &mut val[base..base + 2];
+        top[0].add(w[0], x);
+        top[1].add(w[1], x);
+        let bottom = &mut val[base + stride..base + stride + 2];
+        bottom[0].add(w[2], x);
+        bottom[1].add(w[3], x);
+        return;
     }
-
-    /// One particle's shares: its velocity (vx, vy) to the u- and v-faces and its weight to the
-    /// cells, with the stencils `(u, ju, v, jv)` (see [`stencils`]); `rows` are the three
-    /// lattices' (first row, rows in the band) for [`Band::add`].
-    #[inline(always)]
-    #[allow(clippy::type_complexity)]
-    fn add_particle<const CHECKED: bool>(
-        &mut self,
-        (ur, vr, cr): ((usize, usize), (usize, usize), (usize, usize)),
-        (gw, gh): (usize, usize),
-        (u, ju, v, jv): ((usize, f32), (usize, f32), (usize, f32), (usize, f32)),
-        (vx, vy): (f32, f32),
-    ) {
-        Self::add::<CHECKED, _>(ur, self.u, (gw + 1, gh), u, ju, vx);
-        Self::add::<CHECKED, _>(vr, self.v, (gw, gh + 1), v, jv, vy);
-        Self::add::<CHECKED, _>(cr, self.mass, (gw, gh), v, ju, 1.0);
-    }
-
-    /// Splats the particles of row bins `r0 - 2 .. r1` (all that can reach the band), in bin
-    /// order; bins whose particles lie wholly inside the band skip the row tests.
-    #[inline(always)]
-    fn run(&mut self, sp: &SplatInput) {
-        let SplatInput { grid: (gw, gh, inv), order, starts, x, y, px, py } = *sp;
-        let (hu, hv, hc) = (self.u.len() / (gw + 1), self.v.len() / gw, self.mass.len() / gw);
-        // The unchecked adds need two nodes each way on every lattice.
-        let small = gw < 2 || gh < 2;
-        let r0 = self.r0;
-        // A particle of row bin j reaches rows j..=j + 2 (v-faces one lower than cells).
-        let (lo, hi) = (r0.saturating_sub(2).min(gh), self.r1.min(gh));
-        let inner = if small {
-            (hi, hi)
-        } else {
-            (r0.min(hi), (r0 + hu.min(hv).min(hc)).saturating_sub(2).clamp(r0.min(hi), hi))
-        };
-        let seg = |b0: usize, b1: usize| &order[starts[b0] as usize..starts[b1] as usize];
-        let (ur, vr, cr) = ((r0, hu), (r0, hv), (r0, hc));
-        // A run of particles at a time: first their stencils and velocities, a loop of
-        // independent reads and arithmetic that vectorises (the reads clamped into the arrays,
-        // where they are anyway, so no bounds test stands in the way); then the scattered adds.
-        const RUN: usize = 64;
-        let last = x.len().min(y.len()).min(px.len()).min(py.len()).saturating_sub(1);
-        let mut st = [[0u32; 4]; RUN];
-        let mut fr = [[0.0f32; 6]; RUN];
-        // A plain loop, not a closure: a closure is compiled on its own, outside the
-        // instruction-set versions of `splat_band`.
-        for (part, checked) in [(seg(lo, inner.0), true), (seg(inner.0, inner.1), false), (seg(inner.1, hi), true)] {
-            for run in part.chunks(RUN) {
-                for ((&i, s), f) in run.iter().zip(st.iter_mut()).zip(fr.iter_mut()) {
-                    let i = (i as usize).min(last);
-                    let [u, ju, v, jv] = stencils(x[i] * inv, y[i] * inv, gw, gh);
-                    *s = [u.0 as u32, ju.0 as u32, v.0 as u32, jv.0 as u32];
-                    *f = [u.1, ju.1, v.1, jv.1, x[i] - px[i], y[i] - py[i]];
-                }
-                for (s, f) in st.iter().zip(fr.iter()).take(run.len()) {
-                    let [u, ju, v, jv] =
-                        [(s[0] as usize, f[0]), (s[1] as usize, f[1]), (s[2] as usize, f[2]), (s[3] as usize, f[3])];
-                    let stencil = (u, ju, v, jv);
-                    if checked {
-                        self.add_particle::<true>((ur, vr, cr), (gw, gh), stencil, (f[4], f[5]));
-                    } else {
-                        self.add_particle::<false>((ur, vr, cr), (gw, gh), stencil, (f[4], f[5]));
-                    }
-                }
-            }
-        }
+    let c = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)];
+    for k in 0..4 {
+        let (a, b) = (c[k].0.min(stride - 1), c[k].1.min(rows - 1));
+        val[b * stride + a].add(w[k], x);
     }
 }
 
-/// What every band's splat reads: the grid (width, height, 1 / cell), the row-binned order and
-/// where each bin starts, and the particles' positions and previous positions.
+/// What every band's splat reads: the grid (width, height, 1 / cell), the particles' positions
+/// and previous positions, and which it leaves out (see [`PressureGrid::solve`]).
 #[derive(Clone, Copy)]
 struct SplatInput<'a> {
     grid: (usize, usize, f32),
-    order: &'a [u32],
-    starts: &'a [u32],
     x: &'a [f32],
     y: &'a [f32],
     px: &'a [f32],
     py: &'a [f32],
+    only: Option<(&'a [u8], &'a [bool])>,
 }
 
-/// [`Band::run`] in the CPU's widest instruction set (its stencil loop vectorises).
-#[multiversion::multiversion(targets = "simd")]
-fn splat_band(band: &mut Band<'_>, sp: &SplatInput<'_>) {
-    band.run(sp);
-}
-
-/// Cuts `v` (rows of `stride`) into [`BANDS`] pieces at the rows `cuts`, the last taking the rest.
-fn bands<'a, T>(v: &'a mut [T], stride: usize, cuts: &[usize; BANDS + 1]) -> [&'a mut [T]; BANDS] {
-    let mut rest = v;
-    std::array::from_fn(|k| {
-        let rows = cuts[k + 1] - cuts[k];
-        let take = if k + 1 == BANDS { rest.len() } else { (rows * stride).min(rest.len()) };
-        let (a, b) = std::mem::take(&mut rest).split_at_mut(take);
-        rest = b;
-        a
-    })
-}
-
-/// An output two workers fill at once, each at slots no other writes.
-#[derive(Clone, Copy)]
-struct SharedOut(*mut u32, usize);
-
-// SAFETY: used only as [`PressureGrid::bin`] does: every slot is written by one worker only.
-unsafe impl Send for SharedOut {}
-unsafe impl Sync for SharedOut {}
-
-impl SharedOut {
-    /// Writes slot `k` (checked to be in bounds).
-    ///
-    /// # Safety
-    /// No other thread writes or reads slot `k` meanwhile.
+impl BandSums {
+    /// Splats particles `range`, in index order: a run of particles at a time, first their
+    /// stencils and velocities (a loop of independent reads and arithmetic, which vectorises),
+    /// then the scattered adds.
     #[inline(always)]
-    unsafe fn set(&self, k: usize, v: u32) {
-        assert!(k < self.1);
-        // SAFETY: in bounds (above); exclusive by the caller's promise.
-        unsafe { *self.0.add(k) = v };
+    fn splat(&mut self, sp: &SplatInput, range: std::ops::Range<usize>) {
+        let SplatInput { grid: (gw, gh, inv), x, y, px, py, only } = *sp;
+        let n = x.len().min(y.len()).min(px.len()).min(py.len());
+        let (x, y, px, py) = (&x[..n], &y[..n], &px[..n], &py[..n]);
+        let range = range.start.min(n)..range.end.min(n);
+        // The unchecked adds need two nodes each way on every lattice.
+        let small = gw < 2 || gh < 2;
+        const RUN: usize = 64;
+        let mut at = [[0u32; 4]; RUN];
+        let mut fr = [[0.0f32; 4]; RUN];
+        let mut vel = [[0.0f32; 2]; RUN];
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        let mut k0 = range.start;
+        // Plain loops, not closures: a closure is compiled on its own, outside the
+        // instruction-set versions of `splat_band`.
+        while k0 < range.end {
+            let k1 = (k0 + RUN).min(range.end);
+            let run = (&x[k0..k1], &y[k0..k1], &px[k0..k1], &py[k0..k1]);
+            let parts = at.iter_mut().zip(fr.iter_mut()).zip(vel.iter_mut());
+            for (((&x, &y), (&px, &py)), ((s, f), v)) in run.0.iter().zip(run.1).zip(run.2.iter().zip(run.3)).zip(parts)
+            {
+                let [u, ju, v_, jv] = stencils(x * inv, y * inv, gw, gh);
+                *s = [u.0 as u32, ju.0 as u32, v_.0 as u32, jv.0 as u32];
+                *f = [u.1, ju.1, v_.1, jv.1];
+                *v = [x - px, y - py];
+            }
+            for (k, ((s, f), &[vx, vy])) in at.iter().zip(fr.iter()).zip(vel.iter()).take(k1 - k0).enumerate() {
+                if let Some((m, l)) = only
+                    && !m.get(k0 + k).is_some_and(|&m| l.get(m as usize).copied().unwrap_or(false))
+                {
+                    continue;
+                }
+                let [u, ju, v, jv] =
+                    [(s[0] as usize, f[0]), (s[1] as usize, f[1]), (s[2] as usize, f[2]), (s[3] as usize, f[3])];
+                lo = lo.min(ju.0);
+                hi = hi.max(ju.0);
+                if small {
+                    self.add_particle::<true>((gw, gh), (u, ju, v, jv), (vx, vy));
+                } else {
+                    self.add_particle::<false>((gw, gh), (u, ju, v, jv), (vx, vy));
+                }
+            }
+            k0 = k1;
+        }
+        self.rows = (lo <= hi).then_some((lo, hi));
     }
+
+    /// One particle's shares: its velocity (vx, vy) to the u- and v-faces and its weight to the
+    /// cells, with the stencils `(u, ju, v, jv)` (see [`stencils`]).
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn add_particle<const CHECKED: bool>(
+        &mut self,
+        (gw, gh): (usize, usize),
+        (u, ju, v, jv): ((usize, f32), (usize, f32), (usize, f32), (usize, f32)),
+        (vx, vy): (f32, f32),
+    ) {
+        add_bilinear::<CHECKED, _>(&mut self.u, (gw + 1, gh), u, ju, vx);
+        add_bilinear::<CHECKED, _>(&mut self.v, (gw, gh + 1), v, jv, vy);
+        add_bilinear::<CHECKED, _>(&mut self.mass, (gw, gh), v, ju, 1.0);
+    }
+}
+
+/// [`BandSums::splat`] in the CPU's widest instruction set (its stencil loop vectorises).
+#[multiversion::multiversion(targets = "simd")]
+fn splat_band(band: &mut BandSums, sp: &SplatInput<'_>, range: std::ops::Range<usize>) {
+    band.splat(sp, range);
 }
 
 /// Bilinear stencil: the lower index and the weight of the upper one, for coordinate `t`
@@ -351,6 +314,16 @@ impl PressureGrid {
         }
         self.kind.clear();
         self.kind.resize(n, AIR);
+        for b in &mut self.bands {
+            for v in [&mut b.u, &mut b.v] {
+                v.clear();
+            }
+            b.u.resize((gw + 1) * gh, [0.0; 2]);
+            b.v.resize(gw * (gh + 1), [0.0; 2]);
+            b.mass.clear();
+            b.mass.resize(n, 0.0);
+            b.rows = None;
+        }
         self.solid.clear();
         self.last_rows = None;
     }
@@ -373,13 +346,12 @@ impl PressureGrid {
     /// take every row.
     fn rows_to_solve(&self) -> ((usize, usize), (usize, usize)) {
         let gh = self.gh;
-        // A particle of row bin j reaches cell and u-face rows j, j + 1 and v-face rows up to
-        // j + 2 (see `Band::run`): rows j - 1..j + 3, with the rows to spare.
-        let filled = |&j: &usize| self.bin_start[j + 1] > self.bin_start[j];
-        let (first, last) = ((0..gh).find(filled), (0..gh).rev().find(filled));
-        let reached = match (first, last) {
-            (Some(f), Some(l)) => (f.saturating_sub(1), (l + 3).min(gh)),
-            _ => (0, 0),
+        // A particle with cell-stencil row j reaches cell and u-face rows j, j + 1 and v-face
+        // rows up to j + 2 (see `BandSums::rows`): rows j - 1..j + 3, with the rows to spare.
+        let spans = self.bands.iter().filter_map(|b| b.rows);
+        let reached = match spans.reduce(|x, y| (x.0.min(y.0), x.1.max(y.1))) {
+            Some((f, l)) => (f.saturating_sub(1), (l + 3).min(gh)),
+            None => (0, 0),
         };
         let Some(before) = self.last_rows else { return ((0, gh), reached) };
         let both = [reached, before].into_iter().filter(|(a, b)| a < b);
@@ -388,8 +360,9 @@ impl PressureGrid {
     }
 
     /// Splats, classifies, solves. Velocities are px per step; `rest` is the particle weight a
-    /// cell holds at rest density. The splat runs in [`BANDS`] bands of rows on `pool`, each
-    /// summing in a fixed order, so its sums do not depend on the worker count. With `only`
+    /// cell holds at rest density. The splat runs in [`BANDS`] bands of particles on `pool`, each
+    /// summing in a fixed order into lattices of its own, added in band order, so its sums do not
+    /// depend on the worker count. With `only`
     /// (materials, and per material whether the pressure holds it), other particles are left out.
     #[allow(clippy::too_many_arguments)]
     pub fn solve(
@@ -405,52 +378,31 @@ impl PressureGrid {
         only: Option<(&[u8], &[bool])>,
     ) {
         let (gw, gh, h) = (self.gw, self.gh, self.h);
-        self.bin(x, y, only, pool);
+        let n = x.len().min(y.len()).min(px.len()).min(py.len());
+        let sp = SplatInput { grid: (gw, gh, 1.0 / h), x, y, px, py, only };
+        let mut parts = {
+            let mut bands = self.bands.iter_mut();
+            let mut k = 0;
+            std::array::from_fn::<_, BANDS, _>(|_| {
+                let range = k * n / BANDS..(k + 1) * n / BANDS;
+                k += 1;
+                (bands.next(), range)
+            })
+        };
+        pool.install(|| {
+            each_awake(&mut parts, &|(band, range)| {
+                if let Some(band) = band {
+                    splat_band(band, &sp, range.clone());
+                }
+            })
+        });
         // Cell rows a..b (u-faces the same, v-faces a..=b): see `rows_to_solve`.
         let ((a, b), reached) = self.rows_to_solve();
         let full = self.last_rows.is_none();
         self.last_rows = Some(reached);
         // Those rows of the u-face, v-face and cell lattices.
         let (ur, vr, cr) = (a * (gw + 1)..b * (gw + 1), a * gw..(b + 1).min(gh + 1) * gw, a * gw..b * gw);
-        self.uw[ur.clone()].fill([0.0; 2]);
-        self.vw[vr.clone()].fill([0.0; 2]);
-        self.mass[cr.clone()].fill(0.0);
-        // Bands of about equal particle counts (fluid gathers at the bottom).
-        let total = self.bin_start[gh] as usize;
-        let mut cuts = [gh; BANDS + 1];
-        let mut r = 0;
-        for (k, c) in cuts.iter_mut().enumerate().take(BANDS) {
-            while r < gh && (self.bin_start[r] as usize) * BANDS < k * total {
-                r += 1;
-            }
-            *c = r;
-        }
-        cuts[0] = 0;
-        let (us, vs, ms) =
-            (bands(&mut self.uw, gw + 1, &cuts), bands(&mut self.vw, gw, &cuts), bands(&mut self.mass, gw, &cuts));
-        let mut parts = {
-            let (mut us, mut vs, mut ms) = (us.into_iter(), vs.into_iter(), ms.into_iter());
-            let mut k = 0;
-            std::array::from_fn::<_, BANDS, _>(|_| {
-                let band = Band {
-                    r0: cuts[k],
-                    r1: if k + 1 == BANDS { gh + 1 } else { cuts[k + 1] },
-                    u: us.next().unwrap_or_default(),
-                    v: vs.next().unwrap_or_default(),
-                    mass: ms.next().unwrap_or_default(),
-                };
-                k += 1;
-                band
-            })
-        };
-        let sp = SplatInput { grid: (gw, gh, 1.0 / h), order: &self.order, starts: &self.bin_start, x, y, px, py };
-        pool.install(|| {
-            each_awake(&mut parts, &|band| {
-                if band.r0 < band.r1 {
-                    splat_band(band, &sp);
-                }
-            })
-        });
+        self.add_bands((ur.clone(), vr.clone(), cr.clone()));
         // The face velocities, and a copy of them to take the projection's change against (as
         // FLIP does): a face on a wall loses its wall-ward flow, which is what holds the fluid
         // next to it. The u-faces and the v-faces side by side.
@@ -632,51 +584,39 @@ impl PressureGrid {
         v.chunks_mut(gw).zip(dv.chunks_mut(gw)).enumerate().for_each(v_rows);
     }
 
-    /// Bins the particles the pressure holds by the row of their cell stencil (a counting sort,
-    /// in index order within a row) into `order`, row j's from `bin_start[j]`. The two halves of
-    /// the particles are counted and placed side by side on `pool` (the first half's particles of
-    /// a row before the second's, so the order is the same as one pass would give).
-    fn bin(&mut self, x: &[f32], y: &[f32], only: Option<(&[u8], &[bool])>, pool: &SpuPool) {
-        let (gw, gh, inv) = (self.gw, self.gh, 1.0 / self.h);
-        let n = x.len().min(y.len());
-        let kept = |i: usize| only.is_none_or(|(m, l)| l[m[i] as usize]);
-        let row = |i: usize| stencils(x[i] * inv, y[i] * inv, gw, gh)[1].0;
-        let halves = [0..n / 2, n / 2..n];
-        // Per half, counts per row (shifted by one, for the prefix sum).
-        let [c0, c1] = &mut self.half_counts;
-        for c in [&mut *c0, &mut *c1] {
-            c.clear();
-            c.resize(gh + 1, 0);
-        }
-        let count = |c: &mut Vec<u32>, r: std::ops::Range<usize>| {
-            for i in r.filter(|&i| kept(i)) {
-                c[row(i) + 1] += 1;
+    /// The splat's sums on rows `ur`, `vr`, `cr` of the u-face, v-face and cell lattices: the
+    /// bands' sums added in band order. Takes them out of the bands, which are zero afterwards
+    /// (every row a band's particles reached lies in those rows, see `rows_to_solve`).
+    #[allow(clippy::type_complexity)]
+    fn add_bands(&mut self, (ur, vr, cr): (Range<usize>, Range<usize>, Range<usize>)) {
+        let (gw, gh) = (self.gw, self.gh);
+        self.uw[ur.clone()].fill([0.0; 2]);
+        self.vw[vr.clone()].fill([0.0; 2]);
+        self.mass[cr.clone()].fill(0.0);
+        fn take<T: Copy + Default>(sum: &mut [T], band: &mut [T], add: impl Fn(&mut T, T)) {
+            for (s, b) in sum.iter_mut().zip(band) {
+                add(s, *b);
+                *b = T::default();
             }
-        };
-        pool.install(|| join_awake(|| count(c0, halves[0].clone()), || count(c1, halves[1].clone())));
-        self.bin_start.clear();
-        self.bin_start.resize(gh + 1, 0);
-        for j in 0..gh {
-            self.bin_start[j + 1] = self.bin_start[j] + c0[j + 1] + c1[j + 1];
         }
-        // Where each half's particles of row j go: the first half's from the row's start, the
-        // second's after them.
-        for j in 0..gh {
-            (c0[j], c1[j]) = (self.bin_start[j], self.bin_start[j] + c0[j + 1]);
-        }
-        self.order.resize(self.bin_start[gh] as usize, 0);
-        let order = SharedOut(self.order.as_mut_ptr(), self.order.len());
-        let place = |cursor: &mut Vec<u32>, r: std::ops::Range<usize>| {
-            for i in r.filter(|&i| kept(i)) {
-                let c = &mut cursor[row(i)];
-                // SAFETY: the counts make every particle's slot distinct (the halves' ranges of a
-                // row do not overlap, and a cursor moves only within its own), and `set` checks
-                // it is in bounds.
-                unsafe { order.set(*c as usize, i as u32) };
-                *c += 1;
-            }
+        let pair = |s: &mut [f32; 2], b: [f32; 2]| {
+            s[0] += b[0];
+            s[1] += b[1];
         };
-        pool.install(|| join_awake(|| place(c0, halves[0].clone()), || place(c1, halves[1].clone())));
+        for band in &mut self.bands {
+            let Some((f, l)) = band.rows.take() else { continue };
+            // See `BandSums::rows`.
+            let (u, v, c) = (
+                f * (gw + 1)..(l + 2).min(gh) * (gw + 1),
+                f * gw..(l + 3).min(gh + 1) * gw,
+                f * gw..(l + 2).min(gh) * gw,
+            );
+            debug_assert!(u.start >= ur.start && u.end <= ur.end && v.start >= vr.start && v.end <= vr.end);
+            debug_assert!(c.start >= cr.start && c.end <= cr.end);
+            take(&mut self.uw[u.clone()], &mut band.u[u], pair);
+            take(&mut self.vw[v.clone()], &mut band.v[v], pair);
+            take(&mut self.mass[c.clone()], &mut band.mass[c], |s, b| *s += b);
+        }
     }
 
     /// The new velocities of a run of particles at (`x`, `y`) moving at (`vx`, `vy`) (px per
@@ -734,8 +674,9 @@ impl PressureGrid {
         b += (self.uw.capacity() + self.vw.capacity()) * 8;
         b += f(&self.du) + f(&self.dv) + f(&self.pad) + self.kind.capacity();
         b += f(&self.so) + f(&self.rhs);
-        b += (self.order.capacity() + self.bin_start.capacity()) * 4;
-        b += self.half_counts.iter().map(|c| c.capacity() * 4).sum::<usize>();
+        for band in &self.bands {
+            b += (band.u.capacity() + band.v.capacity()) * 8 + f(&band.mass);
+        }
         b
     }
 
