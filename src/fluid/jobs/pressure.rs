@@ -15,6 +15,7 @@ use crate::fluid::split::{each_awake, join_awake};
 use crate::fluid::spu_pool::SpuPool;
 
 mod red_black;
+mod splat_sse;
 use red_black::{Checker, Stencil};
 
 /// Settings of the projection.
@@ -253,6 +254,13 @@ impl BandSums {
         (u, ju, v, jv): ((usize, f32), (usize, f32), (usize, f32), (usize, f32)),
         (vx, vy): (f32, f32),
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if !CHECKED {
+            splat_sse::add_pairs(&mut self.u, gw + 1, u, ju, vx);
+            splat_sse::add_pairs(&mut self.v, gw, v, jv, vy);
+            splat_sse::add_weights(&mut self.mass, gw, v, ju);
+            return;
+        }
         add_bilinear::<CHECKED, _>(&mut self.u, (gw + 1, gh), u, ju, vx);
         add_bilinear::<CHECKED, _>(&mut self.v, (gw, gh + 1), v, jv, vy);
         add_bilinear::<CHECKED, _>(&mut self.mass, (gw, gh), v, ju, 1.0);
@@ -765,5 +773,38 @@ mod tests {
             }
             assert!(left_out > 500, "only {left_out} row-steps left out");
         }
+    }
+
+    /// The SSE adds give the portable adds' bits: on a 5 × 4 lattice, thousands of random adds
+    /// (weights 0 and 1 exactly among them, negative and large values) at every node with a
+    /// right and a lower neighbour, compared as bits after each add, which also shows that they
+    /// touch nothing else.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn sse_splat_adds_equal_the_portable_ones() {
+        let (stride, rows) = (5, 4);
+        let mut next = crate::test_rng::xorshift32(0x5eed_0002);
+        let mut rnd = move || (next() % 1_000_001) as f32 / 1_000_000.0;
+        let (mut pairs, mut pairs_ref) = (vec![[0.0f32; 2]; stride * rows], vec![[0.0f32; 2]; stride * rows]);
+        let (mut w, mut w_ref) = (vec![0.0f32; stride * rows], vec![0.0f32; stride * rows]);
+        for k in 0..5000 {
+            let (i, j) = (k % (stride - 1), (k / 7) % (rows - 1));
+            let pick = |r: f32, k: usize| match k % 5 {
+                0 => 0.0,
+                1 => 1.0,
+                _ => r,
+            };
+            let (f, g) = (pick(rnd(), k), pick(rnd(), k / 5));
+            let x = (rnd() - 0.5) * if k % 3 == 0 { 1e4 } else { 3.0 };
+            add_bilinear::<false, _>(&mut pairs_ref, (stride, rows), (i, f), (j, g), x);
+            splat_sse::add_pairs(&mut pairs, stride, (i, f), (j, g), x);
+            add_bilinear::<false, _>(&mut w_ref, (stride, rows), (i, f), (j, g), 1.0);
+            splat_sse::add_weights(&mut w, stride, (i, f), (j, g));
+            let bits = |v: &[[f32; 2]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&pairs), bits(&pairs_ref), "pairs after add {k}");
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&w), bits(&w_ref), "weights after add {k}");
+        }
+        assert!(pairs.iter().flatten().all(|v| *v != 0.0), "every node was added to");
     }
 }
