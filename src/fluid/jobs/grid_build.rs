@@ -146,4 +146,47 @@ mod tests {
             assert_eq!(listed, want.iter().sum::<u32>());
         }
     }
+
+    /// The fill lists, cell by cell, the particles whose range reaches the cell, in index order:
+    /// random keys (runs of equal top-left cells among them, as sorted particles give, and keys
+    /// above or below the region that reach into it), grids and regions; each region's slice is
+    /// filled from its own counts, as the grid job does.
+    #[test]
+    fn fill_lists_what_each_cell_reaches() {
+        let mut next = crate::test_rng::xorshift32(0x5eed_0003);
+        let mut rnd = move || next() as usize;
+        for _ in 0..300 {
+            let (gw, gh) = (1 + rnd() % 12, 1 + rnd() % 12);
+            let shape = GridShape { gw, gh, inv_cell: 1.0 };
+            let mut keys: Vec<u32> = Vec::new();
+            while keys.len() < rnd() % 1500 {
+                let (cx, cy) = (rnd() % gw, rnd() % gh);
+                for _ in 0..1 + rnd() % 6 {
+                    keys.push(Key::new(cx, cy, cx + 1 < gw && rnd() % 2 == 0, cy + 1 < gh && rnd() % 2 == 0).0);
+                }
+            }
+            let mut rows = Vec::new();
+            chunk_rows(&keys, &mut rows);
+            let gy0 = rnd() % gh;
+            let gy1 = gy0 + 1 + rnd() % (gh - gy0);
+            let mut want = vec![Vec::new(); (gy1 - gy0) * gw];
+            for (i, &k) in keys.iter().enumerate() {
+                let k = Key(k);
+                for cy in (k.cy0()..=k.cy1()).filter(|cy| (gy0..gy1).contains(cy)) {
+                    for cx in k.cx0()..=k.cx1() {
+                        want[(cy - gy0) * gw + cx].push(i as u32);
+                    }
+                }
+            }
+            let mut counts = vec![0u32; want.len()];
+            let total = count(&keys, &rows, &shape, gy0, gy1, &mut counts) as usize;
+            let starts: Vec<u32> = counts.iter().scan(0, |s, &c| Some(std::mem::replace(s, *s + c))).collect();
+            let (mut entries, mut cursor) = (vec![u32::MAX; total], Vec::new());
+            fill(&keys, &rows, &shape, gy0, gy1, &starts, &mut entries, &mut cursor);
+            for (c, want) in want.iter().enumerate() {
+                let s = starts[c] as usize;
+                assert_eq!(&entries[s..s + want.len()], &want[..], "{gw}x{gh}, rows {gy0}..{gy1}, cell {c}");
+            }
+        }
+    }
 }
