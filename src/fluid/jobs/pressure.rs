@@ -96,6 +96,8 @@ pub(crate) struct PressureGrid {
     /// Per cell: the field says wall at its centre; emptied when the field changes
     /// ([`PressureGrid::walls_changed`]) or the grid is resized, and computed again when empty.
     solid: Vec<bool>,
+    /// Scratch of [`stencil_rows`].
+    edges: Vec<u8>,
     /// The cell rows the last solve's particles reached (see [`PressureGrid::rows_to_solve`]);
     /// `None` when every row must be worked on (a new grid, new walls).
     last_rows: Option<(usize, usize)>,
@@ -271,6 +273,74 @@ impl BandSums {
 #[multiversion::multiversion(targets = "simd")]
 fn splat_band(band: &mut BandSums, sp: &SplatInput<'_>, range: std::ops::Range<usize>) {
     band.splat(sp, range);
+}
+
+/// What [`stencil_rows`] reads: the cell kinds, the face velocities and the cell weights.
+struct Lattices<'a> {
+    kinds: &'a [u8],
+    u: &'a [f32],
+    v: &'a [f32],
+    mass: &'a [f32],
+}
+
+/// Per cell of rows `a..` (as many as `div` holds): how many neighbours are open (fluid or air;
+/// a solid drops out, and so does the outside of the grid) and the right-hand side h · div (with
+/// the push out of over-dense cells, `(rest, h, push)`), for fluid cells; non-fluid cells get
+/// open = 0 and pressure 0, and stay at 0, so a neighbour's pressure is simply its value. Writes
+/// `div` and `p` (cell rows) and the padded rows' `so` (1 / open), `rhs` and `pad` (the pressure).
+/// `edges` is scratch: a row of kinds with a solid cell at each end, and a row of solids for the
+/// rows beyond the grid. Branch-free per cell, so that it vectorises.
+#[multiversion::multiversion(targets = "simd")]
+#[allow(clippy::type_complexity)]
+fn stencil_rows(
+    (gw, gh): (usize, usize),
+    a: usize,
+    l: &Lattices<'_>,
+    (rest, h, push): (f32, f32, f32),
+    (div, p): (&mut [f32], &mut [f32]),
+    (so, rhs, pad): (&mut [f32], &mut [f32], &mut [f32]),
+    edges: &mut Vec<u8>,
+) {
+    let pw = gw + 2;
+    edges.clear();
+    edges.resize(pw + gw, SOLID);
+    let (lr, solid) = edges.split_at_mut(pw);
+    let rows =
+        div.chunks_mut(gw).zip(p.chunks_mut(gw)).zip(so.chunks_mut(pw).zip(rhs.chunks_mut(pw)).zip(pad.chunks_mut(pw)));
+    for (j, ((div, p), ((so, rhs), pad))) in (a..).zip(rows) {
+        let row = &l.kinds[j * gw..(j + 1) * gw];
+        lr[1..=gw].copy_from_slice(row);
+        let (left, right) = (&lr[..gw], &lr[2..pw]);
+        let above = if j > 0 { &l.kinds[(j - 1) * gw..j * gw] } else { &solid[..] };
+        let below = if j + 1 < gh { &l.kinds[(j + 1) * gw..(j + 2) * gw] } else { &solid[..] };
+        let urow = &l.u[j * (gw + 1)..(j + 1) * (gw + 1)];
+        let (u0, u1) = (&urow[..gw], &urow[1..]);
+        let (vtop, vbot) = (&l.v[j * gw..(j + 1) * gw], &l.v[(j + 1) * gw..(j + 2) * gw]);
+        let mass = &l.mass[j * gw..(j + 1) * gw];
+        let (div, p, so, rhs, pad) =
+            (&mut div[..gw], &mut p[..gw], &mut so[1..=gw], &mut rhs[1..=gw], &mut pad[1..=gw]);
+        for i in 0..gw {
+            let fluid = row[i] == FLUID;
+            // Left, right, up, down.
+            let n = (left[i] != SOLID) as u32
+                + (right[i] != SOLID) as u32
+                + (above[i] != SOLID) as u32
+                + (below[i] != SOLID) as u32;
+            let open = if fluid { n as f32 } else { 0.0 };
+            let d = u1[i] - u0[i] + vbot[i] - vtop[i];
+            let excess = (mass[i] / rest - 1.0).max(0.0);
+            let dv = if fluid { h * (d - push * excess * h) } else { 0.0 };
+            // A fluid cell walled in on every side gets no pressure. The sweeps would give it 0
+            // at once; starting there is what lets them drop their test for such cells (see
+            // `red_black::checker_pass`).
+            let pv = if open > 0.0 { p[i] } else { 0.0 };
+            div[i] = dv;
+            p[i] = pv;
+            so[i] = if open > 0.0 { 1.0 / open } else { 0.0 };
+            rhs[i] = dv;
+            pad[i] = pv;
+        }
+    }
 }
 
 /// Bilinear stencil: the lower index and the weight of the upper one, for coordinate `t`
@@ -481,57 +551,19 @@ impl PressureGrid {
         };
         self.u[ur.clone()].chunks_mut(gw + 1).zip(kinds[cr.clone()].chunks(gw)).for_each(u_faces);
         self.v[vr.clone()].chunks_mut(gw).enumerate().for_each(v_faces);
-        // Per fluid cell: how many neighbours are open (fluid or air; a solid drops out, and so
-        // does the outside of the grid) and the right-hand side h · div (with the push out of
-        // over-dense cells). Non-fluid cells get open = 0 and stay at 0, so a neighbour's
-        // pressure is simply its value.
+        // Each cell's stencil and right-hand side (see `stencil_rows`).
         let pw = gw + 2;
         if full {
             self.pad.clear();
             self.pad.resize(pw * (gh + 2), 0.0);
         }
-        let (u, v, kinds, mass) = (&self.u, &self.v, &self.kind, &self.mass);
         // Padded rows a + 1..b + 1.
         let inner = pw * (a + 1)..pw * (b + 1);
         let (so, rhs, pad) = (&mut self.so[inner.clone()], &mut self.rhs[inner.clone()], &mut self.pad[inner]);
-        let open_at = |k: Option<&u8>| if k.is_some_and(|&k| k != SOLID) { 1.0f32 } else { 0.0 };
-        type CellRow<'r> = (usize, ((&'r mut [f32], &'r mut [f32]), ((&'r mut [f32], &'r mut [f32]), &'r mut [f32])));
-        let cell_row = &|(j, ((div, p), ((so, rhs), pad))): CellRow<'_>| {
-            let j = a + j;
-            let row = &kinds[j * gw..(j + 1) * gw];
-            let above = j.checked_sub(1).map(|a| &kinds[a * gw..(a + 1) * gw]);
-            let below = kinds.get((j + 1) * gw..(j + 2) * gw);
-            let (urow, vtop, vbot) =
-                (&u[j * (gw + 1)..(j + 1) * (gw + 1)], &v[j * gw..(j + 1) * gw], &v[(j + 1) * gw..(j + 2) * gw]);
-            for i in 0..gw {
-                let mut open = 0.0;
-                if row[i] == FLUID {
-                    // Left, right, up, down.
-                    open += open_at(i.checked_sub(1).map(|l| &row[l]));
-                    open += open_at(row.get(i + 1));
-                    open += open_at(above.map(|a| &a[i]));
-                    open += open_at(below.map(|b| &b[i]));
-                    let d = urow[i + 1] - urow[i] + vbot[i] - vtop[i];
-                    let excess = (mass[j * gw + i] / rest - 1.0).max(0.0);
-                    div[i] = h * (d - s.density_push * excess * h);
-                    if open == 0.0 {
-                        // Walled in on every side: no pressure. The sweeps would give it 0 at
-                        // once; starting there is what lets them drop their test for such cells
-                        // (see `red_black::checker_pass`).
-                        p[i] = 0.0;
-                    }
-                } else {
-                    div[i] = 0.0;
-                    p[i] = 0.0;
-                }
-                so[i + 1] = if open > 0.0 { 1.0 / open } else { 0.0 };
-                rhs[i + 1] = div[i];
-                pad[i + 1] = p[i];
-            }
-        };
         let (div, p) = (&mut self.div[cr.clone()], &mut self.p[cr]);
-        let padded = so.chunks_mut(pw).zip(rhs.chunks_mut(pw)).zip(pad.chunks_mut(pw));
-        div.chunks_mut(gw).zip(p.chunks_mut(gw)).zip(padded).enumerate().for_each(cell_row);
+        let lattices = Lattices { kinds: &self.kind, u: &self.u, v: &self.v, mass: &self.mass };
+        let consts = (rest, h, s.density_push);
+        stencil_rows((gw, gh), a, &lattices, consts, (div, p), (so, rhs, pad), &mut self.edges);
         // Red-black Gauss–Seidel with over-relaxation: p = max(0, p + ω((Σ p_n - h·div)/open - p)),
         // first on the cells with i + j even, then odd. Within a colour no cell reads another of
         // its colour, so the result does not depend on the order inside a pass.
