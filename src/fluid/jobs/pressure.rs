@@ -11,7 +11,7 @@ use std::ops::Range;
 use glam::Vec2;
 
 use crate::field::DistanceField;
-use crate::fluid::split::{each_awake, join_awake};
+use crate::fluid::split::each_awake;
 use crate::fluid::spu_pool::SpuPool;
 
 mod red_black;
@@ -70,12 +70,11 @@ pub(crate) struct PressureGrid {
     gh: usize,
     h: f32,
     /// x-velocity on vertical faces ((gw + 1) × gh) and y-velocity on horizontal faces
-    /// (gw × (gh + 1)); and the splat's sums on the same faces: (velocity × weight, weight),
-    /// side by side, so that a particle's two neighbouring faces in a row take one vector add.
+    /// (gw × (gh + 1)).
     u: Vec<f32>,
-    uw: Vec<[f32; 2]>,
     v: Vec<f32>,
-    vw: Vec<[f32; 2]>,
+    /// One row of a face lattice's splat sums (see [`PressureGrid::take_bands`]).
+    row_sums: Vec<[f32; 2]>,
     /// Per cell: particle weight, kind, divergence, pressure.
     mass: Vec<f32>,
     kind: Vec<u8>,
@@ -343,6 +342,41 @@ fn stencil_rows(
     }
 }
 
+/// Face velocities on lattice rows `rows` (of `stride` faces; `val` and `copy` hold those rows):
+/// per row, the bands' (velocity × weight, weight) sums added in band order into `sums`, taken
+/// out of the bands whose `spans` hold the row, then velocity = sum / weight (0 without weight).
+fn face_velocities(
+    (val, copy): (&mut [f32], &mut [f32]),
+    (stride, rows): (usize, Range<usize>),
+    bands: &mut [&mut [[f32; 2]]; BANDS],
+    spans: &[Range<usize>; BANDS],
+    sums: &mut Vec<[f32; 2]>,
+) {
+    if sums.len() < stride {
+        sums.resize(stride, [0.0; 2]);
+    }
+    let sums = &mut sums[..stride];
+    let out = val.chunks_mut(stride).zip(copy.chunks_mut(stride));
+    for (r, (val, copy)) in rows.zip(out) {
+        sums.fill([0.0; 2]);
+        for (band, span) in bands.iter_mut().zip(spans) {
+            if span.contains(&r) {
+                for (s, b) in sums.iter_mut().zip(&mut band[r * stride..(r + 1) * stride]) {
+                    s[0] += b[0];
+                    s[1] += b[1];
+                    *b = [0.0; 2];
+                }
+            }
+        }
+        // A face on a wall loses its wall-ward flow later, which is what holds the fluid next
+        // to it.
+        for ((u, du), &[uw, w]) in val.iter_mut().zip(copy.iter_mut()).zip(sums.iter()) {
+            *u = if w > 1e-6 { uw / w } else { 0.0 };
+            *du = *u;
+        }
+    }
+}
+
 /// Bilinear stencil: the lower index and the weight of the upper one, for coordinate `t`
 /// (in cells) on a lattice of `n` nodes.
 #[inline(always)]
@@ -375,10 +409,8 @@ impl PressureGrid {
             v.clear();
             v.resize(gw * (gh + 1), 0.0);
         }
-        self.uw.clear();
-        self.uw.resize((gw + 1) * gh, [0.0; 2]);
-        self.vw.clear();
-        self.vw.resize(gw * (gh + 1), [0.0; 2]);
+        self.row_sums.clear();
+        self.row_sums.resize(gw + 1, [0.0; 2]);
         for v in [&mut self.mass, &mut self.div, &mut self.p] {
             v.clear();
             v.resize(n, 0.0);
@@ -480,19 +512,7 @@ impl PressureGrid {
         self.last_rows = Some(reached);
         // Those rows of the u-face, v-face and cell lattices.
         let (ur, vr, cr) = (a * (gw + 1)..b * (gw + 1), a * gw..(b + 1).min(gh + 1) * gw, a * gw..b * gw);
-        self.add_bands((ur.clone(), vr.clone(), cr.clone()));
-        // The face velocities, and a copy of them to take the projection's change against (as
-        // FLIP does): a face on a wall loses its wall-ward flow, which is what holds the fluid
-        // next to it. The u-faces and the v-faces side by side.
-        fn average(val: &mut [f32], copy: &mut [f32], sums: &[[f32; 2]]) {
-            for ((u, du), &[uw, w]) in val.iter_mut().zip(copy.iter_mut()).zip(sums) {
-                *u = if w > 1e-6 { uw / w } else { 0.0 };
-                *du = *u;
-            }
-        }
-        let (u, du, uw) = (&mut self.u[ur.clone()], &mut self.du[ur.clone()], &self.uw[ur.clone()]);
-        let (v, dv, vw) = (&mut self.v[vr.clone()], &mut self.dv[vr.clone()], &self.vw[vr.clone()]);
-        pool.install(|| join_awake(|| average(u, du, uw), || average(v, dv, vw)));
+        self.take_bands((a, b), cr.clone());
         // Cells: solid where the field says wall at the centre (kept until the field changes),
         // fluid where dense enough. The classification samples the field at every cell, rarely
         // (new walls): rows in parallel. The passes over the cells below run on this worker
@@ -568,7 +588,7 @@ impl PressureGrid {
         // first on the cells with i + j even, then odd. Within a colour no cell reads another of
         // its colour, so the result does not depend on the order inside a pass.
         let st = Stencil { inv_open: &self.so, rhs: &self.rhs };
-        self.checker.pack(&self.pad, &st, (gw + 2, gh + 2), (a + 1, b + 1), full, pool);
+        self.checker.pack(&self.pad, &st, (gw + 2, gh + 2), (a + 1, b + 1), full);
         // Only the runs of cells that cover the fluid ones.
         self.checker.find_runs(&self.kind, gw);
         for _ in 0..s.iterations {
@@ -624,38 +644,38 @@ impl PressureGrid {
         v.chunks_mut(gw).zip(dv.chunks_mut(gw)).enumerate().for_each(v_rows);
     }
 
-    /// The splat's sums on rows `ur`, `vr`, `cr` of the u-face, v-face and cell lattices: the
-    /// bands' sums added in band order. Takes them out of the bands, which are zero afterwards
-    /// (every row a band's particles reached lies in those rows, see `rows_to_solve`).
-    #[allow(clippy::type_complexity)]
-    fn add_bands(&mut self, (ur, vr, cr): (Range<usize>, Range<usize>, Range<usize>)) {
+    /// The splat's results on cell rows `a..b` (u-faces the same, v-faces `a..=b`; `cr` the
+    /// cells'), from the bands' sums added in band order: the face velocities, with a copy of
+    /// them to take the projection's change against (as FLIP does), and the cell weights. Takes
+    /// the sums out of the bands, which are zero afterwards (every row a band's particles reached
+    /// lies in those rows, see `rows_to_solve`). On this worker, as the cell passes (see there).
+    fn take_bands(&mut self, (a, b): (usize, usize), cr: Range<usize>) {
         let (gw, gh) = (self.gw, self.gh);
-        self.uw[ur.clone()].fill([0.0; 2]);
-        self.vw[vr.clone()].fill([0.0; 2]);
+        // Each band's rows of the three lattices (see `BandSums::rows`), empty without particles.
+        let spans = self.bands.each_ref().map(|band| match band.rows {
+            Some((f, l)) => (f..(l + 2).min(gh), f..(l + 3).min(gh + 1)),
+            None => (0..0, 0..0),
+        });
+        // A band's row left out here would keep its sums into the next solve.
+        debug_assert!(spans.iter().all(|(u, v)| u.is_empty() || (u.start >= a && u.end <= b && v.end <= b + 1)));
+        let mut ubands = self.bands.each_mut().map(|band| &mut band.u[..]);
+        let uspans = spans.each_ref().map(|s| s.0.clone());
+        let (u, du) = (&mut self.u[a * (gw + 1)..b * (gw + 1)], &mut self.du[a * (gw + 1)..b * (gw + 1)]);
+        face_velocities((u, du), (gw + 1, a..b), &mut ubands, &uspans, &mut self.row_sums);
+        let mut vbands = self.bands.each_mut().map(|band| &mut band.v[..]);
+        let vspans = spans.each_ref().map(|s| s.1.clone());
+        let vrows = a..(b + 1).min(gh + 1);
+        let (v, dv) = (&mut self.v[vrows.start * gw..vrows.end * gw], &mut self.dv[vrows.start * gw..vrows.end * gw]);
+        face_velocities((v, dv), (gw, vrows), &mut vbands, &vspans, &mut self.row_sums);
         self.mass[cr.clone()].fill(0.0);
-        fn take<T: Copy + Default>(sum: &mut [T], band: &mut [T], add: impl Fn(&mut T, T)) {
-            for (s, b) in sum.iter_mut().zip(band) {
-                add(s, *b);
-                *b = T::default();
+        for (band, span) in self.bands.iter_mut().zip(&spans) {
+            let c = span.0.start * gw..span.0.end * gw;
+            debug_assert!(c.is_empty() || (c.start >= cr.start && c.end <= cr.end));
+            for (s, b) in self.mass[c.clone()].iter_mut().zip(&mut band.mass[c]) {
+                *s += *b;
+                *b = 0.0;
             }
-        }
-        let pair = |s: &mut [f32; 2], b: [f32; 2]| {
-            s[0] += b[0];
-            s[1] += b[1];
-        };
-        for band in &mut self.bands {
-            let Some((f, l)) = band.rows.take() else { continue };
-            // See `BandSums::rows`.
-            let (u, v, c) = (
-                f * (gw + 1)..(l + 2).min(gh) * (gw + 1),
-                f * gw..(l + 3).min(gh + 1) * gw,
-                f * gw..(l + 2).min(gh) * gw,
-            );
-            debug_assert!(u.start >= ur.start && u.end <= ur.end && v.start >= vr.start && v.end <= vr.end);
-            debug_assert!(c.start >= cr.start && c.end <= cr.end);
-            take(&mut self.uw[u.clone()], &mut band.u[u], pair);
-            take(&mut self.vw[v.clone()], &mut band.v[v], pair);
-            take(&mut self.mass[c.clone()], &mut band.mass[c], |s, b| *s += b);
+            band.rows = None;
         }
     }
 
@@ -711,7 +731,7 @@ impl PressureGrid {
     pub fn bytes(&self) -> usize {
         let f = |v: &Vec<f32>| v.capacity() * 4;
         let mut b = f(&self.u) + f(&self.v) + f(&self.mass) + f(&self.div) + f(&self.p);
-        b += (self.uw.capacity() + self.vw.capacity()) * 8;
+        b += self.row_sums.capacity() * 8;
         b += f(&self.du) + f(&self.dv) + f(&self.pad) + self.kind.capacity();
         b += f(&self.so) + f(&self.rhs);
         for band in &self.bands {

@@ -3,8 +3,6 @@
 //! unpack; reads the cell kinds only to find the fluid's runs; knows nothing of particles or faces.
 
 use super::FLUID;
-use crate::fluid::split::join_awake;
-use crate::fluid::spu_pool::SpuPool;
 
 /// The per-cell coefficients of the Jacobi sweep (padded layout).
 pub(super) struct Stencil<'a> {
@@ -57,7 +55,6 @@ impl Checker {
         (pw, ph): (usize, usize),
         (j0, j1): (usize, usize),
         full: bool,
-        pool: &SpuPool,
     ) {
         // pw / 2 + 1 keeps rows from overlapping despite the skew; more gives no gain.
         let (w2, n) = (pw / 2 + 1, ph * (pw / 2 + 1) + (pw + ph) / 2 + 2);
@@ -73,7 +70,8 @@ impl Checker {
         }
         self.w2 = w2;
         self.rows = ph;
-        // The two colours side by side (each fills only its own arrays).
+        // One colour, then the other, on this worker: on two workers side by side they were
+        // slower (in-process phase timing), the arrays crossing between the cores' caches.
         let fill = |c: usize, p: &mut [f32], so: &mut [f32], sh: &mut [f32]| {
             for j in j0..j1 {
                 for i in ((c ^ (j & 1))..pw).step_by(2) {
@@ -85,7 +83,8 @@ impl Checker {
             }
         };
         let ([p0, p1], [o0, o1], [r0, r1]) = (&mut self.p, &mut self.inv_open, &mut self.rhs);
-        pool.install(|| join_awake(|| fill(0, p0, o0, r0), || fill(1, p1, o1, r1)));
+        fill(0, p0, o0, r0);
+        fill(1, p1, o1, r1);
     }
 
     /// Unpacks padded rows `j0..j1` of the pressure into `pad`.
