@@ -591,9 +591,7 @@ impl PressureGrid {
         self.checker.pack(&self.pad, &st, (gw + 2, gh + 2), (a + 1, b + 1), full);
         // Only the runs of cells that cover the fluid ones.
         self.checker.find_runs(&self.kind, gw);
-        for _ in 0..s.iterations {
-            self.checker.sweep(s.omega);
-        }
+        self.checker.solve(s.iterations, s.omega, pool);
         self.checker.unpack(&mut self.pad, gw + 2, (a + 1, b + 1));
         for j in a..b {
             self.p[j * gw..(j + 1) * gw].copy_from_slice(&self.pad[(j + 1) * pw + 1..(j + 1) * pw + 1 + gw]);
@@ -858,5 +856,40 @@ mod tests {
             assert_eq!(bits(&w), bits(&w_ref), "weights after add {k}");
         }
         assert!(pairs.iter().flatten().all(|v| *v != 0.0), "every node was added to");
+    }
+
+    /// The sweeps in two blocks, which take each other's boundary row every few sweeps, converge
+    /// to the pressure that sweeps over the whole grid converge to: a pool 36 cells deep on a
+    /// floor, split mid-pool where the pressure is far from 0, 3,000 sweeps each way. Tolerance
+    /// 1e-3 of the largest pressure: both are converged far below it, while blocks that never
+    /// took each other's rows would leave the lower half without the upper half's weight.
+    #[test]
+    fn the_two_block_sweeps_converge_to_the_whole_grid_sweeps() {
+        let mut wall = WallMap::new(96, 96).unwrap();
+        wall.fill_rect(Rect { x0: 0, y0: 88, x1: 96, y1: 96 }, 1);
+        let field = crate::field::compute(&wall, FieldSettings::full(Algorithm::Exact)).unwrap();
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for j in 0..150 {
+            for i in 0..80 {
+                x.push(8.0 + i as f32 * 0.95);
+                y.push(87.0 - j as f32 * 0.5);
+            }
+        }
+        let (px, py): (Vec<f32>, Vec<f32>) = x.iter().zip(&y).map(|(&x, &y)| (x, y - 0.3)).unzip();
+        let s = PressureSettings { iterations: 3000, ..PressureSettings::default() };
+        let pool = SpuPool::new(2).unwrap();
+        let solve = |whole: bool| {
+            let mut g = PressureGrid::default();
+            g.resize(48, 48, 2.0);
+            g.checker.whole = whole;
+            pool.run(|| g.solve(&x, &y, &px, &py, &field, 0.9 * 4.0, &s, &pool, None));
+            (g.p.clone(), g.checker.split_row)
+        };
+        let ((blocks, split), (whole, none)) = (solve(false), solve(true));
+        assert!(split.is_some() && none.is_none(), "split at {split:?}, whole at {none:?}");
+        let top = whole.iter().copied().fold(0.0f32, f32::max);
+        let worst = blocks.iter().zip(&whole).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        assert!(top > 0.1, "no pressure to compare: {top}");
+        assert!(worst <= 1e-3 * top, "blocks differ by {worst} with pressures up to {top}");
     }
 }

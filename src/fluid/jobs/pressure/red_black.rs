@@ -3,6 +3,8 @@
 //! unpack; reads the cell kinds only to find the fluid's runs; knows nothing of particles or faces.
 
 use super::FLUID;
+use crate::fluid::split::join_awake;
+use crate::fluid::spu_pool::SpuPool;
 
 /// The per-cell coefficients of the Jacobi sweep (padded layout).
 pub(super) struct Stencil<'a> {
@@ -27,7 +29,19 @@ pub(super) struct Checker {
     /// between. Cells in them that are not fluid (and the slots between rows) have `inv_open`
     /// 0 and come out 0, as they were.
     runs: Vec<(u32, u32)>,
+    /// The two blocks' runs and the lower block's own copy of the pressure (see
+    /// [`Checker::solve`]).
+    block_runs: [Vec<(u32, u32)>; 2],
+    lower: [Vec<f32>; 2],
+    /// The packed row where the last solve split its blocks (`None`: it swept the whole grid,
+    /// too few rows to split); and, for tests, a solve that never splits.
+    pub(super) split_row: Option<usize>,
+    #[cfg(test)]
+    pub(super) whole: bool,
 }
+
+/// Sweeps between two exchanges of the blocks' boundary rows (see [`Checker::solve`]).
+const EXCHANGE_EVERY: u32 = 4;
 
 /// Where [`Checker`] packs padded cell (i, j), in rows of `w2`.
 #[inline(always)]
@@ -98,6 +112,77 @@ impl Checker {
             }
         };
         pad.chunks_mut(pw).enumerate().for_each(row_of);
+    }
+
+    /// `iterations` sweeps in two fixed blocks of rows, the upper and the lower half of the fluid
+    /// cells, each on its own copy of the pressure, side by side on two workers: a block reads
+    /// the other's boundary row as it was at the last exchange, every [`EXCHANGE_EVERY`] sweeps.
+    /// The blocks and the exchanges depend only on the cells, so the result is the same on any
+    /// number of workers.
+    pub(super) fn solve(&mut self, iterations: u32, omega: f32, pool: &SpuPool) {
+        let w2 = self.w2;
+        let total: usize = self.runs.iter().map(|r| (r.1 - r.0) as usize).sum();
+        // The row where half the run cells lie above; rows start at j·w2 + j/2 (the skew).
+        let mut seen = 0;
+        let half = self.runs.iter().find_map(|&(lo, hi)| {
+            seen += (hi - lo) as usize;
+            (2 * seen >= total).then(|| hi as usize - (seen - total / 2).min((hi - lo) as usize))
+        });
+        let start = |j: usize| j * w2 + j / 2;
+        let m = half.map_or(0, |pos| pos / w2);
+        #[cfg(test)]
+        let m = if self.whole { 0 } else { m };
+        self.split_row = (m >= 2 && m + 2 < self.rows).then_some(m);
+        if self.split_row.is_none() {
+            for _ in 0..iterations {
+                self.sweep(omega);
+            }
+            return;
+        }
+        let mid = start(m) as u32;
+        let [upper, lower_runs] = &mut self.block_runs;
+        upper.clear();
+        lower_runs.clear();
+        for &(lo, hi) in &self.runs {
+            if lo < mid {
+                upper.push((lo, hi.min(mid)));
+            }
+            if hi > mid {
+                lower_runs.push((lo.max(mid), hi));
+            }
+        }
+        for c in 0..2 {
+            self.lower[c].clear();
+            self.lower[c].extend_from_slice(&self.p[c]);
+        }
+        // Row m - 1 (the upper block's last) and row m (the lower block's first).
+        let (last_up, first_low) = (start(m - 1)..start(m), start(m)..start(m + 1));
+        let (inv_open, rhs) = (&self.inv_open, &self.rhs);
+        let mut left = iterations;
+        while left > 0 {
+            let k = left.min(EXCHANGE_EVERY);
+            left -= k;
+            let (up, low) = (&mut self.p, &mut self.lower);
+            let (ur, lr) = (&self.block_runs[0], &self.block_runs[1]);
+            let block = |p: &mut [Vec<f32>; 2], runs: &[(u32, u32)]| {
+                for _ in 0..k {
+                    for c in 0..2 {
+                        let [a, b] = &mut *p;
+                        let (mine, other) = if c == 0 { (a, &*b) } else { (b, &*a) };
+                        checker_pass(mine, other, &inv_open[c], &rhs[c], w2, runs, c, omega);
+                    }
+                }
+            };
+            pool.install(|| join_awake(|| block(up, ur), || block(low, lr)));
+            for c in 0..2 {
+                self.p[c][first_low.clone()].copy_from_slice(&self.lower[c][first_low.clone()]);
+                self.lower[c][last_up.clone()].copy_from_slice(&self.p[c][last_up.clone()]);
+            }
+        }
+        let n = self.p[0].len();
+        for c in 0..2 {
+            self.p[c][start(m)..n].copy_from_slice(&self.lower[c][start(m)..n]);
+        }
     }
 
     /// One red-black sweep over the runs (cells outside them are not fluid and stay at 0
