@@ -119,7 +119,7 @@ fn stencils(gx: f32, gy: f32, gw: usize, gh: usize) -> [(usize, f32); 4] {
 
 /// One band's own splat sums over the whole grid: (velocity × weight, weight) on the u-faces
 /// ((gw + 1) × gh) and the v-faces (gw × (gh + 1)), and the cell weights (gw × gh). All zero
-/// between solves: the solve zeroes what it takes from them (see [`PressureGrid::add_bands`]).
+/// between solves: the solve zeroes what it takes from them (see [`PressureGrid::take_bands`]).
 #[derive(Default)]
 struct BandSums {
     u: Vec<[f32; 2]>,
