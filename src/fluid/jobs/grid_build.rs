@@ -109,6 +109,26 @@ pub(crate) fn fill(
 mod tests {
     use super::*;
 
+    /// A key at cell (cx, cy), wide and tall at random where the grid has room.
+    fn key_at(cx: usize, cy: usize, (gw, gh): (usize, usize), rnd: &mut impl FnMut() -> usize) -> u32 {
+        Key::new(cx, cy, cx + 1 < gw && rnd().is_multiple_of(2), cy + 1 < gh && rnd().is_multiple_of(2)).0
+    }
+
+    /// The definition: per cell of rows `gy0..gy1` of a grid `gw` wide, the keys (by index, in
+    /// order) whose range reaches it.
+    fn reached(keys: &[u32], gw: usize, (gy0, gy1): (usize, usize)) -> Vec<Vec<u32>> {
+        let mut lists = vec![Vec::new(); (gy1 - gy0) * gw];
+        for (i, &k) in keys.iter().enumerate() {
+            let k = Key(k);
+            for cy in (k.cy0()..=k.cy1()).filter(|cy| (gy0..gy1).contains(cy)) {
+                for cx in k.cx0()..=k.cx1() {
+                    lists[(cy - gy0) * gw + cx].push(i as u32);
+                }
+            }
+        }
+        lists
+    }
+
     /// The branch-free count equals the plain definition (every cell of every key's range that
     /// lies in the region) on random keys, grids and regions, including ranges that straddle a
     /// region's first or last row.
@@ -122,24 +142,14 @@ mod tests {
             let keys: Vec<u32> = (0..rnd() % 2000)
                 .map(|_| {
                     let (cx, cy) = (rnd() % gw, rnd() % gh);
-                    Key::new(cx, cy, cx + 1 < gw && rnd() % 2 == 0, cy + 1 < gh && rnd() % 2 == 0).0
+                    key_at(cx, cy, (gw, gh), &mut rnd)
                 })
                 .collect();
             let mut rows = Vec::new();
             chunk_rows(&keys, &mut rows);
             let gy0 = rnd() % gh;
             let gy1 = gy0 + 1 + rnd() % (gh - gy0);
-            let mut want = vec![0u32; (gy1 - gy0) * gw];
-            for &k in &keys {
-                let k = Key(k);
-                for cy in k.cy0()..=k.cy1() {
-                    for cx in k.cx0()..=k.cx1() {
-                        if (gy0..gy1).contains(&cy) {
-                            want[(cy - gy0) * gw + cx] += 1;
-                        }
-                    }
-                }
-            }
+            let want: Vec<u32> = reached(&keys, gw, (gy0, gy1)).iter().map(|l| l.len() as u32).collect();
             let mut got = vec![7u32; want.len()];
             let listed = count(&keys, &rows, &shape, gy0, gy1, &mut got);
             assert_eq!(got, want, "{gw}×{gh}, rows {gy0}..{gy1}");
@@ -162,22 +172,14 @@ mod tests {
             while keys.len() < rnd() % 1500 {
                 let (cx, cy) = (rnd() % gw, rnd() % gh);
                 for _ in 0..1 + rnd() % 6 {
-                    keys.push(Key::new(cx, cy, cx + 1 < gw && rnd() % 2 == 0, cy + 1 < gh && rnd() % 2 == 0).0);
+                    keys.push(key_at(cx, cy, (gw, gh), &mut rnd));
                 }
             }
             let mut rows = Vec::new();
             chunk_rows(&keys, &mut rows);
             let gy0 = rnd() % gh;
             let gy1 = gy0 + 1 + rnd() % (gh - gy0);
-            let mut want = vec![Vec::new(); (gy1 - gy0) * gw];
-            for (i, &k) in keys.iter().enumerate() {
-                let k = Key(k);
-                for cy in (k.cy0()..=k.cy1()).filter(|cy| (gy0..gy1).contains(cy)) {
-                    for cx in k.cx0()..=k.cx1() {
-                        want[(cy - gy0) * gw + cx].push(i as u32);
-                    }
-                }
-            }
+            let want = reached(&keys, gw, (gy0, gy1));
             let mut counts = vec![0u32; want.len()];
             let total = count(&keys, &rows, &shape, gy0, gy1, &mut counts) as usize;
             let starts: Vec<u32> = counts.iter().scan(0, |s, &c| Some(std::mem::replace(s, *s + c))).collect();
