@@ -198,7 +198,7 @@ impl BandSums {
     /// stencils and velocities (a loop of independent reads and arithmetic, which vectorises),
     /// then the scattered adds.
     #[inline(always)]
-    fn splat(&mut self, sp: &SplatInput, range: std::ops::Range<usize>) {
+    fn splat(&mut self, sp: &SplatInput, range: Range<usize>) {
         let SplatInput { grid: (gw, gh, inv), x, y, px, py, only } = *sp;
         let n = x.len().min(y.len()).min(px.len()).min(py.len());
         let (x, y, px, py) = (&x[..n], &y[..n], &px[..n], &py[..n]);
@@ -270,7 +270,7 @@ impl BandSums {
 
 /// [`BandSums::splat`] in the CPU's widest instruction set (its stencil loop vectorises).
 #[multiversion::multiversion(targets = "simd")]
-fn splat_band(band: &mut BandSums, sp: &SplatInput<'_>, range: std::ops::Range<usize>) {
+fn splat_band(band: &mut BandSums, sp: &SplatInput<'_>, range: Range<usize>) {
     band.splat(sp, range);
 }
 
@@ -512,7 +512,7 @@ impl PressureGrid {
         self.last_rows = Some(reached);
         // Those rows of the u-face, v-face and cell lattices.
         let (ur, vr, cr) = (a * (gw + 1)..b * (gw + 1), a * gw..(b + 1).min(gh + 1) * gw, a * gw..b * gw);
-        self.take_bands((a, b), cr.clone());
+        self.take_bands((a, b));
         // Cells: solid where the field says wall at the centre (kept until the field changes),
         // fluid where dense enough. The classification samples the field at every cell, rarely
         // (new walls): rows in parallel. The passes over the cells below run on this worker
@@ -642,33 +642,33 @@ impl PressureGrid {
         v.chunks_mut(gw).zip(dv.chunks_mut(gw)).enumerate().for_each(v_rows);
     }
 
-    /// The splat's results on cell rows `a..b` (u-faces the same, v-faces `a..=b`; `cr` the
-    /// cells'), from the bands' sums added in band order: the face velocities, with a copy of
+    /// The splat's results on cell rows `a..b` (u-faces the same, v-faces `a..=b`), from the
+    /// bands' sums added in band order: the face velocities, with a copy of
     /// them to take the projection's change against (as FLIP does), and the cell weights. Takes
     /// the sums out of the bands, which are zero afterwards (every row a band's particles reached
     /// lies in those rows, see `rows_to_solve`). On this worker, as the cell passes (see there).
-    fn take_bands(&mut self, (a, b): (usize, usize), cr: Range<usize>) {
+    fn take_bands(&mut self, (a, b): (usize, usize)) {
         let (gw, gh) = (self.gw, self.gh);
-        // Each band's rows of the three lattices (see `BandSums::rows`), empty without particles.
-        let spans = self.bands.each_ref().map(|band| match band.rows {
-            Some((f, l)) => (f..(l + 2).min(gh), f..(l + 3).min(gh + 1)),
-            None => (0..0, 0..0),
-        });
+        // Each band's rows of the u-face and cell lattices and of the v-face one (see
+        // `BandSums::rows`), empty without particles.
+        let span = |extra: usize, rows: usize| {
+            self.bands.each_ref().map(|band| band.rows.map_or(0..0, |(f, l)| f..(l + extra).min(rows)))
+        };
+        let (uspans, vspans) = (span(2, gh), span(3, gh + 1));
         // A band's row left out here would keep its sums into the next solve.
-        debug_assert!(spans.iter().all(|(u, v)| u.is_empty() || (u.start >= a && u.end <= b && v.end <= b + 1)));
+        debug_assert!(
+            uspans.iter().zip(&vspans).all(|(u, v)| u.is_empty() || (u.start >= a && u.end <= b && v.end <= b + 1))
+        );
         let mut ubands = self.bands.each_mut().map(|band| &mut band.u[..]);
-        let uspans = spans.each_ref().map(|s| s.0.clone());
         let (u, du) = (&mut self.u[a * (gw + 1)..b * (gw + 1)], &mut self.du[a * (gw + 1)..b * (gw + 1)]);
         face_velocities((u, du), (gw + 1, a..b), &mut ubands, &uspans, &mut self.row_sums);
         let mut vbands = self.bands.each_mut().map(|band| &mut band.v[..]);
-        let vspans = spans.each_ref().map(|s| s.1.clone());
         let vrows = a..(b + 1).min(gh + 1);
         let (v, dv) = (&mut self.v[vrows.start * gw..vrows.end * gw], &mut self.dv[vrows.start * gw..vrows.end * gw]);
         face_velocities((v, dv), (gw, vrows), &mut vbands, &vspans, &mut self.row_sums);
-        self.mass[cr.clone()].fill(0.0);
-        for (band, span) in self.bands.iter_mut().zip(&spans) {
-            let c = span.0.start * gw..span.0.end * gw;
-            debug_assert!(c.is_empty() || (c.start >= cr.start && c.end <= cr.end));
+        self.mass[a * gw..b * gw].fill(0.0);
+        for (band, span) in self.bands.iter_mut().zip(&uspans) {
+            let c = span.start * gw..span.end * gw;
             for (s, b) in self.mass[c.clone()].iter_mut().zip(&mut band.mass[c]) {
                 *s += *b;
                 *b = 0.0;

@@ -134,8 +134,9 @@ impl Checker {
         let m = if self.whole { 0 } else { m };
         self.split_row = (m >= 2 && m + 2 < self.rows).then_some(m);
         if self.split_row.is_none() {
+            let sweeps = Sweeps { inv_open: &self.inv_open, rhs: &self.rhs, w2, omega };
             for _ in 0..iterations {
-                self.sweep(omega);
+                sweeps.sweep(&mut self.p, &self.runs);
             }
             return;
         }
@@ -157,7 +158,7 @@ impl Checker {
         }
         // Row m - 1 (the upper block's last) and row m (the lower block's first).
         let (last_up, first_low) = (start(m - 1)..start(m), start(m)..start(m + 1));
-        let (inv_open, rhs) = (&self.inv_open, &self.rhs);
+        let sweeps = Sweeps { inv_open: &self.inv_open, rhs: &self.rhs, w2, omega };
         let mut left = iterations;
         while left > 0 {
             let k = left.min(EXCHANGE_EVERY);
@@ -166,11 +167,7 @@ impl Checker {
             let (ur, lr) = (&self.block_runs[0], &self.block_runs[1]);
             let block = |p: &mut [Vec<f32>; 2], runs: &[(u32, u32)]| {
                 for _ in 0..k {
-                    for c in 0..2 {
-                        let [a, b] = &mut *p;
-                        let (mine, other) = if c == 0 { (a, &*b) } else { (b, &*a) };
-                        checker_pass(mine, other, &inv_open[c], &rhs[c], w2, runs, c, omega);
-                    }
+                    sweeps.sweep(p, runs);
                 }
             };
             pool.install(|| join_awake(|| block(up, ur), || block(low, lr)));
@@ -182,16 +179,6 @@ impl Checker {
         let n = self.p[0].len();
         for c in 0..2 {
             self.p[c][start(m)..n].copy_from_slice(&self.lower[c][start(m)..n]);
-        }
-    }
-
-    /// One red-black sweep over the runs (cells outside them are not fluid and stay at 0
-    /// whatever a sweep does, so leaving them out changes no bit).
-    pub(super) fn sweep(&mut self, omega: f32) {
-        for c in 0..2 {
-            let [a, b] = &mut self.p;
-            let (mine, other) = if c == 0 { (a, &*b) } else { (b, &*a) };
-            checker_pass(mine, other, &self.inv_open[c], &self.rhs[c], self.w2, &self.runs, c, omega);
         }
     }
 
@@ -209,6 +196,27 @@ impl Checker {
                     _ => self.runs.push((lo as u32, hi as u32)),
                 }
             }
+        }
+    }
+}
+
+/// What a red-black sweep reads besides the pressure: each colour's stencil, the packed row
+/// width and the over-relaxation.
+struct Sweeps<'a> {
+    inv_open: &'a [Vec<f32>; 2],
+    rhs: &'a [Vec<f32>; 2],
+    w2: usize,
+    omega: f32,
+}
+
+impl Sweeps<'_> {
+    /// One red-black sweep of the pressure `p` (both colours) over `runs` (cells outside them are
+    /// not fluid and stay at 0 whatever a sweep does, so leaving them out changes no bit).
+    fn sweep(&self, p: &mut [Vec<f32>; 2], runs: &[(u32, u32)]) {
+        for c in 0..2 {
+            let [a, b] = &mut *p;
+            let (mine, other) = if c == 0 { (a, &*b) } else { (b, &*a) };
+            checker_pass(mine, other, &self.inv_open[c], &self.rhs[c], self.w2, runs, c, self.omega);
         }
     }
 }
