@@ -482,7 +482,15 @@ unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell:
             if live < LANES {
                 mask &= (1u32 << live) - 1;
             }
-            if mask != 0 {
+            if mask & mask.wrapping_sub(1) == 0 {
+                // No pair or one (most tests that find any find one): the scalar step, the same
+                // operations as a lane of the vector one, so the same bits, without a 16-lane
+                // square root and two divisions for one lane. With two or more, the vector step
+                // was faster (alternated runs).
+                if mask != 0 {
+                    pair::<FX>(ls, a, b0 + mask.trailing_zeros() as usize, p.materials, p);
+                }
+            } else {
                 // SAFETY: as above; the store's buffers hold LANES past b0 (the padding).
                 unsafe { pairs_avx512::<FX>(ls, a, b0, mask as u16, p, one) };
             }
