@@ -69,6 +69,22 @@ pub(crate) struct LocalStore {
     t: Vec<f32>,
     oh: Vec<f32>,
     ot: Vec<u64>,
+    /// The lane tests of a cell that found a pair, in test order (see [`cell_pairs_avx512`]).
+    hits: Vec<Hit>,
+}
+
+/// A lane test that found pairs: particle a, the first partner lane b0 and the lanes' mask.
+#[derive(Clone, Copy, Default)]
+struct Hit {
+    a: u32,
+    b0: u32,
+    mask: u32,
+}
+
+/// The most lane tests a cell of `n` particles makes (each particle against the later ones,
+/// LANES at a time), plus one: the test loop writes every test's slot before deciding to keep it.
+fn tests_bound(n: usize) -> usize {
+    n * n.div_ceil(LANES) + 1
 }
 
 impl LocalStore {
@@ -81,6 +97,7 @@ impl LocalStore {
     /// list first (a scheduling accident) never decides whether a frame allocates.
     pub(crate) fn reserve(&mut self, n: usize) {
         self.size(n, Sizing::Capacity);
+        Sizing::Capacity.apply(&mut self.hits, tests_bound(n));
     }
 
     /// Sizes every buffer, inputs and outputs alike, so that [`LocalStore::reserve`] and
@@ -148,6 +165,7 @@ impl LocalStore {
             v[n..padded].fill(0.0);
         }
         self.cxy[n..padded].fill(0);
+        Sizing::Length.apply(&mut self.hits, tests_bound(n));
         for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq] {
             v[..n].fill(0.0);
         }
@@ -471,6 +489,10 @@ unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell:
     // the pointers are in use.
     let lanes =
         LanePtrs { xs: ls.x.as_ptr(), ys: ls.y.as_ptr(), rs: ls.r.as_ptr(), bs: ls.b.as_ptr(), cxys: ls.cxy.as_ptr() };
+    // First every test, without a branch on its outcome (a fifth find a pair, at random): each
+    // writes its slot and keeps it when it found any. Then the pairs, in the tests' order.
+    let hits = &mut ls.hits[..tests_bound(n)];
+    let mut kept = 0;
     for a in 0..n {
         let (xa, ya, ra, ba, ca) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a], ls.cxy[a]);
         let mut b0 = a + 1;
@@ -478,23 +500,25 @@ unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell:
             // SAFETY: the CPU has AVX-512F and BW (the caller's promise); b0 + LANES <= padded
             // (above).
             let mut mask = unsafe { lane_mask_avx512(&lanes, b0, (xa, ya, ra, ba), ca, cell) };
+            // Lanes past the cell's last particle are padding.
             let live = n - b0;
-            if live < LANES {
-                mask &= (1u32 << live) - 1;
-            }
-            if mask & mask.wrapping_sub(1) == 0 {
-                // No pair or one (most tests that find any find one): the scalar step, the same
-                // operations as a lane of the vector one, so the same bits, without a 16-lane
-                // square root and two divisions for one lane. With two or more, the vector step
-                // was faster (alternated runs).
-                if mask != 0 {
-                    pair::<FX>(ls, a, b0 + mask.trailing_zeros() as usize, p.materials, p);
-                }
-            } else {
-                // SAFETY: as above; the store's buffers hold LANES past b0 (the padding).
-                unsafe { pairs_avx512::<FX>(ls, a, b0, mask as u16, p, one) };
-            }
+            mask &= if live < LANES { (1u32 << live) - 1 } else { u32::MAX };
+            hits[kept] = Hit { a: a as u32, b0: b0 as u32, mask };
+            kept += (mask != 0) as usize;
             b0 += LANES;
+        }
+    }
+    for k in 0..kept {
+        let Hit { a, b0, mask } = ls.hits[k];
+        let (a, b0) = (a as usize, b0 as usize);
+        if mask & (mask - 1) == 0 {
+            // One pair (most tests that find any find one): the scalar step, the same operations
+            // as a lane of the vector one, so the same bits, without a 16-lane square root and
+            // two divisions for one lane.
+            pair::<FX>(ls, a, b0 + mask.trailing_zeros() as usize, p.materials, p);
+        } else {
+            // SAFETY: as above; the store's buffers hold LANES past b0 (the padding).
+            unsafe { pairs_avx512::<FX>(ls, a, b0, mask as u16, p, one) };
         }
     }
 }
