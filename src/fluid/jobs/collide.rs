@@ -497,12 +497,11 @@ unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell:
         let (xa, ya, ra, ba, ca) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a], ls.cxy[a]);
         let mut b0 = a + 1;
         while b0 < n {
+            // No mask for the lanes past the cell's last particle: `load` put the padding 1e9
+            // px away (x and y), with radius and bias 0, so the distance test fails there.
             // SAFETY: the CPU has AVX-512F and BW (the caller's promise); b0 + LANES <= padded
             // (above).
-            let mut mask = unsafe { lane_mask_avx512(&lanes, b0, (xa, ya, ra, ba), ca, cell) };
-            // Lanes past the cell's last particle are padding.
-            let live = n - b0;
-            mask &= if live < LANES { (1u32 << live) - 1 } else { u32::MAX };
+            let mask = unsafe { lane_mask_avx512(&lanes, b0, (xa, ya, ra, ba), ca, cell) };
             hits[kept] = Hit { a: a as u32, b0: b0 as u32, mask };
             kept += (mask != 0) as usize;
             b0 += LANES;
