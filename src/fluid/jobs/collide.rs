@@ -432,7 +432,10 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
 fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize, cx: u32, cy: u32, p: &PairParams) {
     let nm = p.materials;
     // A cell of one material (the common case) takes its pair constants once, not per pair.
-    let one = ls.mat[..n].iter().all(|&m| m == ls.mat[0]);
+    // A fold over the whole list rather than `all`, whose early exit is a branch per particle:
+    // this compiles to vector compares.
+    let m0 = ls.mat[0];
+    let one = ls.mat[..n].iter().fold(true, |all, &m| all & (m == m0));
     let cell = cell_word(cx, cy);
     if AVX512 {
         // SAFETY: `AVX512` is set only where the CPU has AVX-512F and BW (see `run`).
