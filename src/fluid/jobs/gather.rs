@@ -45,7 +45,11 @@ impl Cursors {
     fn entry(&mut self, grid: &Grid, c: usize, particle: u32) -> usize {
         if self.tag[c] != self.generation {
             let r = grid.cell(c);
-            let pos = grid.entries[r.clone()].partition_point(|&e| e < particle);
+            let list = &grid.entries[r.clone()];
+            // Mostly a packet's first visit to a cell comes from the cell's first particle: then
+            // there is nothing to search for.
+            let pos =
+                if list.first().is_some_and(|&e| e >= particle) { 0 } else { list.partition_point(|&e| e < particle) };
             self.next[c] = (r.start + pos) as u32;
             self.tag[c] = self.generation;
         }
