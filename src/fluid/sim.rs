@@ -84,6 +84,7 @@ struct WorkerScratch {
     cursors: jobs::gather::Cursors,
     fill_starts: Vec<u32>,
     fill_cursor: Vec<u32>,
+    count_hist: Vec<u32>,
 }
 
 /// Packet bounds, reused every frame.
@@ -1116,10 +1117,15 @@ impl Sim {
         let rows = &self.bounds.region_rows;
         let cells = &self.bounds.region_cells;
         let counts = &mut self.grid.start[1..];
+        let scratch = &self.scratch;
         pool.install(|| {
             run_packets(counts, cells, 0, &|k, _c0, counts: &mut [u32]| {
                 let start = Instant::now();
-                let n = jobs::grid_build::count(keys, key_rows, shape, rows[k], rows[k + 1], counts);
+                let w = spu_pool::worker_index() % scratch.len();
+                let mut s = scratch[w].lock().unwrap_or_else(|e| e.into_inner());
+                let hist = &mut s.count_hist;
+                let n = jobs::grid_build::count(keys, key_rows, shape, rows[k], rows[k + 1], counts, hist);
+                drop(s);
                 push_record(records, frame_start, Job::Grid, start, n);
             });
         });
@@ -1187,6 +1193,7 @@ impl Sim {
             s.cursors.size_for(cells);
             grow_to(&mut s.fill_starts, fill);
             grow_to(&mut s.fill_cursor, fill);
+            grow_to(&mut s.count_hist, jobs::grid_build::hist_len(self.shape.gw, self.shape.gh));
         }
     }
 

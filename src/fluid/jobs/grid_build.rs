@@ -36,7 +36,15 @@ fn chunks_in<'a>(
 }
 
 /// Counts, for cell rows `gy0..gy1`, how many particles each cell lists (`counts[c - gy0·gw]`).
-/// `rows` is [`chunk_rows`] of `keys`.
+/// `rows` is [`chunk_rows`] of `keys`; `hist` is scratch ([`hist_len`] of the grid's rows).
+///
+/// A key adds one to a histogram of keys by top-left cell and shape (wide, tall), and the
+/// counts are taken from it afterwards: a cell lists the keys whose top-left cell it is, the
+/// wide ones from its left, the tall ones from above and the wide and tall ones from above
+/// left. Adding to the four cells a key reaches made four read-modify-writes a key, each
+/// waiting on the last key's (the particles are in cell order, so keys in a row share cells);
+/// here there is one, and it alternates between two histograms, so that two keys in a row never
+/// wait on each other.
 pub(crate) fn count(
     keys: &[u32],
     rows: &[(u32, u32)],
@@ -44,32 +52,63 @@ pub(crate) fn count(
     gy0: usize,
     gy1: usize,
     counts: &mut [u32],
+    hist: &mut Vec<u32>,
 ) -> u32 {
-    counts.fill(0);
     let gw = shape.gw;
-    let mut listed = 0;
-    // A region without cells lists nothing.
-    let Some(last) = counts.len().checked_sub(1) else { return 0 };
-    // Branch-free: every key adds to its four cells, 0 where the range has no second column
-    // or row or a row lies outside the region (at an index clamped into the counts, where
-    // adding 0 changes nothing).
-    let (y0, y1) = (gy0 as isize, gy1 as isize);
-    for &k in chunks_in(keys, rows, gy0, gy1).flat_map(|(_, c)| c) {
+    let region = gy1 - gy0;
+    if counts.is_empty() || gw == 0 {
+        return 0;
+    }
+    // Histogram rows gy0 - 1 ..gy1 (the row above the region holds the keys that reach down
+    // into it), four shapes a cell, two copies.
+    let plane = (region + 1) * gw * 4;
+    hist.clear();
+    hist.resize(2 * plane, 0);
+    let (even, odd) = hist.split_at_mut(plane);
+    let last = plane - 1;
+    // Where a key goes, and 1 if its top-left row is one of the histogram's (0 at an index
+    // clamped into it otherwise, where adding 0 changes nothing).
+    let slot = |k: u32| {
         let k = Key(k);
-        let (cx, cy) = (k.cx0() as isize, k.cy0() as isize);
-        let wide = (k.cx1() > k.cx0()) as u32;
-        let tall = (k.cy1() > k.cy0()) as u32;
-        let r0 = (cy >= y0 && cy < y1) as u32;
-        let r1 = tall & (cy + 1 >= y0 && cy + 1 < y1) as u32;
-        let i0 = ((cy - y0) * gw as isize + cx).clamp(0, last as isize) as usize;
-        let i1 = ((cy + 1 - y0) * gw as isize + cx).clamp(0, last as isize) as usize;
-        counts[i0] += r0;
-        counts[(i0 + 1).min(last)] += r0 & wide;
-        counts[i1] += r1;
-        counts[(i1 + 1).min(last)] += r1 & wide;
-        listed += r0 + (r0 & wide) + r1 + (r1 & wide);
+        let r = k.cy0() as isize - (gy0 as isize - 1);
+        let inside = (r >= 0 && r <= region as isize) as u32;
+        let shape = (k.cx1() > k.cx0()) as usize | ((k.cy1() > k.cy0()) as usize) << 1;
+        let at = ((r.clamp(0, region as isize) as usize * gw + k.cx0()) * 4 + shape).min(last);
+        (at, inside)
+    };
+    for (_, chunk) in chunks_in(keys, rows, gy0, gy1) {
+        let mut two = chunk.chunks_exact(2);
+        for k in &mut two {
+            let ((a, x), (b, y)) = (slot(k[0]), slot(k[1]));
+            even[a] += x;
+            odd[b] += y;
+        }
+        for &k in two.remainder() {
+            let (a, x) = slot(k);
+            even[a] += x;
+        }
+    }
+    let h = |at: usize| even[at] + odd[at];
+    let mut listed = 0;
+    for (j, row) in counts.chunks_mut(gw).enumerate().take(region) {
+        // Histogram rows: the one above this cell row, and this one.
+        let (above, here) = (j * gw * 4, (j + 1) * gw * 4);
+        for (cx, n) in row.iter_mut().enumerate() {
+            let (a, u) = (here + cx * 4, above + cx * 4);
+            let mut c = h(a) + h(a + 1) + h(a + 2) + h(a + 3) + h(u + 2) + h(u + 3);
+            if cx > 0 {
+                c += h(a - 4 + 1) + h(a - 4 + 3) + h(u - 4 + 3);
+            }
+            *n = c;
+            listed += c;
+        }
     }
     listed
+}
+
+/// The scratch [`count`] needs for any region of a grid `gw` wide and `gh` tall.
+pub(crate) fn hist_len(gw: usize, gh: usize) -> usize {
+    2 * (gh + 1) * gw * 4
 }
 
 /// Fills the lists of cell rows `gy0..gy1`. `starts[c]` is where cell `gy0·gw + c` begins, relative
@@ -151,7 +190,7 @@ mod tests {
             let gy1 = gy0 + 1 + rnd() % (gh - gy0);
             let want: Vec<u32> = reached(&keys, gw, (gy0, gy1)).iter().map(|l| l.len() as u32).collect();
             let mut got = vec![7u32; want.len()];
-            let listed = count(&keys, &rows, &shape, gy0, gy1, &mut got);
+            let listed = count(&keys, &rows, &shape, gy0, gy1, &mut got, &mut Vec::new());
             assert_eq!(got, want, "{gw}×{gh}, rows {gy0}..{gy1}");
             assert_eq!(listed, want.iter().sum::<u32>());
         }
@@ -181,7 +220,7 @@ mod tests {
             let gy1 = gy0 + 1 + rnd() % (gh - gy0);
             let want = reached(&keys, gw, (gy0, gy1));
             let mut counts = vec![0u32; want.len()];
-            let total = count(&keys, &rows, &shape, gy0, gy1, &mut counts) as usize;
+            let total = count(&keys, &rows, &shape, gy0, gy1, &mut counts, &mut Vec::new()) as usize;
             let starts: Vec<u32> = counts.iter().scan(0, |s, &c| Some(std::mem::replace(s, *s + c))).collect();
             let (mut entries, mut cursor) = (vec![u32::MAX; total], Vec::new());
             fill(&keys, &rows, &shape, gy0, gy1, &starts, &mut entries, &mut cursor);
