@@ -3,7 +3,7 @@
 //! fit the local-store budget. The game side talks to it through direct calls between frames and
 //! through the command queue. Knows nothing of rendering or the editor.
 
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
 use glam::Vec2;
@@ -85,6 +85,12 @@ struct WorkerScratch {
     fill_starts: Vec<u32>,
     fill_cursor: Vec<u32>,
     count_hist: Vec<u32>,
+}
+
+/// The scratch of the worker running this packet (every packet of a job takes its worker's).
+fn worker_scratch(scratch: &[Mutex<WorkerScratch>]) -> MutexGuard<'_, WorkerScratch> {
+    let w = spu_pool::worker_index() % scratch.len();
+    scratch[w].lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// Packet bounds, reused every frame.
@@ -802,8 +808,7 @@ impl Sim {
         pool.install(|| {
             run_packets(out, bounds, 0, &|k, e0, (out, fx): (&mut [EntryOut], Option<&mut [EntryFx]>)| {
                 let start = Instant::now();
-                let w = spu_pool::worker_index() % scratch.len();
-                let mut s = scratch[w].lock().unwrap_or_else(|e| e.into_inner());
+                let mut s = worker_scratch(scratch);
                 let n = jobs::collide::run(grid, shape, cells[k], e0, out, fx, &inputs, &params, &mut s.ls);
                 drop(s);
                 push_record(records, frame_start, Job::Collide, start, n);
@@ -840,8 +845,7 @@ impl Sim {
         pool.install(|| {
             run_packets(data, bounds, 0, &|_k, i0, ((x, y), (px, py), (b, (temp, touched))): Gathered| {
                 let start = Instant::now();
-                let w = spu_pool::worker_index() % scratch.len();
-                let mut s = scratch[w].lock().unwrap_or_else(|e| e.into_inner());
+                let mut s = worker_scratch(scratch);
                 let items = jobs::gather::run(
                     grid,
                     shape,
@@ -1121,8 +1125,7 @@ impl Sim {
         pool.install(|| {
             run_packets(counts, cells, 0, &|k, _c0, counts: &mut [u32]| {
                 let start = Instant::now();
-                let w = spu_pool::worker_index() % scratch.len();
-                let mut s = scratch[w].lock().unwrap_or_else(|e| e.into_inner());
+                let mut s = worker_scratch(scratch);
                 let hist = &mut s.count_hist;
                 let n = jobs::grid_build::count(keys, key_rows, shape, rows[k], rows[k + 1], counts, hist);
                 drop(s);
@@ -1152,8 +1155,7 @@ impl Sim {
                 let start = Instant::now();
                 let (c0, c1) = (rows[k] * gw, rows[k + 1] * gw);
                 let local: &[u32] = &starts[c0..c1];
-                let w = spu_pool::worker_index() % scratch.len();
-                let mut s = scratch[w].lock().unwrap_or_else(|e| e.into_inner());
+                let mut s = worker_scratch(scratch);
                 let WorkerScratch { fill_starts, fill_cursor, .. } = &mut *s;
                 // Starts relative to this region's slice.
                 fill_starts.clear();

@@ -56,7 +56,7 @@ pub(crate) fn count(
 ) -> u32 {
     let gw = shape.gw;
     let region = gy1 - gy0;
-    if counts.is_empty() || gw == 0 {
+    if counts.is_empty() {
         return 0;
     }
     // Histogram rows gy0 - 1 ..gy1 (the row above the region holds the keys that reach down
@@ -72,7 +72,7 @@ pub(crate) fn count(
         let k = Key(k);
         let r = k.cy0() as isize - (gy0 as isize - 1);
         let inside = (r >= 0 && r <= region as isize) as u32;
-        let shape = (k.cx1() > k.cx0()) as usize | ((k.cy1() > k.cy0()) as usize) << 1;
+        let shape = if k.cx1() > k.cx0() { WIDE } else { 0 } | if k.cy1() > k.cy0() { TALL } else { 0 };
         let at = ((r.clamp(0, region as isize) as usize * gw + k.cx0()) * 4 + shape).min(last);
         (at, inside)
     };
@@ -95,9 +95,12 @@ pub(crate) fn count(
         let (above, here) = (j * gw * 4, (j + 1) * gw * 4);
         for (cx, n) in row.iter_mut().enumerate() {
             let (a, u) = (here + cx * 4, above + cx * 4);
-            let mut c = h(a) + h(a + 1) + h(a + 2) + h(a + 3) + h(u + 2) + h(u + 3);
+            // Its own keys, of any shape; the tall ones from above.
+            let mut c = h(a) + h(a + WIDE) + h(a + TALL) + h(a + WIDE + TALL) + h(u + TALL) + h(u + WIDE + TALL);
             if cx > 0 {
-                c += h(a - 4 + 1) + h(a - 4 + 3) + h(u - 4 + 3);
+                // The wide ones from the left, the wide and tall ones from above left.
+                let (left, above_left) = (a - 4, u - 4);
+                c += h(left + WIDE) + h(left + WIDE + TALL) + h(above_left + WIDE + TALL);
             }
             *n = c;
             listed += c;
@@ -105,6 +108,11 @@ pub(crate) fn count(
     }
     listed
 }
+
+/// A key's shape in [`count`]'s histogram (four slots a cell): its range has a second column,
+/// a second row.
+const WIDE: usize = 1;
+const TALL: usize = 2;
 
 /// The scratch [`count`] needs for any region of a grid `gw` wide and `gh` tall.
 pub(crate) fn hist_len(gw: usize, gh: usize) -> usize {
