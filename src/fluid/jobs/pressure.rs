@@ -11,7 +11,7 @@ use std::ops::Range;
 use glam::Vec2;
 
 use crate::field::DistanceField;
-use crate::fluid::split::each_awake;
+use crate::fluid::split::{each_awake, join_awake};
 use crate::fluid::spu_pool::SpuPool;
 
 mod red_black;
@@ -73,8 +73,8 @@ pub(crate) struct PressureGrid {
     /// (gw × (gh + 1)).
     u: Vec<f32>,
     v: Vec<f32>,
-    /// One row of a face lattice's splat sums (see [`PressureGrid::take_bands`]).
-    row_sums: Vec<[f32; 2]>,
+    /// One row of a face lattice's splat sums, per block of rows (see [`PressureGrid::take_blocks`]).
+    row_sums: [Vec<[f32; 2]>; 2],
     /// Per cell: particle weight, kind, divergence, pressure.
     mass: Vec<f32>,
     kind: Vec<u8>,
@@ -95,11 +95,15 @@ pub(crate) struct PressureGrid {
     /// Per cell: the field says wall at its centre; emptied when the field changes
     /// ([`PressureGrid::walls_changed`]) or the grid is resized, and computed again when empty.
     solid: Vec<bool>,
-    /// Scratch of [`stencil_rows`].
-    edges: Vec<u8>,
+    /// Scratch of [`stencil_rows`], per block of rows.
+    edges: [Vec<u8>; 2],
     /// The cell rows the last solve's particles reached (see [`PressureGrid::rows_to_solve`]);
     /// `None` when every row must be worked on (a new grid, new walls).
     last_rows: Option<(usize, usize)>,
+    /// For tests: the blocks of rows before and after the solve meet this many rows into the
+    /// rows solved (at most at their end) instead of where the third band begins.
+    #[cfg(test)]
+    blocks_at: Option<usize>,
 }
 
 /// Bands of particles the splat runs in parallel: fixed index ranges (a quarter of the particles
@@ -119,7 +123,7 @@ fn stencils(gx: f32, gy: f32, gw: usize, gh: usize) -> [(usize, f32); 4] {
 
 /// One band's own splat sums over the whole grid: (velocity × weight, weight) on the u-faces
 /// ((gw + 1) × gh) and the v-faces (gw × (gh + 1)), and the cell weights (gw × gh). All zero
-/// between solves: the solve zeroes what it takes from them (see [`PressureGrid::take_bands`]).
+/// between solves: the solve zeroes what it takes from them (see [`PressureGrid::take_blocks`]).
 #[derive(Default)]
 struct BandSums {
     u: Vec<[f32; 2]>,
@@ -342,13 +346,15 @@ fn stencil_rows(
     }
 }
 
-/// Face velocities on lattice rows `rows` (of `stride` faces; `val` and `copy` hold those rows):
-/// per row, the bands' (velocity × weight, weight) sums added in band order into `sums`, taken
-/// out of the bands whose `spans` hold the row, then velocity = sum / weight (0 without weight).
+/// Face velocities on lattice rows `rows` (of `stride` faces; `val` and `copy` hold those rows,
+/// the bands' slices rows from `first` on): per row, the bands' (velocity × weight, weight) sums
+/// added in band order into `sums`, taken out of the bands whose `spans` hold the row, then
+/// velocity = sum / weight (0 without weight).
 fn face_velocities(
     (val, copy): (&mut [f32], &mut [f32]),
     (stride, rows): (usize, Range<usize>),
     bands: &mut [&mut [[f32; 2]]; BANDS],
+    first: usize,
     spans: &[Range<usize>; BANDS],
     sums: &mut Vec<[f32; 2]>,
 ) {
@@ -361,7 +367,7 @@ fn face_velocities(
         sums.fill([0.0; 2]);
         for (band, span) in bands.iter_mut().zip(spans) {
             if span.contains(&r) {
-                for (s, b) in sums.iter_mut().zip(&mut band[r * stride..(r + 1) * stride]) {
+                for (s, b) in sums.iter_mut().zip(&mut band[(r - first) * stride..(r - first + 1) * stride]) {
                     s[0] += b[0];
                     s[1] += b[1];
                     *b = [0.0; 2];
@@ -392,6 +398,113 @@ fn stencil(t: f32, n: usize) -> (usize, f32) {
     (i as usize, (t - i as f32).max(0.0).min(1.0))
 }
 
+/// One block of rows' share of [`PressureGrid::take_blocks`]: its cell rows of the u-face, cell
+/// weight and kind lattices, its v-face rows, and the same rows of every band's sums.
+struct TakeBlock<'a> {
+    rows: Range<usize>,
+    vrows: Range<usize>,
+    u: (&'a mut [f32], &'a mut [f32]),
+    v: (&'a mut [f32], &'a mut [f32]),
+    mass: &'a mut [f32],
+    kind: &'a mut [u8],
+    bu: [&'a mut [[f32; 2]]; BANDS],
+    bv: [&'a mut [[f32; 2]]; BANDS],
+    bm: [&'a mut [f32]; BANDS],
+    sums: &'a mut Vec<[f32; 2]>,
+}
+
+impl TakeBlock<'_> {
+    /// The block's rows, reading nothing another block writes: a cell's kind is solid exactly
+    /// where `solid` says so (the kinds are classified from it), so the faces take their walls
+    /// from `solid`, also the v-faces on the block's first row, whose upper cells are the block
+    /// above's, being classified meanwhile.
+    fn run(
+        self,
+        (uspans, vspans): (&[Range<usize>; BANDS], &[Range<usize>; BANDS]),
+        (gw, gh): (usize, usize),
+        solid: &[bool],
+        fluid_mass: f32,
+    ) {
+        let TakeBlock { rows, vrows, u: (u, du), v: (v, dv), mass, kind, mut bu, mut bv, bm, sums } = self;
+        face_velocities((&mut *u, du), (gw + 1, rows.clone()), &mut bu, rows.start, uspans, sums);
+        face_velocities((&mut *v, dv), (gw, vrows.clone()), &mut bv, vrows.start, vspans, sums);
+        mass.fill(0.0);
+        for (band, span) in bm.into_iter().zip(uspans) {
+            let (lo, hi) = (span.start.max(rows.start), span.end.min(rows.end));
+            if lo < hi {
+                let c = (lo - rows.start) * gw..(hi - rows.start) * gw;
+                for (s, b) in mass[c.clone()].iter_mut().zip(&mut band[c]) {
+                    *s += *b;
+                    *b = 0.0;
+                }
+            }
+        }
+        let own = &solid[rows.start * gw..rows.end * gw];
+        for ((k, &solid), &m) in kind.iter_mut().zip(own).zip(mass.iter()) {
+            *k = if solid {
+                SOLID
+            } else if m >= fluid_mass {
+                FLUID
+            } else {
+                AIR
+            };
+        }
+        // Faces touching a solid carry no flow; so do the faces on the grid's border (beyond it
+        // counts as solid). The copies keep the splatted velocities.
+        for (j, u) in rows.clone().zip(u.chunks_mut(gw + 1)) {
+            let row = &solid[j * gw..(j + 1) * gw];
+            u[0] = 0.0;
+            u[gw] = 0.0;
+            for (u, pair) in u[1..gw].iter_mut().zip(row.windows(2)) {
+                if pair[0] || pair[1] {
+                    *u = 0.0;
+                }
+            }
+        }
+        for (j, v) in vrows.zip(v.chunks_mut(gw)) {
+            if j == 0 || j == gh {
+                v.fill(0.0);
+                continue;
+            }
+            let (above, below) = (&solid[(j - 1) * gw..j * gw], &solid[j * gw..(j + 1) * gw]);
+            for ((v, &t), &b) in v.iter_mut().zip(above).zip(below) {
+                if t || b {
+                    *v = 0.0;
+                }
+            }
+        }
+    }
+}
+
+/// One block of rows' share of [`PressureGrid::stencil_blocks`]: its cell rows of the divergence
+/// and the pressure, its padded rows (`padded`, which hold the padded cell rows
+/// `cells.start + 1..cells.end + 1` that get a stencil) of the padded lattices, and the packed
+/// arrays from its first packed row on.
+struct StencilBlock<'a> {
+    cells: Range<usize>,
+    padded: Range<usize>,
+    div: &'a mut [f32],
+    p: &'a mut [f32],
+    so: &'a mut [f32],
+    rhs: &'a mut [f32],
+    pad: &'a mut [f32],
+    packed: red_black::PackedRows<'a>,
+    edges: &'a mut Vec<u8>,
+}
+
+impl StencilBlock<'_> {
+    fn run(self, (gw, gh): (usize, usize), l: &Lattices<'_>, consts: (f32, f32, f32), (w2, pw): (usize, usize)) {
+        let StencilBlock { cells, padded, div, p, so, rhs, pad, packed, edges } = self;
+        // The stencil's rows within the block's padded ones.
+        let inner = (cells.start + 1 - padded.start) * pw..(cells.end + 1 - padded.start) * pw;
+        if !cells.is_empty() {
+            let (so, rhs, pad) = (&mut so[inner.clone()], &mut rhs[inner.clone()], &mut pad[inner]);
+            stencil_rows((gw, gh), cells.start, l, consts, (div, p), (so, rhs, pad), edges);
+        }
+        packed.fill(Stencil { inv_open: so, rhs }, pad, (w2, pw), padded);
+    }
+}
+
 impl PressureGrid {
     pub fn resize(&mut self, gw: usize, gh: usize, h: f32) {
         if self.gw == gw && self.gh == gh && self.h == h {
@@ -409,8 +522,10 @@ impl PressureGrid {
             v.clear();
             v.resize(gw * (gh + 1), 0.0);
         }
-        self.row_sums.clear();
-        self.row_sums.resize(gw + 1, [0.0; 2]);
+        for sums in &mut self.row_sums {
+            sums.clear();
+            sums.resize(gw + 1, [0.0; 2]);
+        }
         for v in [&mut self.mass, &mut self.div, &mut self.p] {
             v.clear();
             v.resize(n, 0.0);
@@ -510,14 +625,9 @@ impl PressureGrid {
         let ((a, b), reached) = self.rows_to_solve();
         let full = self.last_rows.is_none();
         self.last_rows = Some(reached);
-        // Those rows of the u-face, v-face and cell lattices.
-        let (ur, vr, cr) = (a * (gw + 1)..b * (gw + 1), a * gw..(b + 1).min(gh + 1) * gw, a * gw..b * gw);
-        self.take_bands((a, b));
         // Cells: solid where the field says wall at the centre (kept until the field changes),
         // fluid where dense enough. The classification samples the field at every cell, rarely
-        // (new walls): rows in parallel. The passes over the cells below run on this worker
-        // alone: split by rows on two workers they were slower (~5 % of the solve, alternated
-        // in one process), their lattices crossing between the cores' caches at every pass.
+        // (new walls): rows in parallel.
         use rayon::prelude::*;
         if self.solid.len() != gw * gh {
             self.solid.resize(gw * gh, false);
@@ -532,73 +642,54 @@ impl PressureGrid {
                 |solid| solid.chunks_mut(gw).enumerate().for_each(cells),
             );
         }
-        let fluid_mass = s.fluid_fraction * rest;
-        let cells = (&mut self.kind[cr.clone()], &self.solid[cr.clone()], &self.mass[cr.clone()]);
-        for ((k, &solid), &m) in cells.0.iter_mut().zip(cells.1).zip(cells.2) {
-            *k = if solid {
-                SOLID
-            } else if m >= fluid_mass {
-                FLUID
-            } else {
-                AIR
-            };
-        }
-        // Faces touching a solid carry no flow; so do the faces on the grid's border (beyond it
-        // counts as solid).
-        let kinds = &self.kind;
-        let u_faces = &|(u, row): (&mut [f32], &[u8])| {
-            let (first, last) = (0, gw);
-            u[first] = 0.0;
-            u[last] = 0.0;
-            for (u, pair) in u[1..gw].iter_mut().zip(row.windows(2)) {
-                if pair[0] == SOLID || pair[1] == SOLID {
-                    *u = 0.0;
-                }
-            }
-        };
-        let v_faces = &|(j, v): (usize, &mut [f32])| {
-            let j = a + j;
-            if j == 0 || j == gh {
-                v.fill(0.0);
-                return;
-            }
-            let (above, below) = (&kinds[(j - 1) * gw..j * gw], &kinds[j * gw..(j + 1) * gw]);
-            for ((v, &t), &b) in v.iter_mut().zip(above).zip(below) {
-                if t == SOLID || b == SOLID {
-                    *v = 0.0;
-                }
-            }
-        };
-        self.u[ur.clone()].chunks_mut(gw + 1).zip(kinds[cr.clone()].chunks(gw)).for_each(u_faces);
-        self.v[vr.clone()].chunks_mut(gw).enumerate().for_each(v_faces);
-        // Each cell's stencil and right-hand side (see `stencil_rows`).
+        // The passes before the sweeps work row by row, so they run in two blocks of rows side
+        // by side (on one worker, one after the other: the same bits either way). The blocks
+        // meet where the third band's particles begin: the splat's upper bands and the upper
+        // block then mostly share a worker, and so do their lattices' rows and the cache that
+        // holds them.
+        let r = self.bands[BANDS / 2].rows.map_or((a + b) / 2, |(f, _)| f).min(b).max(a);
+        #[cfg(test)]
+        let r = self.blocks_at.map_or(r, |k| a.saturating_add(k).min(b));
+        self.take_blocks((a, r, b), s.fluid_fraction * rest, pool);
+        // Each cell's stencil and right-hand side (see `stencil_rows`), and the solve's packed
+        // copy of them.
         let pw = gw + 2;
         if full {
             self.pad.clear();
             self.pad.resize(pw * (gh + 2), 0.0);
         }
-        // Padded rows a + 1..b + 1.
-        let inner = pw * (a + 1)..pw * (b + 1);
-        let (so, rhs, pad) = (&mut self.so[inner.clone()], &mut self.rhs[inner.clone()], &mut self.pad[inner]);
-        let (div, p) = (&mut self.div[cr.clone()], &mut self.p[cr]);
-        let lattices = Lattices { kinds: &self.kind, u: &self.u, v: &self.v, mass: &self.mass };
-        let consts = (rest, h, s.density_push);
-        stencil_rows((gw, gh), a, &lattices, consts, (div, p), (so, rhs, pad), &mut self.edges);
+        self.stencil_blocks((a, r, b), (rest, h, s.density_push), full, pool);
         // Red-black Gauss–Seidel with over-relaxation: p = max(0, p + ω((Σ p_n - h·div)/open - p)),
         // first on the cells with i + j even, then odd. Within a colour no cell reads another of
-        // its colour, so the result does not depend on the order inside a pass.
-        let st = Stencil { inv_open: &self.so, rhs: &self.rhs };
-        self.checker.pack(&self.pad, &st, (gw + 2, gh + 2), (a + 1, b + 1), full);
-        // Only the runs of cells that cover the fluid ones.
+        // its colour, so the result does not depend on the order inside a pass. Only the runs of
+        // cells that cover the fluid ones.
         self.checker.find_runs(&self.kind, gw);
         self.checker.solve(s.iterations, s.omega, pool);
-        self.checker.unpack(&mut self.pad, gw + 2, (a + 1, b + 1));
-        for j in a..b {
-            self.p[j * gw..(j + 1) * gw].copy_from_slice(&self.pad[(j + 1) * pw + 1..(j + 1) * pw + 1 + gw]);
+        self.new_faces((a, r, b), pool);
+    }
+
+    /// After the sweeps, on cell rows `a..b` (u-faces the same, v-faces `a..=b`): the pressure
+    /// out of the solve's packed arrays, then the new face velocities: walls carry no flow, open
+    /// faces get -(p_right - p_left) / h; the change is new minus splatted. Faces with air on
+    /// both sides are left alone. The faces on the grid's border touch the outside, which counts
+    /// as solid. Each pass in two blocks of rows, `a..r` and `r..b` (v-faces `r..=b`), side by
+    /// side: a v-face reads the pressure of the rows on both sides of it.
+    fn new_faces(&mut self, (a, r, b): (usize, usize, usize), pool: &SpuPool) {
+        let (gw, gh, h) = (self.gw, self.gh, self.h);
+        let pw = gw + 2;
+        let both = |x: &mut (dyn FnMut() + Send), y: &mut (dyn FnMut() + Send)| pool.install(|| join_awake(x, y));
+        {
+            let checker = &self.checker;
+            let (pad_top, pad_low) = self.pad[(a + 1) * pw..(b + 1) * pw].split_at_mut((r - a) * pw);
+            let (p_top, p_low) = self.p[a * gw..b * gw].split_at_mut((r - a) * gw);
+            let unpack = |pad: &mut [f32], p: &mut [f32], j0: usize| {
+                checker.unpack(pad, pw, j0 + 1);
+                for (p, pad) in p.chunks_mut(gw).zip(pad.chunks(pw)) {
+                    p.copy_from_slice(&pad[1..1 + gw]);
+                }
+            };
+            both(&mut || unpack(&mut *pad_top, &mut *p_top, a), &mut || unpack(&mut *pad_low, &mut *p_low, r));
         }
-        // New face velocities: walls carry no flow, open faces get -(p_right - p_left) / h; the
-        // change is new minus splatted. Faces with air on both sides are left alone. The faces on
-        // the grid's border touch the outside, which counts as solid.
         #[inline(always)]
         fn face(u: &mut f32, du: &mut f32, (a, b): (u8, u8), (pa, pb): (f32, f32), h: f32) {
             let new = if a == SOLID || b == SOLID {
@@ -612,42 +703,57 @@ impl PressureGrid {
             *u = new;
         }
         let (kinds, pres) = (&self.kind, &self.p);
-        let u_rows = &|(j, (u, du)): (usize, (&mut [f32], &mut [f32]))| {
-            let j = a + j;
-            let (row, prow) = (&kinds[j * gw..(j + 1) * gw], &pres[j * gw..(j + 1) * gw]);
-            for i in [0, gw] {
-                face(&mut u[i], &mut du[i], (SOLID, SOLID), (0.0, 0.0), h);
-            }
-            for i in 1..gw {
-                face(&mut u[i], &mut du[i], (row[i - 1], row[i]), (prow[i - 1], prow[i]), h);
-            }
-        };
-        let v_rows = &|(j, (v, dv)): (usize, (&mut [f32], &mut [f32]))| {
-            let j = a + j;
-            if j == 0 || j == gh {
-                for (v, dv) in v.iter_mut().zip(dv.iter_mut()) {
-                    face(v, dv, (SOLID, SOLID), (0.0, 0.0), h);
+        let u_rows = |j0: usize, u: &mut [f32], du: &mut [f32]| {
+            for (j, (u, du)) in (j0..).zip(u.chunks_mut(gw + 1).zip(du.chunks_mut(gw + 1))) {
+                let (row, prow) = (&kinds[j * gw..(j + 1) * gw], &pres[j * gw..(j + 1) * gw]);
+                for i in [0, gw] {
+                    face(&mut u[i], &mut du[i], (SOLID, SOLID), (0.0, 0.0), h);
                 }
-                return;
-            }
-            let (above, below) = (&kinds[(j - 1) * gw..j * gw], &kinds[j * gw..(j + 1) * gw]);
-            let (pa, pb) = (&pres[(j - 1) * gw..j * gw], &pres[j * gw..(j + 1) * gw]);
-            for i in 0..gw {
-                face(&mut v[i], &mut dv[i], (above[i], below[i]), (pa[i], pb[i]), h);
+                for i in 1..gw {
+                    face(&mut u[i], &mut du[i], (row[i - 1], row[i]), (prow[i - 1], prow[i]), h);
+                }
             }
         };
-        let (u, du) = (&mut self.u[ur.clone()], &mut self.du[ur]);
-        u.chunks_mut(gw + 1).zip(du.chunks_mut(gw + 1)).enumerate().for_each(u_rows);
-        let (v, dv) = (&mut self.v[vr.clone()], &mut self.dv[vr]);
-        v.chunks_mut(gw).zip(dv.chunks_mut(gw)).enumerate().for_each(v_rows);
+        let v_rows = |j0: usize, v: &mut [f32], dv: &mut [f32]| {
+            for (j, (v, dv)) in (j0..).zip(v.chunks_mut(gw).zip(dv.chunks_mut(gw))) {
+                if j == 0 || j == gh {
+                    for (v, dv) in v.iter_mut().zip(dv.iter_mut()) {
+                        face(v, dv, (SOLID, SOLID), (0.0, 0.0), h);
+                    }
+                    continue;
+                }
+                let (above, below) = (&kinds[(j - 1) * gw..j * gw], &kinds[j * gw..(j + 1) * gw]);
+                let (pa, pb) = (&pres[(j - 1) * gw..j * gw], &pres[j * gw..(j + 1) * gw]);
+                for i in 0..gw {
+                    face(&mut v[i], &mut dv[i], (above[i], below[i]), (pa[i], pb[i]), h);
+                }
+            }
+        };
+        let vb = (b + 1).min(gh + 1);
+        let (u_top, u_low) = self.u[a * (gw + 1)..b * (gw + 1)].split_at_mut((r - a) * (gw + 1));
+        let (du_top, du_low) = self.du[a * (gw + 1)..b * (gw + 1)].split_at_mut((r - a) * (gw + 1));
+        let (v_top, v_low) = self.v[a * gw..vb * gw].split_at_mut((r - a) * gw);
+        let (dv_top, dv_low) = self.dv[a * gw..vb * gw].split_at_mut((r - a) * gw);
+        both(
+            &mut || {
+                u_rows(a, &mut *u_top, &mut *du_top);
+                v_rows(a, &mut *v_top, &mut *dv_top);
+            },
+            &mut || {
+                u_rows(r, &mut *u_low, &mut *du_low);
+                v_rows(r, &mut *v_low, &mut *dv_low);
+            },
+        );
     }
 
     /// The splat's results on cell rows `a..b` (u-faces the same, v-faces `a..=b`), from the
-    /// bands' sums added in band order: the face velocities, with a copy of
-    /// them to take the projection's change against (as FLIP does), and the cell weights. Takes
-    /// the sums out of the bands, which are zero afterwards (every row a band's particles reached
-    /// lies in those rows, see `rows_to_solve`). On this worker, as the cell passes (see there).
-    fn take_bands(&mut self, (a, b): (usize, usize)) {
+    /// bands' sums added in band order: the face velocities, with a copy of them to take the
+    /// projection's change against (as FLIP does), and the cell weights; then the cells' kinds
+    /// (solid, fluid from `fluid_mass` of weight on, air) and no flow through the faces that touch
+    /// a solid or the grid's border (beyond it counts as solid). Takes the sums out of the bands,
+    /// which are zero afterwards (every row a band's particles reached lies in those rows, see
+    /// `rows_to_solve`). In two blocks of rows, `a..r` and `r..b` (v-faces `r..=b`), side by side.
+    fn take_blocks(&mut self, (a, r, b): (usize, usize, usize), fluid_mass: f32, pool: &SpuPool) {
         let (gw, gh) = (self.gw, self.gh);
         // Each band's rows of the u-face and cell lattices and of the v-face one (see
         // `BandSums::rows`), empty without particles.
@@ -659,22 +765,103 @@ impl PressureGrid {
         debug_assert!(
             uspans.iter().zip(&vspans).all(|(u, v)| u.is_empty() || (u.start >= a && u.end <= b && v.end <= b + 1))
         );
-        let mut ubands = self.bands.each_mut().map(|band| &mut band.u[..]);
-        let (u, du) = (&mut self.u[a * (gw + 1)..b * (gw + 1)], &mut self.du[a * (gw + 1)..b * (gw + 1)]);
-        face_velocities((u, du), (gw + 1, a..b), &mut ubands, &uspans, &mut self.row_sums);
-        let mut vbands = self.bands.each_mut().map(|band| &mut band.v[..]);
-        let vrows = a..(b + 1).min(gh + 1);
-        let (v, dv) = (&mut self.v[vrows.start * gw..vrows.end * gw], &mut self.dv[vrows.start * gw..vrows.end * gw]);
-        face_velocities((v, dv), (gw, vrows), &mut vbands, &vspans, &mut self.row_sums);
-        self.mass[a * gw..b * gw].fill(0.0);
-        for (band, span) in self.bands.iter_mut().zip(&uspans) {
-            let c = span.start * gw..span.end * gw;
-            for (s, b) in self.mass[c.clone()].iter_mut().zip(&mut band.mass[c]) {
-                *s += *b;
-                *b = 0.0;
-            }
-            band.rows = None;
+        let vb = (b + 1).min(gh + 1);
+        let (uw, vw) = (gw + 1, gw);
+        // Rows a..r and r..end of a lattice `w` wide.
+        fn cut<T>(v: &mut [T], w: usize, (a, r, end): (usize, usize, usize)) -> (&mut [T], &mut [T]) {
+            v[a * w..end * w].split_at_mut((r - a) * w)
         }
+        let (cu, cv) = ((a, r, b), (a, r, vb));
+        let (u, du) = (cut(&mut self.u, uw, cu), cut(&mut self.du, uw, cu));
+        let (v, dv) = (cut(&mut self.v, vw, cv), cut(&mut self.dv, vw, cv));
+        let (mass, kind) = (cut(&mut self.mass, gw, cu), cut(&mut self.kind, gw, cu));
+        let [b0, b1, b2, b3] = self.bands.each_mut().map(|band| {
+            band.rows = None;
+            (cut(&mut band.u, uw, cu), cut(&mut band.v, vw, cv), cut(&mut band.mass, gw, cu))
+        });
+        let [sums_top, sums_low] = &mut self.row_sums;
+        let top = TakeBlock {
+            rows: a..r,
+            vrows: a..r,
+            u: (u.0, du.0),
+            v: (v.0, dv.0),
+            mass: mass.0,
+            kind: kind.0,
+            bu: [b0.0.0, b1.0.0, b2.0.0, b3.0.0],
+            bv: [b0.1.0, b1.1.0, b2.1.0, b3.1.0],
+            bm: [b0.2.0, b1.2.0, b2.2.0, b3.2.0],
+            sums: sums_top,
+        };
+        let low = TakeBlock {
+            rows: r..b,
+            vrows: r..vb,
+            u: (u.1, du.1),
+            v: (v.1, dv.1),
+            mass: mass.1,
+            kind: kind.1,
+            bu: [b0.0.1, b1.0.1, b2.0.1, b3.0.1],
+            bv: [b0.1.1, b1.1.1, b2.1.1, b3.1.1],
+            bm: [b0.2.1, b1.2.1, b2.2.1, b3.2.1],
+            sums: sums_low,
+        };
+        let (spans, solid) = ((&uspans, &vspans), &self.solid[..]);
+        pool.install(|| {
+            join_awake(|| top.run(spans, (gw, gh), solid, fluid_mass), || low.run(spans, (gw, gh), solid, fluid_mass))
+        });
+    }
+
+    /// Each cell's stencil and right-hand side on cell rows `a..b` (see [`stencil_rows`]) and the
+    /// solve's packed copy of them (see [`Checker::pack`]), in two blocks of rows, `a..r` and
+    /// `r..b`, side by side (the packed rows below and from padded row r + 1 on).
+    fn stencil_blocks(
+        &mut self,
+        (a, r, b): (usize, usize, usize),
+        consts: (f32, f32, f32),
+        full: bool,
+        pool: &SpuPool,
+    ) {
+        let (gw, gh) = (self.gw, self.gh);
+        let (pw, ph) = (gw + 2, gh + 2);
+        // Padded rows j0..j1 are packed (all of them for a new grid), of which a + 1..b + 1 get
+        // a new stencil; the blocks meet at padded row r + 1.
+        let (j0, j1) = self.checker.prepare(pw, ph, (a + 1, b + 1), full);
+        let m = (r + 1).clamp(j0, j1);
+        fn padded(v: &mut [f32], (j0, m, j1): (usize, usize, usize), pw: usize) -> (&mut [f32], &mut [f32]) {
+            v[j0 * pw..j1 * pw].split_at_mut((m - j0) * pw)
+        }
+        let rows = (j0, m, j1);
+        let (so, rhs, pad) =
+            (padded(&mut self.so, rows, pw), padded(&mut self.rhs, rows, pw), padded(&mut self.pad, rows, pw));
+        let (div, p) =
+            (self.div[a * gw..b * gw].split_at_mut((r - a) * gw), self.p[a * gw..b * gw].split_at_mut((r - a) * gw));
+        let checker = (self.checker.w2(), pw);
+        let (packed_top, packed_low) = self.checker.split_at_row(m);
+        let [edges_top, edges_low] = &mut self.edges;
+        let lattices = Lattices { kinds: &self.kind, u: &self.u, v: &self.v, mass: &self.mass };
+        let top = StencilBlock {
+            cells: a..r,
+            padded: j0..m,
+            div: div.0,
+            p: p.0,
+            so: so.0,
+            rhs: rhs.0,
+            pad: pad.0,
+            packed: packed_top,
+            edges: edges_top,
+        };
+        let low = StencilBlock {
+            cells: r..b,
+            padded: m..j1,
+            div: div.1,
+            p: p.1,
+            so: so.1,
+            rhs: rhs.1,
+            pad: pad.1,
+            packed: packed_low,
+            edges: edges_low,
+        };
+        let l = &lattices;
+        pool.install(|| join_awake(|| top.run((gw, gh), l, consts, checker), || low.run((gw, gh), l, consts, checker)));
     }
 
     /// The new velocities of a run of particles at (`x`, `y`) moving at (`vx`, `vy`) (px per
@@ -729,7 +916,7 @@ impl PressureGrid {
     pub fn bytes(&self) -> usize {
         let f = |v: &Vec<f32>| v.capacity() * 4;
         let mut b = f(&self.u) + f(&self.v) + f(&self.mass) + f(&self.div) + f(&self.p);
-        b += self.row_sums.capacity() * 8;
+        b += self.row_sums.iter().map(|v| v.capacity() * 8).sum::<usize>();
         b += f(&self.du) + f(&self.dv) + f(&self.pad) + self.kind.capacity();
         b += f(&self.so) + f(&self.rhs);
         for band in &self.bands {
@@ -822,6 +1009,54 @@ mod tests {
                 }
             }
             assert!(left_out > 500, "only {left_out} row-steps left out");
+        }
+    }
+
+    /// Where the two blocks of rows meet changes no bit: at their first row (one block does all),
+    /// their last, a row in between or where the bands say, on one worker and on two, step after
+    /// step as particles fall onto a floor and a shelf (rows that fill, rows that empty).
+    #[test]
+    fn the_blocks_of_rows_meet_anywhere_with_the_same_bits() {
+        let mut wall = WallMap::new(80, 80).unwrap();
+        wall.fill_rect(Rect { x0: 0, y0: 72, x1: 80, y1: 80 }, 1);
+        wall.fill_rect(Rect { x0: 30, y0: 40, x1: 50, y1: 46 }, 1);
+        let field = crate::field::compute(&wall, FieldSettings::full(Algorithm::Exact)).unwrap();
+        let mut next = crate::test_rng::xorshift32(0x5eed_0007);
+        let mut rnd = move || (next() % 10_000) as f32 / 10_000.0;
+        let mut ps: Vec<[f32; 4]> =
+            (0..900).map(|_| [4.0 + rnd() * 70.0, 2.0 + rnd() * 30.0, (rnd() - 0.5) * 0.6, rnd() * 0.4]).collect();
+        let s = PressureSettings::default();
+        let ats = [None, Some(0), Some(1), Some(5), Some(usize::MAX)];
+        for workers in [1, 2] {
+            let pool = SpuPool::new(workers).unwrap();
+            let mut grids: Vec<PressureGrid> = ats
+                .iter()
+                .map(|&at| {
+                    let mut g = PressureGrid { blocks_at: at, ..Default::default() };
+                    g.resize(40, 40, 2.0);
+                    g
+                })
+                .collect();
+            for step in 0..40 {
+                let (x, y): (Vec<f32>, Vec<f32>) = ps.iter().map(|p| (p[0], p[1])).unzip();
+                let (px, py): (Vec<f32>, Vec<f32>) = ps.iter().map(|p| (p[0] - p[2], p[1] - p[3])).unzip();
+                for g in &mut grids {
+                    pool.run(|| g.solve(&x, &y, &px, &py, &field, 0.9 * 4.0, &s, &pool, None));
+                }
+                let bits = |g: &PressureGrid| {
+                    let f = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    let lattices = [&g.u, &g.du, &g.v, &g.dv, &g.p, &g.div, &g.mass, &g.pad, &g.so, &g.rhs];
+                    (lattices.map(|v| f(v)), g.kind.clone())
+                };
+                let want = bits(&grids[0]);
+                for (g, at) in grids.iter().zip(ats).skip(1) {
+                    assert!(bits(g) == want, "{workers} workers, step {step}, blocks at {at:?}");
+                }
+                for p in &mut ps {
+                    p[1] = (p[1] + 1.0).min(70.0);
+                    p[0] = (p[0] + p[2]).clamp(1.0, 78.0);
+                }
+            }
         }
     }
 

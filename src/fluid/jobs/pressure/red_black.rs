@@ -2,6 +2,8 @@
 //! (see [`Checker`]). Owns the packed copies of the pressure and its stencil between pack and
 //! unpack; reads the cell kinds only to find the fluid's runs; knows nothing of particles or faces.
 
+use std::ops::Range;
+
 use super::FLUID;
 use crate::fluid::split::join_awake;
 use crate::fluid::spu_pool::SpuPool;
@@ -40,6 +42,32 @@ pub(super) struct Checker {
     pub(super) whole: bool,
 }
 
+/// The packed arrays of a block of rows, from packed cell `base` on (see [`Checker::split_at_row`]).
+pub(super) struct PackedRows<'a> {
+    base: usize,
+    p: [&'a mut [f32]; 2],
+    inv_open: [&'a mut [f32]; 2],
+    rhs: [&'a mut [f32]; 2],
+}
+
+impl PackedRows<'_> {
+    /// Packs padded rows `rows` of the pressure and its stencil (`pad` and `st` hold those rows,
+    /// `pw` wide), one colour, then the other.
+    pub(super) fn fill(self, st: Stencil, pad: &[f32], (w2, pw): (usize, usize), rows: Range<usize>) {
+        let PackedRows { base, p, inv_open, rhs } = self;
+        for (c, ((p, so), sh)) in p.into_iter().zip(inv_open).zip(rhs).enumerate() {
+            for (r, j) in rows.clone().enumerate() {
+                for i in ((c ^ (j & 1))..pw).step_by(2) {
+                    let (q, k) = (r * pw + i, skewed(w2, i, j) - base);
+                    p[k] = pad[q];
+                    so[k] = st.inv_open[q];
+                    sh[k] = st.rhs[q];
+                }
+            }
+        }
+    }
+}
+
 /// Sweeps between two exchanges of the blocks' boundary rows (see [`Checker::solve`]).
 const EXCHANGE_EVERY: u32 = 4;
 
@@ -58,18 +86,12 @@ impl Checker {
         skewed(self.w2, i, j)
     }
 
-    /// Packs padded rows `j0..j1` of the pressure and its stencil. The rest of the packed arrays
-    /// keep what they hold, which must be what packing them would give (the solve sees to it,
-    /// see `PressureGrid::rows_to_solve`), unless `full`: then they are zeroed first and every
-    /// row is packed.
-    pub(super) fn pack(
-        &mut self,
-        pad: &[f32],
-        st: &Stencil,
-        (pw, ph): (usize, usize),
-        (j0, j1): (usize, usize),
-        full: bool,
-    ) {
+    /// Readies the packed arrays for a grid of `pw × ph` padded cells whose rows `j0..j1` get a
+    /// new stencil, and returns the padded rows to pack ([`PackedRows::fill`]): those, or every
+    /// row for a new grid or when `full`, the arrays zeroed first. The other rows keep what they
+    /// hold, which must be what packing them would give (the solve sees to it, see
+    /// `PressureGrid::rows_to_solve`).
+    pub(super) fn prepare(&mut self, pw: usize, ph: usize, (j0, j1): (usize, usize), full: bool) -> (usize, usize) {
         // pw / 2 + 1 keeps rows from overlapping despite the skew; more gives no gain.
         let (w2, n) = (pw / 2 + 1, ph * (pw / 2 + 1) + (pw + ph) / 2 + 2);
         let (j0, j1) =
@@ -84,27 +106,36 @@ impl Checker {
         }
         self.w2 = w2;
         self.rows = ph;
-        // One colour, then the other, on this worker: on two workers side by side they were
-        // slower (in-process phase timing), the arrays crossing between the cores' caches.
-        let fill = |c: usize, p: &mut [f32], so: &mut [f32], sh: &mut [f32]| {
-            for j in j0..j1 {
-                for i in ((c ^ (j & 1))..pw).step_by(2) {
-                    let (q, k) = (j * pw + i, skewed(w2, i, j));
-                    p[k] = pad[q];
-                    so[k] = st.inv_open[q];
-                    sh[k] = st.rhs[q];
-                }
-            }
-        };
-        let ([p0, p1], [o0, o1], [r0, r1]) = (&mut self.p, &mut self.inv_open, &mut self.rhs);
-        fill(0, p0, o0, r0);
-        fill(1, p1, o1, r1);
+        (j0, j1)
     }
 
-    /// Unpacks padded rows `j0..j1` of the pressure into `pad`.
-    pub(super) fn unpack(&self, pad: &mut [f32], pw: usize, (j0, j1): (usize, usize)) {
-        let (j0, j1) = (j0.min(self.rows), j1.min(self.rows));
-        let pad = &mut pad[j0 * pw..j1 * pw];
+    /// The packed row width ([`Checker::prepare`] sets it).
+    pub(super) fn w2(&self) -> usize {
+        self.w2
+    }
+
+    /// The packed arrays before padded row `m` and from it on (rows do not overlap, see
+    /// [`Checker::prepare`]), for two blocks of rows to pack side by side.
+    pub(super) fn split_at_row(&mut self, m: usize) -> (PackedRows<'_>, PackedRows<'_>) {
+        let at = skewed(self.w2, 0, m).min(self.p[0].len());
+        let ([p0, p1], [o0, o1], [r0, r1]) = (&mut self.p, &mut self.inv_open, &mut self.rhs);
+        let (p0, p1, o0, o1, r0, r1) = (
+            p0.split_at_mut(at),
+            p1.split_at_mut(at),
+            o0.split_at_mut(at),
+            o1.split_at_mut(at),
+            r0.split_at_mut(at),
+            r1.split_at_mut(at),
+        );
+        (
+            PackedRows { base: 0, p: [p0.0, p1.0], inv_open: [o0.0, o1.0], rhs: [r0.0, r1.0] },
+            PackedRows { base: at, p: [p0.1, p1.1], inv_open: [o0.1, o1.1], rhs: [r0.1, r1.1] },
+        )
+    }
+
+    /// Unpacks the pressure of padded rows `j0..` into `pad`, which holds as many rows (`pw`
+    /// wide) as it unpacks.
+    pub(super) fn unpack(&self, pad: &mut [f32], pw: usize, j0: usize) {
         let row_of = &|(j, row): (usize, &mut [f32])| {
             let j = j0 + j;
             for (i, v) in row.iter_mut().enumerate() {
