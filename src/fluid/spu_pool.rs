@@ -6,7 +6,8 @@
 //!
 //! As many further workers as the machine has other cores are *helpers*: parked between frames,
 //! and during one polling the pool for work (`rayon::yield_now`) instead of going to sleep when
-//! they find none. An idle rayon worker falls asleep within tens of microseconds, and waking it
+//! they find none. While the caller steps frames back to back, the driver and the helpers watch
+//! for the next one for a while before they park (see `linger`). An idle rayon worker falls asleep within tens of microseconds, and waking it
 //! costs the pushing thread a system call and the job the sleeper's wake-up time (measured here:
 //! ~20 µs and ~40 µs more, five times a frame); a frame's serial stretches (the pressure
 //! solve's) are longer than that. Parked workers run no other rayon work, so the pool is used
@@ -20,8 +21,9 @@
 use std::any::Any;
 use std::cell::Cell;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 /// A task borrowed for the length of one [`SpuPool::run`] call, its lifetime erased.
 struct TaskPtr(*mut (dyn FnMut() + Send + 'static));
@@ -48,6 +50,9 @@ struct Shared {
     /// checking it there cannot miss the wake-up), cleared by the driver when the frame is done.
     frame: AtomicBool,
     help: Condvar,
+    /// The driver's wait for the last frame (from the end of the one before), ns; the caller
+    /// steps frames back to back when it is shorter than [`LINGER`] (see [`linger`]).
+    last_gap_ns: AtomicU64,
 }
 
 impl Shared {
@@ -99,7 +104,8 @@ impl SpuPool {
         }
         let pool =
             rayon::ThreadPoolBuilder::new().num_threads(workers).thread_name(|i| format!("caldera-spu-{i}")).build()?;
-        let shared = Arc::new(Shared::default());
+        // No frame has come back to back yet: nobody lingers before the first.
+        let shared = Arc::new(Shared { last_gap_ns: AtomicU64::new(u64::MAX), ..Shared::default() });
         let s = shared.clone();
         pool.spawn(move || drive(&s));
         // Helpers on the other cores, never more: a helper polls, so two on one core would take
@@ -205,7 +211,10 @@ impl Drop for SpuPool {
 /// The driver's loop: wait for a task, run it, report, until told to quit.
 fn drive(shared: &Shared) {
     started(shared);
+    // When the last frame ended; none yet.
+    let mut ended: Option<Instant> = None;
     loop {
+        linger(shared);
         let mut slot = shared.lock();
         while slot.task.is_none() && !slot.quit {
             slot = shared.go.wait(slot).unwrap_or_else(|e| e.into_inner());
@@ -215,13 +224,37 @@ fn drive(shared: &Shared) {
         }
         let Some(TaskPtr(task)) = slot.task.take() else { continue };
         drop(slot);
+        let gap = ended.map_or(u64::MAX, |t| t.elapsed().as_nanos().min(u64::MAX as u128) as u64);
+        shared.last_gap_ns.store(gap, Ordering::Relaxed);
         // SAFETY: `run` is blocked until `finished` is set below, keeping the task alive.
         let result = catch_unwind(AssertUnwindSafe(|| unsafe { (*task)() }));
         shared.frame.store(false, Ordering::Release);
+        ended = Some(Instant::now());
         let mut slot = shared.lock();
         slot.panic = result.err();
         slot.finished = true;
         shared.done.notify_one();
+    }
+}
+
+/// How long the driver and the helpers keep watching for the next frame after one ends, when
+/// frames come back to back, before they park.
+const LINGER: Duration = Duration::from_micros(500);
+
+/// After a frame, while the caller steps frames back to back (the driver waited less than
+/// [`LINGER`] for the last one): waits up to [`LINGER`] for the next frame, giving the core up to
+/// anyone else who wants it all the while. Parked, the workers cost every frame two wake-ups
+/// (measured here, two workers: medians of 30-60 µs from the hand-off to the frame's start and
+/// of 65-80 µs from its end to the caller's return, mostly the host waking an idle virtual
+/// core); watching, 2-11 µs and 3-50 µs. A caller that paces its frames (an editor at 60 Hz)
+/// waits longer than that between them, and the workers park at once.
+fn linger(shared: &Shared) {
+    if shared.last_gap_ns.load(Ordering::Relaxed) >= LINGER.as_nanos() as u64 {
+        return;
+    }
+    let t = Instant::now();
+    while !shared.frame.load(Ordering::Acquire) && t.elapsed() < LINGER {
+        std::thread::yield_now();
     }
 }
 
@@ -236,6 +269,7 @@ fn started(shared: &Shared) {
 fn help(shared: &Shared) {
     started(shared);
     loop {
+        linger(shared);
         {
             let mut slot = shared.lock();
             while !shared.frame.load(Ordering::Acquire) && !slot.quit {
@@ -264,6 +298,30 @@ fn help(shared: &Shared) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The driver measures the caller's pace: a caller that pauses between frames is seen to (the
+    /// gap is at least the pause, so the workers park at once), one that steps frames back to
+    /// back gets every result while the workers watch for the next frame (no frame lost or
+    /// run twice), and a pool whose workers linger is dropped as cleanly as one whose workers
+    /// park.
+    #[test]
+    fn lingers_only_for_a_caller_that_steps_back_to_back() {
+        let pool = SpuPool::new(2).unwrap();
+        let gap = |pool: &SpuPool| pool.threads.as_ref().map(|(_, s)| s.last_gap_ns.load(Ordering::Relaxed));
+        assert_eq!(gap(&pool), Some(u64::MAX), "no frame yet");
+        let pause = Duration::from_millis(3);
+        for k in 0..5u64 {
+            assert_eq!(pool.run(|| k * 3), k * 3);
+            std::thread::sleep(pause);
+        }
+        assert!(gap(&pool).is_some_and(|g| g >= pause.as_nanos() as u64), "gap {:?} ns", gap(&pool));
+        let mut sum = 0;
+        for k in 0..2_000u64 {
+            sum += pool.run(|| pool.install(|| rayon::join(|| k, || 1)).0 + 1);
+        }
+        assert_eq!(sum, (0..2_000u64).map(|k| k + 1).sum::<u64>());
+        drop(pool);
+    }
 
     #[test]
     fn runs_tasks_in_the_pool_and_returns_their_results() {
