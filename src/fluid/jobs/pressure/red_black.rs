@@ -68,8 +68,11 @@ impl PackedRows<'_> {
     }
 }
 
-/// Sweeps between two exchanges of the blocks' boundary rows (see [`Checker::solve`]).
-const EXCHANGE_EVERY: u32 = 4;
+/// Sweeps between two exchanges of the blocks' boundary rows (see [`Checker::solve`]). Each
+/// exchange is a join of the two workers (some 3 µs here); 8 instead of 4 took 0.014-0.035 ms off
+/// the dam break's pressure job on two workers (12 against 6: within 0.013 ms), and the blocks still converge
+/// to the whole grid's pressure (tested) and hold the deep pool (the fluid tests).
+const EXCHANGE_EVERY: u32 = 8;
 
 /// Where [`Checker`] packs padded cell (i, j), in rows of `w2`.
 #[inline(always)]
