@@ -141,12 +141,16 @@ impl LocalStore {
     /// lanes after them. The buffers are only ever lengthened (to the longest cell seen so far),
     /// never cleared: each cell writes the part it uses, which costs no per-cell bookkeeping.
     #[inline(always)]
-    fn load<const FX: bool>(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
+    fn load<const FX: bool, const AVX512: bool>(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
         let n = list.len();
         // Padding lanes sit far away: the distance test rejects them.
         let padded = n.div_ceil(LANES) * LANES + LANES;
         // The outputs are padded too: the vectorised pair step adds to LANES of them at a time.
         self.size(padded, Sizing::Length);
+        if AVX512 {
+            // SAFETY: `AVX512` is set only where the CPU has AVX-512F (see `run`).
+            unsafe { self.pad_avx512::<FX>(n, padded, inp.temp.is_empty()) };
+        }
         // One gather per field, each a tight loop the compiler turns into vector gathers.
         let list = &list[..n];
         gather(&mut self.x[..n], list, inp.x, |x| x);
@@ -158,6 +162,13 @@ impl LocalStore {
         gather(&mut self.r[..n], &self.mat[..n], p.radius, |r| r);
         gather(&mut self.cxy[..n], list, inp.key, |k| cell_word(Key(k).cx0() as u32, Key(k).cy0() as u32));
         gather(&mut self.id[..n], list, inp.id, |id| id);
+        Sizing::Length.apply(&mut self.hits, tests_bound(n));
+        if AVX512 {
+            if FX && !inp.temp.is_empty() {
+                gather(&mut self.t[..n], list, inp.temp, |t| t);
+            }
+            return;
+        }
         for v in [&mut self.x, &mut self.y] {
             v[n..padded].fill(1e9);
         }
@@ -165,7 +176,6 @@ impl LocalStore {
             v[n..padded].fill(0.0);
         }
         self.cxy[n..padded].fill(0);
-        Sizing::Length.apply(&mut self.hits, tests_bound(n));
         for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq] {
             v[..n].fill(0.0);
         }
@@ -178,6 +188,54 @@ impl LocalStore {
             self.oh[..n].fill(0.0);
             self.ot[..n].fill(0);
         }
+    }
+
+    /// [`LocalStore::load`]'s padding and zeroed outputs in whole AVX-512 vectors, written before
+    /// the gathers (which then put the particles' lanes over them): the padding from the last
+    /// vector that holds a particle to `padded`, the outputs up to the last such vector's end
+    /// (the pair step's lanes past `n` are masked off, and the packing stores none of them).
+    /// The slice fills did the same with a library call each, eight a cell, ~6 % of the job.
+    ///
+    /// # Safety
+    /// The CPU has AVX-512F; every buffer holds `padded` elements, a multiple of LANES (`load`
+    /// sized them).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn pad_avx512<const FX: bool>(&mut self, n: usize, padded: usize, no_temps: bool) {
+        use std::arch::x86_64::*;
+        let from = n / LANES * LANES;
+        // SAFETY: the caller's promise; the slicing checks every store's bounds.
+        unsafe {
+            let (far, zero, none) = (_mm512_set1_ps(1e9), _mm512_setzero_ps(), _mm512_setzero_si512());
+            for k in (from..padded).step_by(LANES) {
+                let lanes = k..k + LANES;
+                _mm512_storeu_ps(self.x[lanes.clone()].as_mut_ptr(), far);
+                _mm512_storeu_ps(self.y[lanes.clone()].as_mut_ptr(), far);
+                _mm512_storeu_ps(self.r[lanes.clone()].as_mut_ptr(), zero);
+                _mm512_storeu_ps(self.b[lanes.clone()].as_mut_ptr(), zero);
+                _mm512_storeu_si512(self.cxy[lanes].as_mut_ptr().cast(), none);
+            }
+            for k in (0..padded - LANES).step_by(LANES) {
+                let lanes = k..k + LANES;
+                for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq] {
+                    _mm512_storeu_ps(v[lanes.clone()].as_mut_ptr(), zero);
+                }
+                if FX {
+                    _mm512_storeu_ps(self.oh[lanes.clone()].as_mut_ptr(), zero);
+                    if no_temps {
+                        _mm512_storeu_ps(self.t[lanes.clone()].as_mut_ptr(), zero);
+                    }
+                    let touch = self.ot[lanes].as_mut_ptr().cast::<__m512i>();
+                    _mm512_storeu_si512(touch, none);
+                    _mm512_storeu_si512(touch.add(1), none);
+                }
+            }
+        }
+    }
+
+    #[cfg(not(target_arch = "x86_64"))]
+    unsafe fn pad_avx512<const FX: bool>(&mut self, _: usize, _: usize, _: bool) {
+        unreachable!("AVX-512 is only selected on x86_64")
     }
 }
 
@@ -397,7 +455,7 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
         let range = grid.cell(c);
         if !range.is_empty() {
             let (cx, cy) = (c % shape.gw, c / shape.gw);
-            ls.load::<FX>(&grid.entries[range.clone()], inp, p);
+            ls.load::<FX, AVX512>(&grid.entries[range.clone()], inp, p);
             cell_pairs::<FX, AVX512>(ls, range.len(), cx as u32, cy as u32, p);
             let (a, b) = (range.start - e0, range.end - e0);
             if AVX512 {
@@ -841,6 +899,108 @@ mod tests {
     /// in cells of one material (constants taken once) and of three (per pair, from rows or
     /// gathered), with particles at the same point (the fallback direction) and the cell tests in
     /// play.
+    /// The AVX-512 load (padding and zeroed outputs in whole vectors, before the gathers) leaves
+    /// what the portable one does wherever the pair steps and the packing read: every input lane
+    /// of the cell's particles, the padding lanes after them, zero outputs. Two stores with the
+    /// same history of cells of random lengths, their outputs dirtied after every cell as the
+    /// pair steps dirty them, so that what a longer cell left behind is there to be cleared.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx512_load_matches_the_portable_one() {
+        if !std::arch::is_x86_feature_detected!("avx512f") {
+            return;
+        }
+        let mut next = xorshift(0x10ad_5eedu32);
+        let m = 400;
+        let mut f = |span: f32| (next() % 4096) as f32 / 4096.0 * span;
+        let (x, y): (Vec<f32>, Vec<f32>) = (0..m).map(|_| (f(50.0), f(50.0))).unzip();
+        let (px, py): (Vec<f32>, Vec<f32>) = x.iter().zip(&y).map(|(&a, &b)| (a - f(1.0), b - f(1.0))).unzip();
+        let bias: Vec<f32> = (0..m).map(|_| f(0.3)).collect();
+        let temp: Vec<f32> = (0..m).map(|_| f(900.0)).collect();
+        let mut next = xorshift(0x0dd_ba11u32);
+        let material: Vec<u8> = (0..m).map(|_| (next() % 3) as u8).collect();
+        let key: Vec<u32> =
+            (0..m).map(|_| Key::new((next() % 9) as usize, (next() % 9) as usize, false, true).0).collect();
+        let id: Vec<u32> = (0..m as u32).map(|k| k * 7 + 1).collect();
+        let p = PairParams {
+            stiffness: 0.3,
+            damping: 0.2,
+            soft: 0.1,
+            hard: 0.4,
+            radius: &[0.5, 0.6, 0.45],
+            heat_pair: &[],
+            heat_scale: 1.0,
+            pair: &[],
+            pair_rows: &[],
+            materials: 3,
+        };
+        for (fx, temps) in [(false, true), (true, true), (true, false)] {
+            let inp = Inputs {
+                x: &x,
+                y: &y,
+                px: &px,
+                py: &py,
+                bias: &bias,
+                material: &material,
+                key: &key,
+                id: &id,
+                temp: if temps { &temp } else { &[] },
+            };
+            let (mut portable, mut wide) = (LocalStore::default(), LocalStore::default());
+            for round in 0..300 {
+                let n = 1 + (next() % 70) as usize;
+                let list: Vec<u32> = (0..n).map(|_| next() % m as u32).collect();
+                match fx {
+                    true => {
+                        portable.load::<true, false>(&list, &inp, &p);
+                        wide.load::<true, true>(&list, &inp, &p);
+                    }
+                    false => {
+                        portable.load::<false, false>(&list, &inp, &p);
+                        wide.load::<false, true>(&list, &inp, &p);
+                    }
+                }
+                let padded = n.div_ceil(LANES) * LANES + LANES;
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                for ls in [&portable, &wide] {
+                    let inputs = [&ls.x, &ls.y, &ls.vx, &ls.vy, &ls.b, &ls.r];
+                    let mut got: Vec<Vec<u32>> = inputs.iter().map(|v| bits(&v[..n])).collect();
+                    got.extend([&ls.x, &ls.y, &ls.r, &ls.b].map(|v| bits(&v[n..padded])));
+                    got.push(ls.mat[..n].to_vec());
+                    got.push(ls.cxy[..padded].to_vec());
+                    got.push(ls.id[..n].to_vec());
+                    if fx {
+                        got.push(bits(&ls.t[..n]));
+                    }
+                    let want: Vec<Vec<u32>> = {
+                        let inputs = [&portable.x, &portable.y, &portable.vx, &portable.vy, &portable.b, &portable.r];
+                        let mut w: Vec<Vec<u32>> = inputs.iter().map(|v| bits(&v[..n])).collect();
+                        w.extend([&portable.x, &portable.y, &portable.r, &portable.b].map(|v| bits(&v[n..padded])));
+                        w.push(portable.mat[..n].to_vec());
+                        w.push(portable.cxy[..padded].to_vec());
+                        w.push(portable.id[..n].to_vec());
+                        if fx {
+                            w.push(bits(&portable.t[..n]));
+                        }
+                        w
+                    };
+                    assert!(got == want, "round {round}, {n} particles, effects {fx}, temperatures {temps}");
+                    let outs = [&ls.ofx, &ls.ofy, &ls.osx, &ls.osy, &ls.osq, &ls.oh];
+                    let count = if fx { 6 } else { 5 };
+                    assert!(outs[..count].iter().all(|o| o[..n].iter().all(|&v| v.to_bits() == 0)), "round {round}");
+                    assert!(!fx || ls.ot[..n].iter().all(|&t| t == 0), "round {round}");
+                }
+                // What the pair steps leave: outputs written, inputs past the cell untouched.
+                for ls in [&mut portable, &mut wide] {
+                    for o in [&mut ls.ofx, &mut ls.ofy, &mut ls.osx, &mut ls.osy, &mut ls.osq, &mut ls.oh] {
+                        o.iter_mut().for_each(|v| *v = -3.5);
+                    }
+                    ls.ot.iter_mut().for_each(|t| *t = 0b101);
+                }
+            }
+        }
+    }
+
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn avx512_pair_step_matches_the_scalar_one() {
@@ -910,14 +1070,14 @@ mod tests {
                 let (mut scalar, mut wide) = (LocalStore::default(), LocalStore::default());
                 for (ls, avx) in [(&mut scalar, false), (&mut wide, true)] {
                     if fx {
-                        ls.load::<true>(&list, &inp, p);
+                        ls.load::<true, false>(&list, &inp, p);
                         if avx {
                             cell_pairs::<true, true>(ls, n, 1, 1, p);
                         } else {
                             cell_pairs::<true, false>(ls, n, 1, 1, p);
                         }
                     } else {
-                        ls.load::<false>(&list, &inp, p);
+                        ls.load::<false, false>(&list, &inp, p);
                         if avx {
                             cell_pairs::<false, true>(ls, n, 1, 1, p);
                         } else {
