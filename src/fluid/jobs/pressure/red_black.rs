@@ -69,10 +69,10 @@ impl PackedRows<'_> {
 }
 
 /// Sweeps between two exchanges of the blocks' boundary rows (see [`Checker::solve`]). Each
-/// exchange is a join of the two workers (some 3 µs here); 8 instead of 4 took 0.014-0.035 ms off
-/// the dam break's pressure job on two workers (12 against 6: within 0.013 ms), and the blocks still converge
-/// to the whole grid's pressure (tested) and hold the deep pool (the fluid tests).
-const EXCHANGE_EVERY: u32 = 8;
+/// exchange is a join of the two workers (some 3 µs here); 8 took 0.014-0.035 ms off the dam
+/// break's pressure job on two workers, but the deep pool with two substeps then settled with
+/// its bottom tenth 37-41 % denser than its top (`bench fluid`, two runs; 0.2 % at 4), so 4.
+const EXCHANGE_EVERY: u32 = 4;
 
 /// Where [`Checker`] packs padded cell (i, j), in rows of `w2`.
 #[inline(always)]
