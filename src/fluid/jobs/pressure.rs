@@ -811,8 +811,9 @@ impl PressureGrid {
     }
 
     /// Each cell's stencil and right-hand side on cell rows `a..b` (see [`stencil_rows`]) and the
-    /// solve's packed copy of them (see [`Checker::pack`]), in two blocks of rows, `a..r` and
-    /// `r..b`, side by side (the packed rows below and from padded row r + 1 on).
+    /// solve's packed copy of them (see `Checker::prepare` and `PackedRows::fill`), in two blocks
+    /// of rows, `a..r` and `r..b`, side by side (the packed rows below and from padded row r + 1
+    /// on).
     fn stencil_blocks(
         &mut self,
         (a, r, b): (usize, usize, usize),
