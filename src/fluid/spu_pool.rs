@@ -6,13 +6,13 @@
 //!
 //! As many further workers as the machine has other cores are *helpers*: parked between frames,
 //! and during one polling the pool for work (`rayon::yield_now`) instead of going to sleep when
-//! they find none. While the caller steps frames back to back, the driver and the helpers watch
-//! for the next one for a while before they park (see `linger`). An idle rayon worker falls asleep within tens of microseconds, and waking it
+//! they find none. An idle rayon worker falls asleep within tens of microseconds, and waking it
 //! costs the pushing thread a system call and the job the sleeper's wake-up time (measured here:
 //! ~20 µs and ~40 µs more, five times a frame); a frame's serial stretches (the pressure
-//! solve's) are longer than that. Parked workers run no other rayon work, so the pool is used
-//! only inside [`SpuPool::run`]. Owns only the threads and the hand-off; knows nothing of
-//! particles or jobs.
+//! solve's) are longer than that. While the caller steps frames back to back, the driver and the
+//! helpers also watch for the next frame for a while before they park (see `linger`). Parked
+//! workers run no other rayon work, so the pool is used only inside [`SpuPool::run`]. Owns only
+//! the threads and the hand-off; knows nothing of particles or jobs.
 //!
 //! A pool of one worker has no threads: the frame runs on the caller's own thread ("inline"),
 //! every split serially. Handing a frame to a parked driver and back costs two wake-ups, which

@@ -895,10 +895,6 @@ mod tests {
         assert!(set_bits > 10_000 && set_bits < 20_000 * LANES as u32 / 2, "{set_bits} bits set");
     }
 
-    /// The AVX-512 pair step gives the scalar one's sums bit for bit, with and without effects,
-    /// in cells of one material (constants taken once) and of three (per pair, from rows or
-    /// gathered), with particles at the same point (the fallback direction) and the cell tests in
-    /// play.
     /// The AVX-512 load (padding and zeroed outputs in whole vectors, before the gathers) leaves
     /// what the portable one does wherever the pair steps and the packing read: every input lane
     /// of the cell's particles, the padding lanes after them, zero outputs. Two stores with the
@@ -962,28 +958,22 @@ mod tests {
                 }
                 let padded = n.div_ceil(LANES) * LANES + LANES;
                 let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                for ls in [&portable, &wide] {
+                // Every lane the pair steps and the packing read, as bits.
+                let lanes = |ls: &LocalStore| {
                     let inputs = [&ls.x, &ls.y, &ls.vx, &ls.vy, &ls.b, &ls.r];
-                    let mut got: Vec<Vec<u32>> = inputs.iter().map(|v| bits(&v[..n])).collect();
-                    got.extend([&ls.x, &ls.y, &ls.r, &ls.b].map(|v| bits(&v[n..padded])));
-                    got.push(ls.mat[..n].to_vec());
-                    got.push(ls.cxy[..padded].to_vec());
-                    got.push(ls.id[..n].to_vec());
+                    let mut v: Vec<Vec<u32>> = inputs.iter().map(|v| bits(&v[..n])).collect();
+                    v.extend([&ls.x, &ls.y, &ls.r, &ls.b].map(|v| bits(&v[n..padded])));
+                    v.push(ls.mat[..n].to_vec());
+                    v.push(ls.cxy[..padded].to_vec());
+                    v.push(ls.id[..n].to_vec());
                     if fx {
-                        got.push(bits(&ls.t[..n]));
+                        v.push(bits(&ls.t[..n]));
                     }
-                    let want: Vec<Vec<u32>> = {
-                        let inputs = [&portable.x, &portable.y, &portable.vx, &portable.vy, &portable.b, &portable.r];
-                        let mut w: Vec<Vec<u32>> = inputs.iter().map(|v| bits(&v[..n])).collect();
-                        w.extend([&portable.x, &portable.y, &portable.r, &portable.b].map(|v| bits(&v[n..padded])));
-                        w.push(portable.mat[..n].to_vec());
-                        w.push(portable.cxy[..padded].to_vec());
-                        w.push(portable.id[..n].to_vec());
-                        if fx {
-                            w.push(bits(&portable.t[..n]));
-                        }
-                        w
-                    };
+                    v
+                };
+                let want = lanes(&portable);
+                for ls in [&portable, &wide] {
+                    let got = lanes(ls);
                     assert!(got == want, "round {round}, {n} particles, effects {fx}, temperatures {temps}");
                     let outs = [&ls.ofx, &ls.ofy, &ls.osx, &ls.osy, &ls.osq, &ls.oh];
                     let count = if fx { 6 } else { 5 };
@@ -1001,6 +991,10 @@ mod tests {
         }
     }
 
+    /// The AVX-512 pair step gives the scalar one's sums bit for bit, with and without effects,
+    /// in cells of one material (constants taken once) and of three (per pair, from rows or
+    /// gathered), with particles at the same point (the fallback direction) and the cell tests in
+    /// play.
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn avx512_pair_step_matches_the_scalar_one() {

@@ -398,6 +398,12 @@ fn stencil(t: f32, n: usize) -> (usize, f32) {
     (i as usize, (t - i as f32).max(0.0).min(1.0))
 }
 
+/// Rows `a..r` and `r..end` of a lattice `w` wide: the two blocks of rows the passes around the
+/// sweeps run side by side.
+fn split_rows<T>(v: &mut [T], w: usize, (a, r, end): (usize, usize, usize)) -> (&mut [T], &mut [T]) {
+    v[a * w..end * w].split_at_mut((r - a) * w)
+}
+
 /// One block of rows' share of [`PressureGrid::take_blocks`]: its cell rows of the u-face, cell
 /// weight and kind lattices, its v-face rows, and the same rows of every band's sums.
 struct TakeBlock<'a> {
@@ -680,8 +686,8 @@ impl PressureGrid {
         let both = |x: &mut (dyn FnMut() + Send), y: &mut (dyn FnMut() + Send)| pool.install(|| join_awake(x, y));
         {
             let checker = &self.checker;
-            let (pad_top, pad_low) = self.pad[(a + 1) * pw..(b + 1) * pw].split_at_mut((r - a) * pw);
-            let (p_top, p_low) = self.p[a * gw..b * gw].split_at_mut((r - a) * gw);
+            let (pad_top, pad_low) = split_rows(&mut self.pad, pw, (a + 1, r + 1, b + 1));
+            let (p_top, p_low) = split_rows(&mut self.p, gw, (a, r, b));
             let unpack = |pad: &mut [f32], p: &mut [f32], j0: usize| {
                 checker.unpack(pad, pw, j0 + 1);
                 for (p, pad) in p.chunks_mut(gw).zip(pad.chunks(pw)) {
@@ -730,10 +736,11 @@ impl PressureGrid {
             }
         };
         let vb = (b + 1).min(gh + 1);
-        let (u_top, u_low) = self.u[a * (gw + 1)..b * (gw + 1)].split_at_mut((r - a) * (gw + 1));
-        let (du_top, du_low) = self.du[a * (gw + 1)..b * (gw + 1)].split_at_mut((r - a) * (gw + 1));
-        let (v_top, v_low) = self.v[a * gw..vb * gw].split_at_mut((r - a) * gw);
-        let (dv_top, dv_low) = self.dv[a * gw..vb * gw].split_at_mut((r - a) * gw);
+        let (cu, cv) = ((a, r, b), (a, r, vb));
+        let (u_top, u_low) = split_rows(&mut self.u, gw + 1, cu);
+        let (du_top, du_low) = split_rows(&mut self.du, gw + 1, cu);
+        let (v_top, v_low) = split_rows(&mut self.v, gw, cv);
+        let (dv_top, dv_low) = split_rows(&mut self.dv, gw, cv);
         both(
             &mut || {
                 u_rows(a, &mut *u_top, &mut *du_top);
@@ -767,17 +774,13 @@ impl PressureGrid {
         );
         let vb = (b + 1).min(gh + 1);
         let (uw, vw) = (gw + 1, gw);
-        // Rows a..r and r..end of a lattice `w` wide.
-        fn cut<T>(v: &mut [T], w: usize, (a, r, end): (usize, usize, usize)) -> (&mut [T], &mut [T]) {
-            v[a * w..end * w].split_at_mut((r - a) * w)
-        }
         let (cu, cv) = ((a, r, b), (a, r, vb));
-        let (u, du) = (cut(&mut self.u, uw, cu), cut(&mut self.du, uw, cu));
-        let (v, dv) = (cut(&mut self.v, vw, cv), cut(&mut self.dv, vw, cv));
-        let (mass, kind) = (cut(&mut self.mass, gw, cu), cut(&mut self.kind, gw, cu));
+        let (u, du) = (split_rows(&mut self.u, uw, cu), split_rows(&mut self.du, uw, cu));
+        let (v, dv) = (split_rows(&mut self.v, vw, cv), split_rows(&mut self.dv, vw, cv));
+        let (mass, kind) = (split_rows(&mut self.mass, gw, cu), split_rows(&mut self.kind, gw, cu));
         let [b0, b1, b2, b3] = self.bands.each_mut().map(|band| {
             band.rows = None;
-            (cut(&mut band.u, uw, cu), cut(&mut band.v, vw, cv), cut(&mut band.mass, gw, cu))
+            (split_rows(&mut band.u, uw, cu), split_rows(&mut band.v, vw, cv), split_rows(&mut band.mass, gw, cu))
         });
         let [sums_top, sums_low] = &mut self.row_sums;
         let top = TakeBlock {
@@ -827,14 +830,13 @@ impl PressureGrid {
         // a new stencil; the blocks meet at padded row r + 1.
         let (j0, j1) = self.checker.prepare(pw, ph, (a + 1, b + 1), full);
         let m = (r + 1).clamp(j0, j1);
-        fn padded(v: &mut [f32], (j0, m, j1): (usize, usize, usize), pw: usize) -> (&mut [f32], &mut [f32]) {
-            v[j0 * pw..j1 * pw].split_at_mut((m - j0) * pw)
-        }
         let rows = (j0, m, j1);
-        let (so, rhs, pad) =
-            (padded(&mut self.so, rows, pw), padded(&mut self.rhs, rows, pw), padded(&mut self.pad, rows, pw));
-        let (div, p) =
-            (self.div[a * gw..b * gw].split_at_mut((r - a) * gw), self.p[a * gw..b * gw].split_at_mut((r - a) * gw));
+        let (so, rhs, pad) = (
+            split_rows(&mut self.so, pw, rows),
+            split_rows(&mut self.rhs, pw, rows),
+            split_rows(&mut self.pad, pw, rows),
+        );
+        let (div, p) = (split_rows(&mut self.div, gw, (a, r, b)), split_rows(&mut self.p, gw, (a, r, b)));
         let checker = (self.checker.w2(), pw);
         let (packed_top, packed_low) = self.checker.split_at_row(m);
         let [edges_top, edges_low] = &mut self.edges;
