@@ -133,6 +133,29 @@ fn magma_melts_an_ice_wall_and_the_field_changes_there() {
 }
 
 #[test]
+fn no_frame_ends_with_a_centre_inside_the_changing_terrain() {
+    // The scenes whose terrain changes (rock baked where particles crowd, ice melted, gas born
+    // beside a parent on the floor), every frame: no free particle's centre inside the walls.
+    // 0.05 px: moves and step-outs end outside (sample <= 0); a free move's one-sample promise
+    // can be a few hundredths off near corners. Before the step-out and the placed spawns,
+    // centres ended 0.5-0.85 px inside, some for thousands of frames in a crack.
+    for name in ["magma-water", "magma-ice", "metal-water", "mixed"] {
+        let mut s = scene(name);
+        s.settings.workers = 2;
+        let mut sim = s.into_sim().unwrap();
+        for f in 1..=2000u32 {
+            sim.step();
+            let p = sim.particles();
+            for i in (0..p.len()).filter(|&i| p.owner(i) == 0) {
+                let c = Vec2::new(p.x()[i], p.y()[i]);
+                let d = sim.field().sample(c);
+                assert!(d <= 0.05, "{name} frame {f}: material {} at {c} is {d} px inside", p.material()[i]);
+            }
+        }
+    }
+}
+
+#[test]
 fn metal_and_water_make_gas_that_rises_and_fades() {
     let mut sim = scene("metal-water").into_sim().unwrap();
     for _ in 0..300 {

@@ -21,10 +21,11 @@ use super::grid::{Grid, GridShape};
 use super::jobs::{self, EntryFx, EntryOut};
 use super::material_arrays::MaterialArrays;
 use super::materials::MaterialTable;
-use super::particles::{FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch};
+use super::particles::{FLAG_DELETE, FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch};
 use super::settings::{FRAME_DT, SimSettings};
 use super::split::run_packets;
 use super::spu_pool::{self, SpuPool};
+use super::terrain_contact;
 use super::timeline::{FrameTiming, Job, PacketRecord};
 use crate::field::{DistanceField, FieldEngine};
 use crate::terrain::{Rect, TerrainError, WallMap};
@@ -1016,7 +1017,10 @@ impl Sim {
                 // Beside the parent, touching it, in a direction fixed by its id and the frame.
                 let a = effects::reactions::chance_draw(p.id[i], self.frame, 0x5BA7) * std::f32::consts::TAU;
                 let d = self.mat.radius[p.material[i] as usize] + self.mat.radius[m as usize];
-                let pos = Vec2::new(p.x[i] + a.cos() * d, p.y[i] + a.sin() * d);
+                // Shifted there from the parent, which stops at walls: a parent lying on the
+                // floor must not give birth inside it.
+                let (parent, offset) = (Vec2::new(p.x[i], p.y[i]), Vec2::new(a.cos(), a.sin()) * d);
+                let pos = terrain_contact::shift(&self.field, parent, offset, self.mat.radius[m as usize]);
                 self.fx_spawns.push(NewParticle { pos, vel: p.vel(i), material: m, temperature: None });
             }
         }
@@ -1048,6 +1052,23 @@ impl Sim {
                 let _ = self.field_engine.update_region(&self.wall, dirty, &mut self.field);
                 self.pressure.walls_changed();
                 self.terrain_edits += 1;
+                // A pixel baked under a neighbour of the baked particle: that neighbour goes
+                // out now, velocity kept, so that no frame ends with a centre in the terrain.
+                // The field's free pixels near a new rock pixel rise too, so a centre up to
+                // about two pixels away, against older rock, can find itself inside: 3 px.
+                let (x0, x1) = (dirty.x0 as f32 - 3.0, dirty.x1 as f32 + 3.0);
+                let (y0, y1) = (dirty.y0 as f32 - 3.0, dirty.y1 as f32 + 3.0);
+                for i in 0..p.len() {
+                    let (x, y) = (p.x[i], p.y[i]);
+                    if x < x0 || x > x1 || y < y0 || y > y1 || p.owner(i) != 0 || p.flags[i] & FLAG_DELETE != 0 {
+                        continue;
+                    }
+                    let r = self.mat.radius[p.material[i] as usize];
+                    if let Some(q) = terrain_contact::out_of_walls(&self.field, Vec2::new(x, y), r) {
+                        let d = q - Vec2::new(x, y);
+                        (p.x[i], p.y[i], p.px[i], p.py[i]) = (q.x, q.y, p.px[i] + d.x, p.py[i] + d.y);
+                    }
+                }
             }
         }
         for e in &self.events {
