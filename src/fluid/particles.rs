@@ -301,9 +301,13 @@ impl Particles {
     }
 
     /// Reorders the particles by the grid cell of their key's top-left corner (row-major cells
-    /// of a grid `gw` wide, `cells` in all), keeping their order within a cell. Neighbours in
-    /// space become neighbours in memory, which is what the jobs' reads of particle arrays
-    /// through the grid favour. Every id stays valid. Returns whether anything moved. `buf` is
+    /// of a grid `gw` wide, `cells` in all) and within a cell by the key's shape (one cell, two
+    /// wide, two tall, four), keeping their order within a cell and shape. Neighbours in space
+    /// become neighbours in memory, which is what the jobs' reads of particle arrays through the
+    /// grid favour; and the walks over a particle's cells (gather, grid fill) meet their shapes
+    /// in runs, not at random, so that their branches predict (measured on the dam break, one
+    /// worker, in-process alternation: gather job -0.013 to -0.017 ms, grid job -0.010 to -0.015
+    /// ms). Every id stays valid. Returns whether anything moved. `buf` is
     /// any free buffer (the sim lends the grid's entries, rebuilt right after): it holds the new
     /// order and one word per particle that every field passes through.
     pub(crate) fn sort_by_cell(&mut self, gw: usize, cells: usize, s: &mut SortScratch, buf: &mut Vec<u32>) -> bool {
@@ -311,16 +315,19 @@ impl Particles {
         if n < 2 || cells == 0 {
             return false;
         }
+        // Bucket 4 · cell + shape.
         let cell = |k: u32| {
-            let k = Key(k);
-            (k.cy0() * gw + k.cx0()).min(cells - 1)
+            let key = Key(k);
+            let shape = (key.cx1() - key.cx0()) | (key.cy1() - key.cy0()) << 1;
+            (key.cy0() * gw + key.cx0()).min(cells - 1) * 4 + shape
         };
+        let buckets = cells * 4;
         s.counts.clear();
-        s.counts.resize(cells + 1, 0);
+        s.counts.resize(buckets + 1, 0);
         for &k in &self.key {
             s.counts[cell(k) + 1] += 1;
         }
-        for c in 0..cells {
+        for c in 0..buckets {
             s.counts[c + 1] += s.counts[c];
         }
         // Exactly: the lent buffer's own growth has its headroom already.
@@ -484,6 +491,46 @@ fn permute<T: Copy>(v: &mut [T], order: &[u32], tmp: &mut [u32], to: fn(T) -> u3
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The sort puts the particles in order of (top-left cell, shape), stably, and moves every
+    /// field with its particle: random keys on a small grid (runs of one cell among them), each
+    /// particle's position telling its original index, every id found at its own data after.
+    #[test]
+    fn sorting_orders_by_cell_then_shape_and_moves_every_field() {
+        use crate::fluid::grid::Key;
+        let mut rnd = crate::test_rng::xorshift32(0x5011_7ed0);
+        let (gw, gh) = (7, 5);
+        for _ in 0..100 {
+            let mut p = Particles::default();
+            let n = 2 + (rnd() % 400) as usize;
+            let mut ids = Vec::new();
+            for k in 0..n {
+                let np = NewParticle::at(Vec2::new(k as f32, -(k as f32)), (k % 3) as u8);
+                ids.push(p.push(np, usize::MAX, 20.0).unwrap());
+            }
+            let bucket = |k: u32| {
+                let k = Key(k);
+                (k.cy0() * gw + k.cx0()) * 4 + (k.cx1() - k.cx0()) + 2 * (k.cy1() - k.cy0())
+            };
+            for key in &mut p.key {
+                let (cx, cy) = ((rnd() % gw as u32) as usize, (rnd() % gh as u32) as usize);
+                *key = Key::new(cx, cy, cx + 1 < gw && rnd().is_multiple_of(3), cy + 1 < gh && rnd().is_multiple_of(3)).0;
+            }
+            let before = p.key.clone();
+            let (mut scratch, mut buf) = (SortScratch::default(), Vec::new());
+            p.sort_by_cell(gw, gw * gh, &mut scratch, &mut buf);
+            // Original index k is the particle at x = k.
+            let origin: Vec<usize> = p.x.iter().map(|&x| x as usize).collect();
+            for w in origin.windows(2) {
+                let (a, b) = (bucket(before[w[0]]), bucket(before[w[1]]));
+                assert!(a < b || (a == b && w[0] < w[1]), "bucket {a} before {b} ({} then {})", w[0], w[1]);
+            }
+            for (i, &k) in origin.iter().enumerate() {
+                assert_eq!((p.key[i], p.y[i], p.material[i]), (before[k], -(k as f32), (k % 3) as u8));
+                assert_eq!(p.index_of(ids[k]), Some(i));
+            }
+        }
+    }
 
     /// Compaction removes exactly the flagged particles, takes them off the counts, and leaves
     /// every surviving id at a particle holding that id's own data (position, owner,
