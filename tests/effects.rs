@@ -228,6 +228,31 @@ fn bit_identical_for_any_worker_count_with_every_effect_on() {
     }
 }
 
+#[test]
+fn rock_buried_by_an_edit_joins_the_terrain_and_buried_water_comes_out() {
+    // A wall painted over a rock particle (whose material bakes into the terrain) and over a
+    // water particle near the paint's edge: the rock is absorbed at once (as the bake rule would
+    // absorb it), the water is pushed out by the next frame and nothing else is lost.
+    let ps = [
+        NewParticle::at(Vec2::new(20.0, 20.0), ROCK),
+        NewParticle::at(Vec2::new(40.5, 30.5), WATER),
+        NewParticle::at(Vec2::new(50.0, 50.0), WATER),
+    ];
+    let mut sim = box_sim(MaterialTable::standard(), Reactions::standard(), &ps, 100);
+    sim.edit_terrain(|w| Ok(w.fill_rect(caldera::terrain::Rect::new(16, 16, 42, 32), terrain_material::ROCK))).unwrap();
+    let p = sim.particles();
+    assert_eq!(p.len(), 2, "the buried rock is absorbed");
+    assert!(p.material().iter().all(|&m| m == WATER));
+    sim.step();
+    let p = sim.particles();
+    assert_eq!(p.len(), 2);
+    for i in 0..p.len() {
+        let c = Vec2::new(p.x()[i], p.y()[i]);
+        // Outside the new wall: the centre's field value at most 0 (the push-out's aim is -r).
+        assert!(sim.field().sample(c) <= 0.0, "{c} is {} inside", sim.field().sample(c));
+    }
+}
+
 /// A small closed box with the given particles, materials and reactions.
 fn box_sim(materials: MaterialTable, reactions: Reactions, ps: &[NewParticle], cap: usize) -> Sim {
     let wall = scenes::closed_box(64, 64);

@@ -12,7 +12,7 @@ use super::capacity::{grow_to, reserve_with_headroom};
 use super::commands::{Command, CommandQueue};
 use super::effects::contacts::ContactTracker;
 use super::effects::motion::MotionLimiter;
-use super::effects::reactions::Reactions;
+use super::effects::reactions::{Reactions, TerrainRule};
 use super::effects::{self, EffectsPlan};
 use super::emitters::Emitter;
 use super::error::{FluidError, in_range};
@@ -528,7 +528,14 @@ impl Sim {
         self.pressure.walls_changed();
         self.field_engine
             .update_region(&self.wall, dirty, &mut self.field)
-            .map_err(|e| FluidError::Terrain(e.to_string()))
+            .map_err(|e| FluidError::Terrain(e.to_string()))?;
+        // Moving particles the edit buried are pushed out by the next frame's update (along the
+        // field's normal, which a brush's depth needs); solids that bake join the terrain now.
+        if self.settle_under_new_terrain(dirty, false) > 0 {
+            self.particles.compact(&mut self.counts);
+            self.grid_dirty = true;
+        }
+        Ok(dirty)
     }
 
     /// One frame of 1/60 s.
@@ -1052,30 +1059,52 @@ impl Sim {
                 let _ = self.field_engine.update_region(&self.wall, dirty, &mut self.field);
                 self.pressure.walls_changed();
                 self.terrain_edits += 1;
-                // A pixel baked under a neighbour of the baked particle: that neighbour goes
-                // out now, velocity kept, so that no frame ends with a centre in the terrain.
-                // The field's free pixels near a new rock pixel rise too, so a centre up to
-                // about two pixels away, against older rock, can find itself inside: 3 px.
-                let (x0, x1) = (dirty.x0 as f32 - 3.0, dirty.x1 as f32 + 3.0);
-                let (y0, y1) = (dirty.y0 as f32 - 3.0, dirty.y1 as f32 + 3.0);
-                for i in 0..p.len() {
-                    let (x, y) = (p.x[i], p.y[i]);
-                    if x < x0 || x > x1 || y < y0 || y > y1 || p.owner(i) != 0 || p.flags[i] & FLAG_DELETE != 0 {
-                        continue;
-                    }
-                    let r = self.mat.radius[p.material[i] as usize];
-                    if let Some(q) = terrain_contact::out_of_walls(&self.field, Vec2::new(x, y), r) {
-                        let d = q - Vec2::new(x, y);
-                        (p.x[i], p.y[i], p.px[i], p.py[i]) = (q.x, q.y, p.px[i] + d.x, p.py[i] + d.y);
-                    }
-                }
+                self.settle_under_new_terrain(dirty, true);
             }
         }
         for e in &self.events {
             self.event_counts.add(e);
         }
-        push_record(&self.records, self.frame_start, Job::Effects, t, p.len() as u32);
+        push_record(&self.records, self.frame_start, Job::Effects, t, self.particles.len() as u32);
         self.timing.job_ms[Job::Effects.index()] += t.elapsed().as_secs_f64() * 1e3;
+    }
+
+    /// After the terrain changed in `dirty`, the free particles whose centres the new field puts
+    /// inside: those of a material that bakes into terrain join it (flagged for deletion, as the
+    /// bake rule absorbed them); with `step_out`, the others go to the nearest free place,
+    /// velocity kept, so that no frame ends with a centre in the terrain. The field's free
+    /// pixels near a new wall pixel rise too, so a centre up to about two pixels from it,
+    /// against older rock, can find itself inside: the rectangle grows by 3 px. Returns how many
+    /// were absorbed.
+    fn settle_under_new_terrain(&mut self, dirty: Rect, step_out: bool) -> usize {
+        let p = &mut self.particles;
+        let (x0, x1) = (dirty.x0 as f32 - 3.0, dirty.x1 as f32 + 3.0);
+        let (y0, y1) = (dirty.y0 as f32 - 3.0, dirty.y1 as f32 + 3.0);
+        let bakes = |m: u8| {
+            self.reactions.terrain.iter().any(|t| matches!(*t, TerrainRule::Bake { material, .. } if material == m))
+        };
+        let mut absorbed = 0;
+        for i in 0..p.len() {
+            let (x, y) = (p.x[i], p.y[i]);
+            if x < x0 || x > x1 || y < y0 || y > y1 || p.owner(i) != 0 || p.flags[i] & FLAG_DELETE != 0 {
+                continue;
+            }
+            let c = Vec2::new(x, y);
+            if self.field.sample(c) <= 0.0 {
+                continue;
+            }
+            if bakes(p.material[i]) {
+                p.flags[i] |= FLAG_DELETE;
+                absorbed += 1;
+            } else if step_out {
+                let r = self.mat.radius[p.material[i] as usize];
+                if let Some(q) = terrain_contact::out_of_walls(&self.field, c, r) {
+                    let d = q - c;
+                    (p.x[i], p.y[i], p.px[i], p.py[i]) = (q.x, q.y, p.px[i] + d.x, p.py[i] + d.y);
+                }
+            }
+        }
+        absorbed
     }
 
     /// Adds the particles the effects pass created (after compaction, before the grid).

@@ -41,66 +41,104 @@ pub(crate) fn run(
                 if p.temp.is_empty() {
                     continue;
                 }
-                for i in 0..p.x.len() {
-                    if p.temp[i] <= above || p.flags[i] & FLAG_DELETE != 0 {
-                        continue;
-                    }
-                    let r = radius[p.material[i] as usize];
-                    let pos = Vec2::new(p.x[i], p.y[i]);
-                    if field.sample(pos) < -(r + 1.5) {
-                        continue;
-                    }
-                    let reach = r + 1.0;
-                    let (x0, x1) = ((pos.x - reach).floor() as i64, (pos.x + reach).floor() as i64);
-                    let (y0, y1) = ((pos.y - reach).floor() as i64, (pos.y + reach).floor() as i64);
-                    'pixels: for py in y0.max(0)..=y1.min(h - 1) {
-                        for px in x0.max(0)..=x1.min(w - 1) {
-                            let (ux, uy) = (px as usize, py as usize);
-                            if wall.get(ux, uy) != terrain {
-                                continue;
-                            }
-                            let c = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
-                            if c.distance_squared(pos) > reach * reach {
-                                continue;
-                            }
-                            if spawns.len() >= spawn_room {
-                                break 'pixels;
-                            }
-                            dirty = dirty.union(&wall.set(ux, uy, material::FREE));
-                            spawns.push(NewParticle::at(c, into));
-                            p.temp[i] -= cost;
-                            if p.temp[i] <= above {
-                                break 'pixels;
+                for k0 in (0..p.x.len()).step_by(64) {
+                    let keep = block(k0, p.x.len(), |i| {
+                        ((p.temp[i] > above) | p.temp[i].is_nan()) & (p.flags[i] & FLAG_DELETE == 0)
+                    });
+                    for i in set_bits(k0, keep) {
+                        let r = radius[p.material[i] as usize];
+                        let pos = Vec2::new(p.x[i], p.y[i]);
+                        if field.sample(pos) < -(r + 1.5) {
+                            continue;
+                        }
+                        let reach = r + 1.0;
+                        let (x0, x1) = ((pos.x - reach).floor() as i64, (pos.x + reach).floor() as i64);
+                        let (y0, y1) = ((pos.y - reach).floor() as i64, (pos.y + reach).floor() as i64);
+                        'pixels: for py in y0.max(0)..=y1.min(h - 1) {
+                            for px in x0.max(0)..=x1.min(w - 1) {
+                                let (ux, uy) = (px as usize, py as usize);
+                                if wall.get(ux, uy) != terrain {
+                                    continue;
+                                }
+                                let c = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
+                                if c.distance_squared(pos) > reach * reach {
+                                    continue;
+                                }
+                                if spawns.len() >= spawn_room {
+                                    break 'pixels;
+                                }
+                                dirty = dirty.union(&wall.set(ux, uy, material::FREE));
+                                spawns.push(NewParticle::at(c, into));
+                                p.temp[i] -= cost;
+                                if p.temp[i] <= above {
+                                    break 'pixels;
+                                }
                             }
                         }
                     }
                 }
             }
             TerrainRule::Bake { material: m, terrain, chance } => {
-                for i in 0..p.x.len() {
-                    if p.material[i] != m || p.flags[i] & FLAG_DELETE != 0 {
-                        continue;
-                    }
-                    let r = radius[m as usize];
-                    let pos = Vec2::new(p.x[i], p.y[i]);
-                    let depth = field.sample(pos);
-                    if depth > 0.0 {
-                        // Inside the wall already (a pixel baked under it): the terrain absorbs it.
+                for k0 in (0..p.x.len()).step_by(64) {
+                    let keep = block(k0, p.x.len(), |i| (p.material[i] == m) & (p.flags[i] & FLAG_DELETE == 0));
+                    for i in set_bits(k0, keep) {
+                        // The draw first: it is cheaper than the field's sample, and most fail it.
+                        // (Particles that a pixel baked under are absorbed when that pixel is laid,
+                        // by the caller, so a failed draw misses none.)
+                        if chance_draw(p.id[i], frame, 200 + ri as u32) >= chance {
+                            continue;
+                        }
+                        let r = radius[m as usize];
+                        let pos = Vec2::new(p.x[i], p.y[i]);
+                        let depth = field.sample(pos);
+                        if depth > 0.0 {
+                            // Inside the wall already (put there by the game): the terrain absorbs it.
+                            p.flags[i] |= FLAG_DELETE;
+                            continue;
+                        }
+                        if depth < -(r + 0.5) {
+                            continue;
+                        }
+                        let (px, py) = (pos.x.floor() as i64, pos.y.floor() as i64);
+                        if px < 0
+                            || py < 0
+                            || px >= w
+                            || py >= h
+                            || wall.get(px as usize, py as usize) != material::FREE
+                        {
+                            continue;
+                        }
+                        dirty = dirty.union(&wall.set(px as usize, py as usize, terrain));
                         p.flags[i] |= FLAG_DELETE;
-                        continue;
                     }
-                    if depth < -(r + 0.5) || chance_draw(p.id[i], frame, 200 + ri as u32) >= chance {
-                        continue;
-                    }
-                    let (px, py) = (pos.x.floor() as i64, pos.y.floor() as i64);
-                    if px < 0 || py < 0 || px >= w || py >= h || wall.get(px as usize, py as usize) != material::FREE {
-                        continue;
-                    }
-                    dirty = dirty.union(&wall.set(px as usize, py as usize, terrain));
-                    p.flags[i] |= FLAG_DELETE;
                 }
             }
         }
     }
     dirty
+}
+
+/// Which of the (up to) 64 indices from `k0` below `n` `keep` holds for, as bits: evaluated for
+/// the whole block, branch-free (a lane loop the compiler vectorises, where a test per particle
+/// in the pass's loop was most of the pass: few particles are hot or of a baking material),
+/// before any index of the block is handled; so `keep` must not depend on what is done to an
+/// index of its block, which holds for these rules (each changes only its own particle).
+#[inline(always)]
+fn block(k0: usize, n: usize, keep: impl Fn(usize) -> bool) -> u64 {
+    let mut mask = 0u64;
+    for j in 0..64.min(n - k0) {
+        mask |= (keep(k0 + j) as u64) << j;
+    }
+    mask
+}
+
+/// The indices `k0 + j` of the set bits `j` of `mask`, in order.
+fn set_bits(k0: usize, mut mask: u64) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let j = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            k0 + j
+        })
+    })
 }
