@@ -318,10 +318,6 @@ pub(crate) fn run_effects(
     assert!(tables > 0);
     let last_table = tables - 1;
     let (liquid, mobile, fade) = (&e.liquid[..tables], &e.mobile[..tables], &e.fade[..tables]);
-    // Whether any material fades: if none, the lanes draw no fading chance (a 64-bit hash a
-    // particle; with motion events alone, the lane work it and the calm test cost was 0.19 ms
-    // of the update's 1.08 on the dam break, one worker).
-    let fading = fade.iter().any(|&f| f > 0.0);
     // Read once: the compiler cannot tell that the per-particle calls below leave `p` alone, and
     // reading the table anew after them would bring back its bounds test.
     let (radius, margin) = (p.radius, p.margin);
@@ -362,12 +358,20 @@ pub(crate) fn run_effects(
         let (mat, ids) = (&o.material[r.clone()], &fx.id[r]);
         // No threshold (or nobody to take the strength): no change is above infinity.
         let th = if fx.strength.is_some() { e.motion_threshold.unwrap_or(f32::INFINITY) } else { f32::INFINITY };
-        let lanes = Lanes { mat, ids, temps, touches, liquid, mobile, fade, last_table, th };
-        match (fading, e.reactions) {
-            (true, true) => lanes.fates::<true, true>(&mut mv, e, p),
-            (true, false) => lanes.fates::<true, false>(&mut mv, e, p),
-            (false, true) => lanes.fates::<false, true>(&mut mv, e, p),
-            (false, false) => lanes.fates::<false, false>(&mut mv, e, p),
+        for j in 0..m {
+            let mt = (mat[j] as usize).min(last_table);
+            let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
+            let event = liquid[mt] & (mv.change[j] > th);
+            let calm = !e.reactions | e.calm.is_calm(mat[j] as usize, temps[j], touches[j]);
+            let faded = (fade[mt] > 0.0) & (chance_draw(ids[j], e.frame, 0xFADE) < fade[mt]);
+            let moved = mobile[mt] & mv.clear[j] & !event & calm & usable(np, nv, p);
+            mv.fate[j] = if faded {
+                FADED
+            } else if moved {
+                STORE
+            } else {
+                UNDECIDED
+            };
         }
         for j in 0..m {
             if mv.fate[j] == UNDECIDED {
@@ -409,48 +413,6 @@ pub(crate) fn run_effects(
         }
     }
     n as u32
-}
-
-/// A run's lanes as [`run_effects`] decides their fates: the run's materials, ids,
-/// temperatures and touch masks, the per-material tables cut to one length, the motion-event
-/// threshold.
-struct Lanes<'a> {
-    mat: &'a [u8],
-    ids: &'a [u32],
-    temps: &'a [f32],
-    touches: &'a [u64],
-    liquid: &'a [bool],
-    mobile: &'a [bool],
-    fade: &'a [f32],
-    last_table: usize,
-    th: f32,
-}
-
-impl Lanes<'_> {
-    /// The lanes whose fate needs no rule, decided lane by lane, branch-free, as `effects_one`
-    /// would (see the caller); the others are left [`UNDECIDED`]. `FADE`: some material fades;
-    /// `REACT`: the stage has reactions (without, every particle is calm). One copy for each,
-    /// so that a stage without them pays no lane work for them.
-    #[inline(always)]
-    fn fates<const FADE: bool, const REACT: bool>(&self, mv: &mut Moves, e: &EffectParams, p: &StepParams) {
-        let m = self.mat.len();
-        let (ids, temps, touches) = (&self.ids[..m], &self.temps[..m], &self.touches[..m]);
-        for j in 0..m {
-            let mt = (self.mat[j] as usize).min(self.last_table);
-            let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
-            let event = self.liquid[mt] & (mv.change[j] > self.th);
-            let calm = !REACT || e.calm.is_calm(self.mat[j] as usize, temps[j], touches[j]);
-            let faded = FADE && (self.fade[mt] > 0.0) & (chance_draw(ids[j], e.frame, 0xFADE) < self.fade[mt]);
-            let moved = self.mobile[mt] & mv.clear[j] & !event & calm & usable(np, nv, p);
-            mv.fate[j] = if faded {
-                FADED
-            } else if moved {
-                STORE
-            } else {
-                UNDECIDED
-            };
-        }
-    }
 }
 
 /// Particle `k` (lane `j` of its run) of [`run_effects`], from its run's lanes: its fate, and
