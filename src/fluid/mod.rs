@@ -19,6 +19,7 @@ mod material_arrays;
 pub mod materials;
 mod particles;
 pub mod scenes;
+mod set_bits;
 mod settings;
 mod sim;
 mod split;

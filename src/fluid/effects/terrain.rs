@@ -9,6 +9,7 @@ use glam::Vec2;
 use super::reactions::{TerrainRule, chance_draw};
 use crate::field::DistanceField;
 use crate::fluid::particles::{FLAG_DELETE, NewParticle};
+use crate::fluid::set_bits::set_bits;
 use crate::terrain::{Rect, WallMap, material};
 
 /// The particle fields the pass reads and writes.
@@ -45,7 +46,7 @@ pub(crate) fn run(
                     let keep = block(k0, p.x.len(), |i| {
                         ((p.temp[i] > above) | p.temp[i].is_nan()) & (p.flags[i] & FLAG_DELETE == 0)
                     });
-                    for i in set_bits(k0, keep) {
+                    for i in set_bits(keep).map(|j| k0 + j) {
                         let r = radius[p.material[i] as usize];
                         let pos = Vec2::new(p.x[i], p.y[i]);
                         if field.sample(pos) < -(r + 1.5) {
@@ -81,7 +82,7 @@ pub(crate) fn run(
             TerrainRule::Bake { material: m, terrain, chance } => {
                 for k0 in (0..p.x.len()).step_by(64) {
                     let keep = block(k0, p.x.len(), |i| (p.material[i] == m) & (p.flags[i] & FLAG_DELETE == 0));
-                    for i in set_bits(k0, keep) {
+                    for i in set_bits(keep).map(|j| k0 + j) {
                         // The draw first: it is cheaper than the field's sample, and most fail it.
                         // (Particles that a pixel baked under are absorbed when that pixel is laid,
                         // by the caller, so a failed draw misses none.)
@@ -130,15 +131,4 @@ fn block(k0: usize, n: usize, keep: impl Fn(usize) -> bool) -> u64 {
         mask |= (keep(k0 + j) as u64) << j;
     }
     mask
-}
-
-/// The indices `k0 + j` of the set bits `j` of `mask`, in order.
-fn set_bits(k0: usize, mut mask: u64) -> impl Iterator<Item = usize> {
-    std::iter::from_fn(move || {
-        (mask != 0).then(|| {
-            let j = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            k0 + j
-        })
-    })
 }

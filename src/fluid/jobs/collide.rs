@@ -8,6 +8,7 @@ use crate::fluid::capacity::grow_to;
 use crate::fluid::effects::heat;
 use crate::fluid::grid::{Grid, GridShape, Key};
 use crate::fluid::material_arrays::PairRows;
+use crate::fluid::set_bits::set_bits;
 
 /// The per-pair constants of one frame.
 pub(crate) struct PairParams<'a> {
@@ -374,18 +375,6 @@ unsafe fn pack_avx512(ls: &LocalStore, out: &mut [EntryOut]) {
 #[cfg(not(target_arch = "x86_64"))]
 unsafe fn pack_avx512(_: &LocalStore, _: &mut [EntryOut]) {
     unreachable!("AVX-512 is only selected on x86_64")
-}
-
-/// The set bits of `mask`, lowest first: the order in which a cell's pairs are summed.
-#[inline(always)]
-fn set_bits(mut mask: u32) -> impl Iterator<Item = usize> {
-    std::iter::from_fn(move || {
-        (mask != 0).then(|| {
-            let k = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            k
-        })
-    })
 }
 
 /// A direction for a pair at exactly the same point (the pile-up trap): from a hash of the two
