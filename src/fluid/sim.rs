@@ -1090,12 +1090,11 @@ impl Sim {
                 continue;
             }
             let c = Vec2::new(x, y);
-            if self.field.sample(c) <= 0.0 {
-                continue;
-            }
             if bakes(p.material[i]) {
-                p.flags[i] |= FLAG_DELETE;
-                absorbed += 1;
+                if self.field.sample(c) > 0.0 {
+                    p.flags[i] |= FLAG_DELETE;
+                    absorbed += 1;
+                }
             } else if step_out {
                 let r = self.mat.radius[p.material[i] as usize];
                 if let Some(q) = terrain_contact::out_of_walls(&self.field, c, r) {
