@@ -179,11 +179,13 @@ pub(crate) fn rules_by_material(rules: &[Rule], active: u64) -> [u64; 64] {
 
 /// Per material, what can make [`decide`] act on a particle of it, so that the update can tell
 /// in a lane loop which particles no rule or transition can touch this frame (most of them).
+/// Tables of words (no bools), so that a lane loop can gather from them.
+#[derive(Clone, Copy)]
 pub(crate) struct Calm {
     /// The materials whose touch one of its rules needs (as the reacting `a` or as the `b`).
     touch: [u64; 64],
-    /// Whether one of its rules needs no touch at all: then it is never calm.
-    open: [bool; 64],
+    /// 1 where one of its rules needs no touch at all: then it is never calm.
+    open: [u32; 64],
     /// Its transitions' temperatures (±∞ where it has none): calm from `below` to `above`.
     below: [f32; 64],
     above: [f32; 64],
@@ -196,8 +198,7 @@ impl Calm {
         rules_of: &[u64; 64],
         transitions: &[(Option<materials::Transition>, Option<materials::Transition>)],
     ) -> Calm {
-        let mut c =
-            Calm { touch: [0; 64], open: [false; 64], below: [f32::NEG_INFINITY; 64], above: [f32::INFINITY; 64] };
+        let mut c = Calm { touch: [0; 64], open: [0; 64], below: [f32::NEG_INFINITY; 64], above: [f32::INFINITY; 64] };
         for (mat, &of) in rules_of.iter().enumerate() {
             let mut bits = of;
             while bits != 0 {
@@ -207,12 +208,12 @@ impl Calm {
                 if r.a as usize == mat {
                     match r.touching {
                         Some(b) if b < 64 => c.touch[mat] |= 1 << b,
-                        _ => c.open[mat] = true,
+                        _ => c.open[mat] = 1,
                     }
                 }
                 if r.touching == Some(mat as u8) && r.b_into.is_some() {
                     c.touch[mat] |= 1u64.checked_shl(r.a as u32).unwrap_or(0);
-                    c.open[mat] |= r.a >= 64;
+                    c.open[mat] |= u32::from(r.a >= 64);
                 }
             }
             if let Some((above, below)) = transitions.get(mat) {
@@ -231,7 +232,7 @@ impl Calm {
         let m = mat.min(63);
         let crossed = temp > self.above[m] || temp < self.below[m];
         // `&`, not `&&`: a lane loop of these has no branch.
-        (mat < 64) & (touched & self.touch[m] == 0) & !self.open[m] & !crossed
+        (mat < 64) & (touched & self.touch[m] == 0) & (self.open[m] == 0) & !crossed
     }
 }
 

@@ -106,9 +106,9 @@ impl Default for Run {
 
 /// A run's moves: each particle's new position and free space, whether it moved freely, and
 /// what is stored: the previous position and the key (in [`run`], `clear` then says whether the
-/// result was usable; in [`run_effects`], `qx`, `qy` first hold the new velocity, and `fate`
-/// says what is stored). Local arrays, so that the compiler sees that the lane loops writing
-/// them cannot alias the particle arrays they read.
+/// result was usable; in [`run_effects`], `qx`, `qy` first hold the new velocity, and a fate
+/// array of its own says what is stored). Local arrays, so that the compiler sees that the lane
+/// loops writing them cannot alias the particle arrays they read.
 struct Moves {
     nx: [f32; RUN],
     ny: [f32; RUN],
@@ -117,9 +117,7 @@ struct Moves {
     free: [f32; RUN],
     key: [u32; RUN],
     clear: [bool; RUN],
-    /// What [`run_effects`] stores (one of [`STORE`], [`FADED`], [`LOST`]; [`UNDECIDED`] until
-    /// decided), and each free move's motion-event strength (see [`effects_one`]).
-    fate: [u8; RUN],
+    /// Each free move's motion-event strength (see [`effects_one`]).
     change: [f32; RUN],
 }
 
@@ -153,7 +151,7 @@ impl Moves {
 impl Default for Moves {
     fn default() -> Self {
         let f = [0.0; RUN];
-        Moves { nx: f, ny: f, qx: f, qy: f, free: f, key: [0; RUN], clear: [false; RUN], fate: [STORE; RUN], change: f }
+        Moves { nx: f, ny: f, qx: f, qy: f, free: f, key: [0; RUN], clear: [false; RUN], change: f }
     }
 }
 
@@ -177,10 +175,16 @@ impl Run {
 
 /// The velocity of one mobile particle after its pressure kick: drag, gravity, speed limit.
 #[inline(always)]
-fn motion(mut v: Vec2, mat: usize, p: &StepParams) -> Vec2 {
+fn motion(v: Vec2, mat: usize, p: &StepParams) -> Vec2 {
+    motion_of(v, p.damping[mat], p.gravity_scale[mat], p)
+}
+
+/// [`motion`] with the material's damping and gravity scale given.
+#[inline(always)]
+fn motion_of(mut v: Vec2, damping: f32, gravity_scale: f32, p: &StepParams) -> Vec2 {
     v *= p.time_ratio;
-    v *= 1.0 - p.drag - p.damping[mat];
-    v += p.gravity * p.gravity_scale[mat];
+    v *= 1.0 - p.drag - damping;
+    v += p.gravity * gravity_scale;
     // A scale of exactly 1 where the limit does not apply changes no bit, and keeps a loop of
     // these free of branches.
     let l2 = v.length_squared();
@@ -193,7 +197,92 @@ fn motion(mut v: Vec2, mat: usize, p: &StepParams) -> Vec2 {
 /// gravity's steady pull (impacts, pressure shocks, splashes).
 #[inline(always)]
 fn motion_change(nv: Vec2, v: Vec2, mat: usize, p: &StepParams) -> f32 {
-    (nv - v - p.gravity * p.gravity_scale[mat]).length()
+    motion_change_of(nv, v, p.gravity_scale[mat], p)
+}
+
+/// [`motion_change`] with the material's gravity scale given.
+#[inline(always)]
+fn motion_change_of(nv: Vec2, v: Vec2, gravity_scale: f32, p: &StepParams) -> f32 {
+    (nv - v - p.gravity * gravity_scale).length()
+}
+
+/// The per-material values the lane loops of [`run_effects`] read, in arrays of one fixed
+/// length indexed by a material id masked to it (ids are below 64, so the mask changes nothing):
+/// reads with no bounds test from arrays of the function's own, whose extent the compiler
+/// knows, so that the lane loops reading them vectorise (with the tables read through the
+/// parameters, they ran scalar: the compiler "cannot identify array bounds").
+struct LaneTables {
+    mass: [f32; 64],
+    radius: [f32; 64],
+    damping: [f32; 64],
+    gravity_scale: [f32; 64],
+    /// 1 where the material is a liquid (the pressure holds it), else 0; the same for a
+    /// material that moves by itself.
+    liquid: [u32; 64],
+    mobile: [u32; 64],
+    fade: [f32; 64],
+    calm: reactions::Calm,
+}
+
+impl LaneTables {
+    fn new(p: &StepParams, mass: &[f32], e: &EffectParams) -> LaneTables {
+        let mut l = LaneTables {
+            mass: [1.0; 64],
+            radius: [0.0; 64],
+            damping: [0.0; 64],
+            gravity_scale: [0.0; 64],
+            liquid: [0; 64],
+            mobile: [0; 64],
+            fade: [0.0; 64],
+            calm: *e.calm,
+        };
+        let words = |to: &mut [u32; 64], from: &[bool]| to.iter_mut().zip(from).for_each(|(t, &f)| *t = f.into());
+        let floats = |to: &mut [f32; 64], from: &[f32]| to.iter_mut().zip(from).for_each(|(t, &f)| *t = f);
+        floats(&mut l.mass, mass);
+        floats(&mut l.radius, p.radius);
+        floats(&mut l.damping, p.damping);
+        floats(&mut l.gravity_scale, p.gravity_scale);
+        floats(&mut l.fade, e.fade);
+        words(&mut l.liquid, e.liquid);
+        words(&mut l.mobile, e.mobile);
+        l
+    }
+}
+
+/// Every particle of a run as if mobile and far from walls, lane by lane (see [`run`]): the
+/// kicked velocity after [`motion`] (kept in `qx`, `qy`), the free space, the free move, whether
+/// it is free, and its motion-event strength. A function of its own, its output a separate
+/// reference argument, so that the compiler knows that what it writes aliases nothing it reads.
+#[inline(always)]
+fn free_moves(
+    mv: &mut Moves,
+    run: &Run,
+    (mat, x, y): (&[u8], &[f32], &[f32]),
+    tables: &LaneTables,
+    kicks: bool,
+    field: &DistanceField,
+    p: &StepParams,
+) {
+    let m = mat.len();
+    let (x, y) = (&x[..m], &y[..m]);
+    let (vx, vy, kx, ky) = (&run.vx[..m], &run.vy[..m], &run.kx[..m], &run.ky[..m]);
+    for j in 0..m {
+        let mt = mat[j] as usize & 63;
+        let v = Vec2::new(vx[j], vy[j]);
+        let (mass, gs) = (tables.mass[mt], tables.gravity_scale[mt]);
+        let kick = kicks & (tables.liquid[mt] != 0);
+        let kicked = Vec2::new(
+            if kick { buoyant(v.x, kx[j], mass) } else { v.x },
+            if kick { buoyant(v.y, ky[j], mass) } else { v.y },
+        );
+        let w = motion_of(kicked, tables.damping[mt], gs, p);
+        let free = terrain_contact::free_space(field, Vec2::new(x[j], y[j]), tables.radius[mt]);
+        (mv.qx[j], mv.qy[j]) = (w.x, w.y);
+        (mv.nx[j], mv.ny[j]) = (x[j] + w.x, y[j] + w.y);
+        mv.free[j] = free;
+        mv.clear[j] = terrain_contact::moves_freely(w, free);
+        mv.change[j] = motion_change_of(w, v, gs, p);
+    }
 }
 
 /// Whether a move's result can be kept: finite, and not beyond the stage by more than a pixel.
@@ -309,114 +398,52 @@ pub(crate) fn run_effects(
     let n = o.x.len();
     let mut run = Run::default();
     let mut mv = Moves::default();
+    let mut fate = [STORE; RUN];
     let (p, mass) = &cut_tables(p, mass, field);
-    assert!(!e.liquid.is_empty());
-    let (last, last_liquid) = (mass.len() - 1, e.liquid.len() - 1);
-    // The effect tables cut to one length (material ids are validated, so the clamp below
-    // changes nothing), so that the lane loop reading them carries no bounds tests.
-    let tables = e.liquid.len().min(e.mobile.len()).min(e.fade.len());
-    assert!(tables > 0);
-    let last_table = tables - 1;
-    let (liquid, mobile, fade) = (&e.liquid[..tables], &e.mobile[..tables], &e.fade[..tables]);
-    // Read once: the compiler cannot tell that the per-particle calls below leave `p` alone, and
-    // reading the table anew after them would bring back its bounds test.
-    let (radius, margin) = (p.radius, p.margin);
+    let tables = LaneTables::new(p, mass, e);
+    // No threshold (or nobody to take the strength): no change is above infinity.
+    let th = if fx.strength.is_some() { e.motion_threshold.unwrap_or(f32::INFINITY) } else { f32::INFINITY };
     for k0 in (0..n).step_by(RUN) {
         let m = run.take(&o, k0, pressure, p.pic);
-        let Run { vx, vy, kx, ky } = &run;
-        // Every particle of the run as if mobile and far from walls, lane by lane (see `run`):
-        // the kicked velocity after `motion` (kept in `qx`, `qy`), the free space, the free move.
         let r = k0..k0 + m;
-        let (mat, x, y) = (&o.material[r.clone()], &o.x[r.clone()], &o.y[r]);
-        for j in 0..m {
-            let mt = (mat[j] as usize).min(last);
-            let v = Vec2::new(vx[j], vy[j]);
-            let kicked = if e.liquid[mt.min(last_liquid)] && pressure.is_some() {
-                Vec2::new(buoyant(v.x, kx[j], mass[mt]), buoyant(v.y, ky[j], mass[mt]))
-            } else {
-                v
-            };
-            let w = motion(kicked, mt, p);
-            let free = terrain_contact::free_space(field, Vec2::new(x[j], y[j]), p.radius[mt]);
-            (mv.qx[j], mv.qy[j]) = (w.x, w.y);
-            (mv.nx[j], mv.ny[j]) = (x[j] + w.x, y[j] + w.y);
-            mv.free[j] = free;
-            mv.clear[j] = terrain_contact::moves_freely(w, free);
-            mv.change[j] = motion_change(w, v, mt, p);
-        }
-        // The lanes whose fate needs no rule (most), decided here lane by lane, branch-free, as
-        // `effects_one` would: a fading particle's draw; a mobile particle that moved freely to
-        // a usable place with no motion event and nothing to react to (its free move as it
-        // stands). Only the others go through `effects_one`. Solids could be settled here too,
-        // but any handling of them in these loops (here, in a loop of its own, in the store
-        // loop) kept the compiler from vectorising the run's lane loops: 1.3 against 0.8 ms.
-        let r = k0..k0 + m;
+        let (mat, x, y) = (&o.material[r.clone()], &o.x[r.clone()], &o.y[r.clone()]);
+        free_moves(&mut mv, &run, (mat, x, y), &tables, pressure.is_some(), field, p);
         // Zeros where they are not kept (as `effects_one` reads them), so that the lane loop
         // has no branch.
         let temps = fx.temp.as_deref().map_or(&NO_TEMPERATURES[..m], |t| &t[r.clone()]);
         let touches = fx.touched.map_or(&NO_TOUCHES[..m], |t| &t[r.clone()]);
-        let (mat, ids) = (&o.material[r.clone()], &fx.id[r]);
-        // No threshold (or nobody to take the strength): no change is above infinity.
-        let th = if fx.strength.is_some() { e.motion_threshold.unwrap_or(f32::INFINITY) } else { f32::INFINITY };
+        let lanes = Lanes { mat, temps, touches, ids: &fx.id[r.clone()], x, y };
+        first_fates(&mut fate[..m], &mut mv, lanes, &tables, th, p, e);
+        // Only the lanes left undecided (near a wall, reacting, giving an event) go one by one.
         for j in 0..m {
-            let mt = (mat[j] as usize).min(last_table);
-            let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
-            let event = liquid[mt] & (mv.change[j] > th);
-            let calm = !e.reactions | e.calm.is_calm(mat[j] as usize, temps[j], touches[j]);
-            let faded = (fade[mt] > 0.0) & (chance_draw(ids[j], e.frame, 0xFADE) < fade[mt]);
-            let moved = mobile[mt] & mv.clear[j] & !event & calm & usable(np, nv, p);
-            mv.fate[j] = if faded {
-                FADED
-            } else if moved {
-                STORE
-            } else {
-                UNDECIDED
-            };
-        }
-        for j in 0..m {
-            if mv.fate[j] == UNDECIDED {
-                effects_one(field, &mut o, &mut fx, (p, e), (&run, &mut mv), k0 + j, j);
+            if fate[j] == UNDECIDED {
+                fate[j] = effects_one(field, &mut o, &mut fx, (p, e), (&run, &mut mv), k0 + j, j);
             }
         }
-        // What is stored, lane by lane (as in `run`), from each particle's fate and its
-        // material after the reactions. Written out in both, with `run` keeping its result as a
-        // bool in `clear`: recording it as a fate there, which one write-back for the two needs,
-        // stops the compiler vectorising `run`'s lane loops (0.39 -> 0.65 ms on the dam break).
-        let r = k0..k0 + m;
-        let (mat, x, y) = (&o.material[r.clone()], &o.x[r.clone()], &o.y[r.clone()]);
-        let (px, py, key) = (&o.px[r.clone()], &o.py[r.clone()], &o.key[r.clone()]);
-        for j in 0..m {
-            let mt = (mat[j] as usize).min(last);
-            let (store, lost) = (mv.fate[j] == STORE, mv.fate[j] == LOST);
-            let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
-            let new_key = shape.key(np.x, np.y, radius[mt] + margin).0;
-            // The previous position: the Verlet pair's when stored, the position when lost (its
-            // state kept finite until it goes), as it was when faded.
-            let prev = |new: f32, v: f32, pos: f32, old: f32| {
-                if store {
-                    new - v
-                } else if lost {
-                    pos
-                } else {
-                    old
-                }
-            };
-            mv.qx[j] = prev(np.x, nv.x, x[j], px[j]);
-            mv.qy[j] = prev(np.y, nv.y, y[j], py[j]);
-            mv.nx[j] = if store { np.x } else { x[j] };
-            mv.ny[j] = if store { np.y } else { y[j] };
-            mv.key[j] = if store { new_key } else { key[j] };
-        }
+        // What is stored, from each particle's fate and its material after the reactions.
+        // Written out apart from `run`'s store loop, with `run` keeping its result as a bool in
+        // `clear`: recording it as a fate there, which one write-back for the two needs, stops
+        // the compiler vectorising `run`'s lane loops (0.39 -> 0.65 ms on the dam break).
+        let before = Before {
+            mat: &o.material[r.clone()],
+            x: &o.x[r.clone()],
+            y: &o.y[r.clone()],
+            px: &o.px[r.clone()],
+            py: &o.py[r.clone()],
+            key: &o.key[r.clone()],
+        };
+        stored(&mut mv, &fate[..m], before, &tables, p.margin, shape);
         mv.write_back(&mut o, r.clone());
-        for (f, &fate) in o.flags[r].iter_mut().zip(&mv.fate[..m]) {
+        for (f, &fate) in o.flags[r].iter_mut().zip(&fate[..m]) {
             *f |= if fate == STORE { 0 } else { FLAG_DELETE };
         }
     }
     n as u32
 }
 
-/// Particle `k` (lane `j` of its run) of [`run_effects`], from its run's lanes: its fate, and
-/// what it stores, into `mv`; reactions, spawns and events straight into the outputs.
+/// Particle `k` (lane `j` of its run) of [`run_effects`], from its run's lanes: its fate
+/// (returned), and what it stores, into `mv`; reactions, spawns and events straight into the
+/// outputs.
 #[inline(always)]
 fn effects_one(
     field: &DistanceField,
@@ -426,13 +453,12 @@ fn effects_one(
     (run, mv): (&Run, &mut Moves),
     k: usize,
     j: usize,
-) {
+) -> u8 {
     let mat = o.material[k] as usize;
     let pos = Vec2::new(o.x[k], o.y[k]);
     let id = fx.id[k];
     if e.fade[mat] > 0.0 && chance_draw(id, e.frame, 0xFADE) < e.fade[mat] {
-        mv.fate[j] = FADED;
-        return;
+        return FADED;
     }
     let (np, nv) = if e.mobile[mat] {
         let v = Vec2::new(run.vx[j], run.vy[j]);
@@ -443,8 +469,7 @@ fn effects_one(
             terrain_contact::traced(field, pos, w, p.radius[mat], &p.wall, mv.free[j])
         };
         if !usable(np, nv, p) {
-            mv.fate[j] = LOST;
-            return;
+            return LOST;
         }
         if let (Some(th), Some(strength)) = (e.motion_threshold, fx.strength.as_deref_mut())
             && e.liquid[mat]
@@ -473,5 +498,101 @@ fn effects_one(
         }
     }
     (mv.nx[j], mv.ny[j], mv.qx[j], mv.qy[j]) = (np.x, np.y, nv.x, nv.y);
-    mv.fate[j] = STORE;
+    STORE
+}
+
+/// A run's particle lanes that [`first_fates`] reads.
+#[derive(Clone, Copy)]
+struct Lanes<'a> {
+    mat: &'a [u8],
+    temps: &'a [f32],
+    touches: &'a [u64],
+    ids: &'a [u32],
+    x: &'a [f32],
+    y: &'a [f32],
+}
+
+/// The lanes whose fate needs no rule (most), decided lane by lane, branch-free, as
+/// [`effects_one`] would: a fading particle's draw; a mobile particle that moved freely to a
+/// usable place with no motion event and nothing to react to (its free move as it stands). The
+/// others are left [`UNDECIDED`]; a solid with nothing to react to is settled (its place kept,
+/// its velocity zero), as [`effects_one`] would settle it. A function of its own for the
+/// reason [`free_moves`] is.
+#[inline(always)]
+fn first_fates(
+    fate: &mut [u8],
+    mv: &mut Moves,
+    l: Lanes,
+    tables: &LaneTables,
+    th: f32,
+    p: &StepParams,
+    e: &EffectParams,
+) {
+    let m = fate.len();
+    let (mat, temps, touches, ids) = (&l.mat[..m], &l.temps[..m], &l.touches[..m], &l.ids[..m]);
+    let (x, y) = (&l.x[..m], &l.y[..m]);
+    for j in 0..m {
+        let mt = mat[j] as usize & 63;
+        let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
+        let (mobile, fade) = (tables.mobile[mt] != 0, tables.fade[mt]);
+        let event = (tables.liquid[mt] != 0) & (mv.change[j] > th);
+        let calm = !e.reactions | tables.calm.is_calm(mat[j] as usize, temps[j], touches[j]);
+        let faded = (fade > 0.0) & (chance_draw(ids[j], e.frame, 0xFADE) < fade);
+        let moved = mobile & mv.clear[j] & !event & calm & usable(np, nv, p);
+        // A solid with nothing to react to stays where it is, at rest.
+        let settled = !mobile & calm;
+        fate[j] = if faded {
+            FADED
+        } else if moved | settled {
+            STORE
+        } else {
+            UNDECIDED
+        };
+        mv.nx[j] = if settled { x[j] } else { mv.nx[j] };
+        mv.ny[j] = if settled { y[j] } else { mv.ny[j] };
+        mv.qx[j] = if settled { 0.0 } else { mv.qx[j] };
+        mv.qy[j] = if settled { 0.0 } else { mv.qy[j] };
+    }
+}
+
+/// A run's particles before their moves are stored (their material after the reactions).
+#[derive(Clone, Copy)]
+struct Before<'a> {
+    mat: &'a [u8],
+    x: &'a [f32],
+    y: &'a [f32],
+    px: &'a [f32],
+    py: &'a [f32],
+    key: &'a [u32],
+}
+
+/// What [`run_effects`] stores for a run, lane by lane, from each lane's fate, into `mv` (new
+/// position, previous position, key). A function of its own for the reason [`free_moves`] is.
+#[inline(always)]
+fn stored(mv: &mut Moves, fate: &[u8], b: Before, tables: &LaneTables, margin: f32, shape: &GridShape) {
+    let m = fate.len();
+    let (mat, x, y) = (&b.mat[..m], &b.x[..m], &b.y[..m]);
+    let (px, py, key) = (&b.px[..m], &b.py[..m], &b.key[..m]);
+    for j in 0..m {
+        let mt = mat[j] as usize & 63;
+        let (store, lost) = (fate[j] == STORE, fate[j] == LOST);
+        let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
+        let new_key = shape.key(np.x, np.y, tables.radius[mt] + margin).0;
+        // The previous position: the Verlet pair's when stored, the position when lost (its
+        // state kept finite until it goes), as it was when faded.
+        let prev = |new: f32, v: f32, pos: f32, old: f32| {
+            if store {
+                new - v
+            } else if lost {
+                pos
+            } else {
+                old
+            }
+        };
+        mv.qx[j] = prev(np.x, nv.x, x[j], px[j]);
+        mv.qy[j] = prev(np.y, nv.y, y[j], py[j]);
+        mv.nx[j] = if store { np.x } else { x[j] };
+        mv.ny[j] = if store { np.y } else { y[j] };
+        mv.key[j] = if store { new_key } else { key[j] };
+    }
 }
