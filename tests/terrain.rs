@@ -5,6 +5,21 @@ use caldera::terrain::{Rect, WallMap, cave, material};
 use crate::common::{map_from, temp_dir};
 
 #[test]
+fn extent_of_bounds_every_pixel_of_a_material() {
+    let mut m = WallMap::new(12, 9).unwrap();
+    assert!(m.extent_of(material::ICE).is_empty(), "no ice yet");
+    m.fill_rect(Rect::new(0, 0, 12, 1), material::ROCK);
+    m.fill_rect(Rect::new(3, 2, 5, 4), material::ICE);
+    m.set(9, 6, material::ICE);
+    // One pixel in the last column and row: the extent reaches the map's edge.
+    m.set(11, 8, material::ICE);
+    assert_eq!(m.extent_of(material::ICE), Rect::new(3, 2, 12, 9));
+    assert_eq!(m.extent_of(material::ROCK), Rect::new(0, 0, 12, 1));
+    m.fill_rect(Rect::new(9, 6, 12, 9), material::FREE);
+    assert_eq!(m.extent_of(material::ICE), Rect::new(3, 2, 5, 4));
+}
+
+#[test]
 fn fill_rect_reports_only_changed_cells() {
     let mut m = WallMap::new(10, 8).unwrap();
     let d = m.fill_rect(Rect::new(2, 3, 6, 5), material::ROCK);

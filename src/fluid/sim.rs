@@ -22,6 +22,7 @@ use super::jobs::{self, EntryFx, EntryOut};
 use super::material_arrays::MaterialArrays;
 use super::materials::MaterialTable;
 use super::particles::{FLAG_DELETE, FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch};
+use super::set_bits::{block, set_bits};
 use super::settings::{FRAME_DT, SimSettings};
 use super::split::run_packets;
 use super::spu_pool::{self, SpuPool};
@@ -37,6 +38,8 @@ const COLLIDE_BYTES: usize = 56;
 const GATHER_BYTES: usize = 40;
 const UPDATE_BYTES: usize = 24;
 const GRID_BYTES: usize = 8;
+/// The least number of packets per worker for the jobs cut by index range (see `index_bounds`).
+const INDEX_PACKETS_PER_WORKER: usize = 4;
 
 /// The size of a job's packets: at most `most` (what fits the local store), and as even as can
 /// be over a number of packets that is a multiple of the worker count. A job has few packets (3
@@ -733,7 +736,13 @@ impl Sim {
 
     /// Index-range packet bounds for `n` items of `bytes` each, on `workers`.
     fn index_bounds(out: &mut Vec<usize>, n: usize, bytes: usize, budget: usize, workers: usize) {
-        let per = packet_target(n, (budget / bytes).max(1), workers);
+        // With more than one worker, at least four packets each: a particle's cost varies over
+        // the stage (walls, solids, reactions), and a worker done early then takes a share of
+        // the costly region's packets (mixed, 2 workers, in-process alternation against one
+        // packet a worker at the budget: update -0.002/-0.016/-0.056 ms, gather
+        // -0.015/-0.022/0.000 ms; on the dam break, -0.01 to -0.03 ms on gather).
+        let share = if workers > 1 { workers * INDEX_PACKETS_PER_WORKER } else { 1 };
+        let per = packet_target(n, (budget / bytes).max(1), share);
         out.clear();
         let mut a = 0;
         out.push(0);
@@ -1010,25 +1019,26 @@ impl Sim {
         self.fx_spawns.clear();
         let room = self.settings.max_particles.saturating_sub(p.len());
         if plan.spawns && !self.spawn_rule.is_empty() {
-            for i in 0..p.len() {
-                if p.flags[i] & FLAG_SPAWN == 0 {
-                    continue;
+            // The flagged few found 64 at a time (a test per particle was most of the scan).
+            let n = p.len();
+            for k0 in (0..n).step_by(64) {
+                for i in set_bits(block(k0, n, |i| p.flags[i] & FLAG_SPAWN != 0)).map(|j| k0 + j) {
+                    p.flags[i] &= !FLAG_SPAWN;
+                    let Some(m) = self.reactions.rules.get(self.spawn_rule[i] as usize).and_then(|r| r.spawn) else {
+                        continue;
+                    };
+                    if self.fx_spawns.len() >= room {
+                        continue;
+                    }
+                    // Beside the parent, touching it, in a direction fixed by its id and the frame.
+                    let a = effects::reactions::chance_draw(p.id[i], self.frame, 0x5BA7) * std::f32::consts::TAU;
+                    let d = self.mat.radius[p.material[i] as usize] + self.mat.radius[m as usize];
+                    // Shifted there from the parent, which stops at walls: a parent lying on the
+                    // floor must not give birth inside it.
+                    let (parent, offset) = (Vec2::new(p.x[i], p.y[i]), Vec2::new(a.cos(), a.sin()) * d);
+                    let pos = terrain_contact::shift(&self.field, parent, offset, self.mat.radius[m as usize]);
+                    self.fx_spawns.push(NewParticle { pos, vel: p.vel(i), material: m, temperature: None });
                 }
-                p.flags[i] &= !FLAG_SPAWN;
-                let Some(m) = self.reactions.rules.get(self.spawn_rule[i] as usize).and_then(|r| r.spawn) else {
-                    continue;
-                };
-                if self.fx_spawns.len() >= room {
-                    continue;
-                }
-                // Beside the parent, touching it, in a direction fixed by its id and the frame.
-                let a = effects::reactions::chance_draw(p.id[i], self.frame, 0x5BA7) * std::f32::consts::TAU;
-                let d = self.mat.radius[p.material[i] as usize] + self.mat.radius[m as usize];
-                // Shifted there from the parent, which stops at walls: a parent lying on the
-                // floor must not give birth inside it.
-                let (parent, offset) = (Vec2::new(p.x[i], p.y[i]), Vec2::new(a.cos(), a.sin()) * d);
-                let pos = terrain_contact::shift(&self.field, parent, offset, self.mat.radius[m as usize]);
-                self.fx_spawns.push(NewParticle { pos, vel: p.vel(i), material: m, temperature: None });
             }
         }
         if plan.melt || plan.bake {

@@ -62,6 +62,23 @@ impl WallMap {
         &self.cells[y * self.width..(y + 1) * self.width]
     }
 
+    /// The smallest rectangle holding every pixel of material `value` ([`Rect::EMPTY`] when
+    /// there is none).
+    pub fn extent_of(&self, value: u8) -> Rect {
+        let mut r = Rect::EMPTY;
+        for y in 0..self.height {
+            let row = self.row(y);
+            // `contains` on bytes is a fast search; most rows hold none.
+            if !row.contains(&value) {
+                continue;
+            }
+            let first = row.iter().position(|&c| c == value).unwrap_or(0);
+            let last = row.iter().rposition(|&c| c == value).unwrap_or(0);
+            r = r.union(&Rect::new(first, y, last + 1, y + 1));
+        }
+        r
+    }
+
     /// The material at `(x, y)`; panics when out of bounds like slice indexing.
     pub fn get(&self, x: usize, y: usize) -> u8 {
         self.cells[y * self.width + x]

@@ -4,6 +4,7 @@
 //! (a splash at a pool's surface) from ending and beginning again. Owns only its two lists.
 
 use crate::fluid::events::FluidEvent;
+use crate::fluid::set_bits::{block, set_bits};
 
 /// Frames a contact may go unseen before it ends.
 pub(crate) const GRACE_FRAMES: u64 = 4;
@@ -40,15 +41,16 @@ impl ContactTracker {
         let interactor_bits =
             reports.iter().enumerate().filter(|(_, r)| **r).fold(0u64, |acc, (m, _)| acc | (1u64 << m));
         self.keys.clear();
-        for i in 0..owner.len() {
-            if owner[i] == 0 || !reports[material[i] as usize] {
-                continue;
-            }
-            let mut bits = touched[i] & !interactor_bits;
-            while bits != 0 {
-                let m = bits.trailing_zeros() as u64;
-                bits &= bits - 1;
-                self.keys.push(((owner[i] as u64) << 8) | m);
+        // The attached few found 64 at a time (a test per particle was most of the pass).
+        let n = owner.len();
+        for k0 in (0..n).step_by(64) {
+            for i in set_bits(block(k0, n, |i| owner[i] != 0)).map(|j| k0 + j) {
+                if !reports[material[i] as usize] {
+                    continue;
+                }
+                for m in set_bits(touched[i] & !interactor_bits) {
+                    self.keys.push(((owner[i] as u64) << 8) | m as u64);
+                }
             }
         }
         self.keys.sort_unstable();

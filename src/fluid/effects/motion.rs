@@ -7,6 +7,7 @@ use glam::Vec2;
 
 use crate::fluid::events::{FluidEvent, MotionEventSettings};
 use crate::fluid::particles::FLAG_EVENT;
+use crate::fluid::set_bits::{block, set_bits};
 
 #[derive(Default)]
 pub(crate) struct MotionLimiter {
@@ -37,23 +38,28 @@ impl MotionLimiter {
             self.ready_at.resize(rw * rh, 0);
         }
         let mut emitted = 0;
-        for i in 0..flags.len() {
-            if flags[i] & FLAG_EVENT == 0 {
-                continue;
+        // The flagged few found 64 at a time (a test per particle was most of the pass).
+        let n = flags.len();
+        for k0 in (0..n).step_by(64) {
+            for i in set_bits(block(k0, n, |i| flags[i] & FLAG_EVENT != 0)).map(|j| k0 + j) {
+                flags[i] &= !FLAG_EVENT;
+                if emitted >= s.max_per_frame {
+                    continue;
+                }
+                let rx = ((x[i] / s.region).max(0.0) as usize).min(rw - 1);
+                let ry = ((y[i] / s.region).max(0.0) as usize).min(rh - 1);
+                let r = ry * rw + rx;
+                if self.ready_at[r] > frame {
+                    continue;
+                }
+                self.ready_at[r] = frame + s.cooldown as u64;
+                out.push(FluidEvent::Motion {
+                    pos: Vec2::new(x[i], y[i]),
+                    strength: strength[i],
+                    material: material[i],
+                });
+                emitted += 1;
             }
-            flags[i] &= !FLAG_EVENT;
-            if emitted >= s.max_per_frame {
-                continue;
-            }
-            let rx = ((x[i] / s.region).max(0.0) as usize).min(rw - 1);
-            let ry = ((y[i] / s.region).max(0.0) as usize).min(rh - 1);
-            let r = ry * rw + rx;
-            if self.ready_at[r] > frame {
-                continue;
-            }
-            self.ready_at[r] = frame + s.cooldown as u64;
-            out.push(FluidEvent::Motion { pos: Vec2::new(x[i], y[i]), strength: strength[i], material: material[i] });
-            emitted += 1;
         }
     }
 }

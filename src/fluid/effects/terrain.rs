@@ -9,7 +9,7 @@ use glam::Vec2;
 use super::reactions::{TerrainRule, chance_draw};
 use crate::field::DistanceField;
 use crate::fluid::particles::{FLAG_DELETE, NewParticle};
-use crate::fluid::set_bits::set_bits;
+use crate::fluid::set_bits::{block, set_bits};
 use crate::terrain::{Rect, WallMap, material};
 
 /// The particle fields the pass reads and writes.
@@ -42,6 +42,17 @@ pub(crate) fn run(
                 if p.temp.is_empty() {
                     continue;
                 }
+                // The pixels that can melt, bounded (this rule only frees pixels, so the box
+                // stays true through the pass): a hot particle whose pixels in reach (below)
+                // miss it has nothing to melt, which the box tells before the field's sample
+                // (on mixed, most hot particles are settled rock far from the ice; their
+                // samples were half the pass: effects job, 2 workers, in-process alternation,
+                // -0.03 to -0.05 ms).
+                let ext = wall.extent_of(terrain);
+                if ext.is_empty() {
+                    continue;
+                }
+                let (ex0, ey0, ex1, ey1) = (ext.x0 as f32, ext.y0 as f32, ext.x1 as f32, ext.y1 as f32);
                 for k0 in (0..p.x.len()).step_by(64) {
                     let keep = block(k0, p.x.len(), |i| {
                         ((p.temp[i] > above) | p.temp[i].is_nan()) & (p.flags[i] & FLAG_DELETE == 0)
@@ -49,10 +60,17 @@ pub(crate) fn run(
                     for i in set_bits(keep).map(|j| k0 + j) {
                         let r = radius[p.material[i] as usize];
                         let pos = Vec2::new(p.x[i], p.y[i]);
+                        let reach = r + 1.0;
+                        let boxed = ((pos.x + reach).floor() >= ex0)
+                            & ((pos.x - reach).floor() < ex1)
+                            & ((pos.y + reach).floor() >= ey0)
+                            & ((pos.y - reach).floor() < ey1);
+                        if !boxed {
+                            continue;
+                        }
                         if field.sample(pos) < -(r + 1.5) {
                             continue;
                         }
-                        let reach = r + 1.0;
                         let (x0, x1) = ((pos.x - reach).floor() as i64, (pos.x + reach).floor() as i64);
                         let (y0, y1) = ((pos.y - reach).floor() as i64, (pos.y + reach).floor() as i64);
                         'pixels: for py in y0.max(0)..=y1.min(h - 1) {
@@ -117,18 +135,4 @@ pub(crate) fn run(
         }
     }
     dirty
-}
-
-/// Which of the (up to) 64 indices from `k0` below `n` `keep` holds for, as bits: evaluated for
-/// the whole block, branch-free (a lane loop the compiler vectorises, where a test per particle
-/// in the pass's loop was most of the pass: few particles are hot or of a baking material),
-/// before any index of the block is handled; so `keep` must not depend on what is done to an
-/// index of its block, which holds for these rules (each changes only its own particle).
-#[inline(always)]
-fn block(k0: usize, n: usize, keep: impl Fn(usize) -> bool) -> u64 {
-    let mut mask = 0u64;
-    for j in 0..64.min(n - k0) {
-        mask |= (keep(k0 + j) as u64) << j;
-    }
-    mask
 }
