@@ -593,21 +593,23 @@ impl Sim {
         if owner == 0 || self.particles.owner.is_empty() {
             return;
         }
-        for i in 0..self.particles.len() {
-            if self.particles.owner[i] != owner {
-                continue;
+        // The group's few found 64 at a time (a test per particle was most of the move).
+        let n = self.particles.len();
+        for k0 in (0..n).step_by(64) {
+            let owners = &self.particles.owner;
+            for i in set_bits(block(k0, n, |i| owners[i] == owner)).map(|j| k0 + j) {
+                let p = &mut self.particles;
+                if self.mat.mobile[p.material[i] as usize] {
+                    p.px[i] += delta.x;
+                    p.py[i] += delta.y;
+                } else {
+                    p.px[i] = p.x[i];
+                    p.py[i] = p.y[i];
+                }
+                p.x[i] += delta.x;
+                p.y[i] += delta.y;
+                self.rekey(i);
             }
-            let p = &mut self.particles;
-            if self.mat.mobile[p.material[i] as usize] {
-                p.px[i] += delta.x;
-                p.py[i] += delta.y;
-            } else {
-                p.px[i] = p.x[i];
-                p.py[i] = p.y[i];
-            }
-            p.x[i] += delta.x;
-            p.y[i] += delta.y;
-            self.rekey(i);
         }
         self.grid_dirty = true;
     }
