@@ -457,7 +457,7 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
             }
             if FX {
                 for (k, o) in fx[a..b].iter_mut().enumerate() {
-                    *o = EntryFx { heat: ls.oh[k], touch: ls.ot[k] };
+                    *o = EntryFx::new(ls.oh[k], ls.ot[k]);
                 }
             }
         }

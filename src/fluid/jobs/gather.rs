@@ -138,7 +138,7 @@ fn particles<const FX: bool, const F16C: bool>(
                 out[e].add_to::<F16C>(&mut sum);
                 if FX {
                     heat += cx.fx[e].heat;
-                    touch |= cx.fx[e].touch;
+                    touch |= cx.fx[e].touch();
                 }
             }
         }

@@ -103,11 +103,24 @@ impl EntryOut {
 
 /// One entry's effects output of the collide job, when the frame plan asks for them: the heat the
 /// cell's contacts brought the particle (in heat units; negative when it lost heat) and the
-/// materials it touched there, as bits.
+/// materials it touched there, as bits. The mask is kept as two words, so that an entry takes 12
+/// bytes, not 16 (a `u64` field would align the entry to 8): the gather job reads one an entry.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct EntryFx {
     pub heat: f32,
-    pub touch: u64,
+    touch: [u32; 2],
+}
+
+impl EntryFx {
+    #[inline(always)]
+    pub(crate) fn new(heat: f32, touch: u64) -> EntryFx {
+        EntryFx { heat, touch: [touch as u32, (touch >> 32) as u32] }
+    }
+
+    #[inline(always)]
+    pub(crate) fn touch(&self) -> u64 {
+        self.touch[0] as u64 | (self.touch[1] as u64) << 32
+    }
 }
 
 #[cfg(test)]
