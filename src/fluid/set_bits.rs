@@ -28,3 +28,94 @@ pub(crate) fn block(k0: usize, n: usize, keep: impl Fn(usize) -> bool) -> u64 {
     }
     mask
 }
+
+/// For every block of 64 of `flags` (the last one shorter), the bits of the flags that have
+/// `bit` set, lowest index first, into `out` (one word a block; its capacity kept): what
+/// [`block`] gives for one flag, for the whole array at once and built for each instruction set,
+/// so that it becomes vector tests (16 flags an instruction on AVX-512, where [`block`] in the
+/// serial passes ran a test a particle: the motion-event pass on `mixed` took 14 µs a frame of
+/// it, then 3).
+#[multiversion::multiversion(targets = "simd")]
+pub(crate) fn flag_masks(flags: &[u8], bit: u8, out: &mut Vec<u64>) {
+    out.clear();
+    let mut chunks = flags.chunks_exact(64);
+    for c in &mut chunks {
+        out.push(c.iter().enumerate().fold(0, |m, (j, &f)| m | ((f & bit != 0) as u64) << j));
+    }
+    let rest = chunks.remainder();
+    if !rest.is_empty() {
+        out.push(rest.iter().enumerate().fold(0, |m, (j, &f)| m | ((f & bit != 0) as u64) << j));
+    }
+}
+
+/// [`flag_masks`] for the words that are not zero (the particles that have an owner).
+#[multiversion::multiversion(targets = "simd")]
+pub(crate) fn nonzero_masks(words: &[u32], out: &mut Vec<u64>) {
+    out.clear();
+    let mut chunks = words.chunks_exact(64);
+    for c in &mut chunks {
+        out.push(c.iter().enumerate().fold(0, |m, (j, &w)| m | ((w != 0) as u64) << j));
+    }
+    let rest = chunks.remainder();
+    if !rest.is_empty() {
+        out.push(rest.iter().enumerate().fold(0, |m, (j, &w)| m | ((w != 0) as u64) << j));
+    }
+}
+
+/// [`flag_masks`] for the bytes equal to `value` (the particles of one material).
+#[multiversion::multiversion(targets = "simd")]
+pub(crate) fn equal_masks(bytes: &[u8], value: u8, out: &mut Vec<u64>) {
+    out.clear();
+    let mut chunks = bytes.chunks_exact(64);
+    for c in &mut chunks {
+        out.push(c.iter().enumerate().fold(0, |m, (j, &b)| m | ((b == value) as u64) << j));
+    }
+    let rest = chunks.remainder();
+    if !rest.is_empty() {
+        out.push(rest.iter().enumerate().fold(0, |m, (j, &b)| m | ((b == value) as u64) << j));
+    }
+}
+
+/// [`flag_masks`] for the values above `t`, or NaN (the particles hot enough, or in doubt).
+#[multiversion::multiversion(targets = "simd")]
+pub(crate) fn above_masks(values: &[f32], t: f32, out: &mut Vec<u64>) {
+    out.clear();
+    let hot = |v: f32| ((v > t) | v.is_nan()) as u64;
+    let mut chunks = values.chunks_exact(64);
+    for c in &mut chunks {
+        out.push(c.iter().enumerate().fold(0, |m, (j, &v)| m | hot(v) << j));
+    }
+    let rest = chunks.remainder();
+    if !rest.is_empty() {
+        out.push(rest.iter().enumerate().fold(0, |m, (j, &v)| m | hot(v) << j));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each whole-array helper against the per-block reference [`block`], on lengths around the
+    /// block size (the short last block is where an off-by-one would hide) and values that hit
+    /// every branch (NaN counts as above, as the melt pass wants it).
+    #[test]
+    fn masks_match_block_by_block() {
+        for n in [0usize, 1, 2, 63, 64, 65, 127, 128, 200] {
+            let bytes: Vec<u8> = (0..n).map(|i| ((i * 37 + 11) % 7) as u8).collect();
+            let words: Vec<u32> = (0..n).map(|i| ((i * 13) % 5) as u32).collect();
+            let values: Vec<f32> = (0..n).map(|i| if i % 9 == 4 { f32::NAN } else { (i % 11) as f32 - 5.0 }).collect();
+            let blocks = n.div_ceil(64);
+            let reference =
+                |keep: &dyn Fn(usize) -> bool| -> Vec<u64> { (0..blocks).map(|b| block(b * 64, n, keep)).collect() };
+            let mut out = vec![u64::MAX; 3];
+            flag_masks(&bytes, 2, &mut out);
+            assert_eq!(out, reference(&|i| bytes[i] & 2 != 0), "flag_masks, n = {n}");
+            nonzero_masks(&words, &mut out);
+            assert_eq!(out, reference(&|i| words[i] != 0), "nonzero_masks, n = {n}");
+            equal_masks(&bytes, 3, &mut out);
+            assert_eq!(out, reference(&|i| bytes[i] == 3), "equal_masks, n = {n}");
+            above_masks(&values, 1.0, &mut out);
+            assert_eq!(out, reference(&|i| values[i] > 1.0 || values[i].is_nan()), "above_masks, n = {n}");
+        }
+    }
+}

@@ -22,7 +22,7 @@ use super::jobs::{self, EntryFx, EntryOut};
 use super::material_arrays::MaterialArrays;
 use super::materials::MaterialTable;
 use super::particles::{FLAG_DELETE, FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch};
-use super::set_bits::{block, set_bits};
+use super::set_bits::{block, flag_masks, set_bits};
 use super::settings::{FRAME_DT, SimSettings};
 use super::split::run_packets;
 use super::spu_pool::{self, SpuPool};
@@ -224,6 +224,11 @@ pub struct Sim {
     strength: Vec<f32>,
     spawn_rule: Vec<u8>,
     fx_spawns: Vec<NewParticle>,
+    /// The spawn scan's and the terrain pass's candidates, a word per block of 64 (kept for its
+    /// capacity).
+    fx_masks: Vec<u64>,
+    /// The terrain pass's deleted particles, the same way.
+    fx_deleted: Vec<u64>,
     events: Vec<FluidEvent>,
     event_counts: EventCounts,
     contacts: ContactTracker,
@@ -301,6 +306,8 @@ impl Sim {
             strength: Vec::new(),
             spawn_rule: Vec::new(),
             fx_spawns: Vec::new(),
+            fx_masks: Vec::new(),
+            fx_deleted: Vec::new(),
             events: Vec::new(),
             event_counts: EventCounts::default(),
             contacts: ContactTracker::default(),
@@ -1022,9 +1029,10 @@ impl Sim {
         let room = self.settings.max_particles.saturating_sub(p.len());
         if plan.spawns && !self.spawn_rule.is_empty() {
             // The flagged few found 64 at a time (a test per particle was most of the scan).
-            let n = p.len();
-            for k0 in (0..n).step_by(64) {
-                for i in set_bits(block(k0, n, |i| p.flags[i] & FLAG_SPAWN != 0)).map(|j| k0 + j) {
+            flag_masks(&p.flags, FLAG_SPAWN, &mut self.fx_masks);
+            for (b, &mask) in self.fx_masks.iter().enumerate() {
+                let k0 = b * 64;
+                for i in set_bits(mask).map(|j| k0 + j) {
                     p.flags[i] &= !FLAG_SPAWN;
                     let Some(m) = self.reactions.rules.get(self.spawn_rule[i] as usize).and_then(|r| r.spawn) else {
                         continue;
@@ -1063,6 +1071,7 @@ impl Sim {
                 fields,
                 &mut self.fx_spawns,
                 room,
+                (&mut self.fx_masks, &mut self.fx_deleted),
             );
             if !dirty.is_empty() {
                 self.terrain_bits = terrain_bits(&self.wall);

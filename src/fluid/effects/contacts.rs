@@ -4,7 +4,7 @@
 //! (a splash at a pool's surface) from ending and beginning again. Owns only its two lists.
 
 use crate::fluid::events::FluidEvent;
-use crate::fluid::set_bits::{block, set_bits};
+use crate::fluid::set_bits::{nonzero_masks, set_bits};
 
 /// Frames a contact may go unseen before it ends.
 pub(crate) const GRACE_FRAMES: u64 = 4;
@@ -23,6 +23,8 @@ pub(crate) struct ContactTracker {
     merged: Vec<Contact>,
     /// This frame's (owner << 8 | material) per touching particle and material, sorted.
     keys: Vec<u64>,
+    /// The attached particles, a word per block of 64 (see `nonzero_masks`).
+    masks: Vec<u64>,
 }
 
 impl ContactTracker {
@@ -42,9 +44,10 @@ impl ContactTracker {
             reports.iter().enumerate().filter(|(_, r)| **r).fold(0u64, |acc, (m, _)| acc | (1u64 << m));
         self.keys.clear();
         // The attached few found 64 at a time (a test per particle was most of the pass).
-        let n = owner.len();
-        for k0 in (0..n).step_by(64) {
-            for i in set_bits(block(k0, n, |i| owner[i] != 0)).map(|j| k0 + j) {
+        nonzero_masks(owner, &mut self.masks);
+        for (b, &mask) in self.masks.iter().enumerate() {
+            let k0 = b * 64;
+            for i in set_bits(mask).map(|j| k0 + j) {
                 if !reports[material[i] as usize] {
                     continue;
                 }

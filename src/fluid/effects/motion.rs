@@ -7,7 +7,7 @@ use glam::Vec2;
 
 use crate::fluid::events::{FluidEvent, MotionEventSettings};
 use crate::fluid::particles::FLAG_EVENT;
-use crate::fluid::set_bits::{block, set_bits};
+use crate::fluid::set_bits::{flag_masks, set_bits};
 
 #[derive(Default)]
 pub(crate) struct MotionLimiter {
@@ -15,6 +15,8 @@ pub(crate) struct MotionLimiter {
     ready_at: Vec<u64>,
     rw: usize,
     rh: usize,
+    /// The flagged particles, a word per block of 64 (see `flag_masks`); kept for its capacity.
+    blocks: Vec<u64>,
 }
 
 impl MotionLimiter {
@@ -39,9 +41,10 @@ impl MotionLimiter {
         }
         let mut emitted = 0;
         // The flagged few found 64 at a time (a test per particle was most of the pass).
-        let n = flags.len();
-        for k0 in (0..n).step_by(64) {
-            for i in set_bits(block(k0, n, |i| flags[i] & FLAG_EVENT != 0)).map(|j| k0 + j) {
+        flag_masks(flags, FLAG_EVENT, &mut self.blocks);
+        for (b, &mask) in self.blocks.iter().enumerate() {
+            let k0 = b * 64;
+            for i in set_bits(mask).map(|j| k0 + j) {
                 flags[i] &= !FLAG_EVENT;
                 if emitted >= s.max_per_frame {
                     continue;

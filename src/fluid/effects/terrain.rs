@@ -9,7 +9,7 @@ use glam::Vec2;
 use super::reactions::{TerrainRule, chance_draw};
 use crate::field::DistanceField;
 use crate::fluid::particles::{FLAG_DELETE, NewParticle};
-use crate::fluid::set_bits::{block, set_bits};
+use crate::fluid::set_bits::{above_masks, equal_masks, flag_masks, set_bits};
 use crate::terrain::{Rect, WallMap, material};
 
 /// The particle fields the pass reads and writes.
@@ -33,6 +33,7 @@ pub(crate) fn run(
     p: Fields,
     spawns: &mut Vec<NewParticle>,
     spawn_room: usize,
+    (masks, deleted): (&mut Vec<u64>, &mut Vec<u64>),
 ) -> Rect {
     let mut dirty = Rect::EMPTY;
     let (w, h) = (wall.width() as i64, wall.height() as i64);
@@ -53,11 +54,13 @@ pub(crate) fn run(
                     continue;
                 }
                 let (ex0, ey0, ex1, ey1) = (ext.x0 as f32, ext.y0 as f32, ext.x1 as f32, ext.y1 as f32);
-                for k0 in (0..p.x.len()).step_by(64) {
-                    let keep = block(k0, p.x.len(), |i| {
-                        ((p.temp[i] > above) | p.temp[i].is_nan()) & (p.flags[i] & FLAG_DELETE == 0)
-                    });
-                    for i in set_bits(keep).map(|j| k0 + j) {
+                // The candidates 64 at a time (see `set_bits::flag_masks`); the deleted ones
+                // taken anew for each rule, as an earlier rule may have deleted some.
+                above_masks(&p.temp[..p.x.len().min(p.temp.len())], above, masks);
+                flag_masks(p.flags, FLAG_DELETE, deleted);
+                for (b, (&hot, &gone)) in masks.iter().zip(deleted.iter()).enumerate() {
+                    let k0 = b * 64;
+                    for i in set_bits(hot & !gone).map(|j| k0 + j) {
                         let r = radius[p.material[i] as usize];
                         let pos = Vec2::new(p.x[i], p.y[i]);
                         let reach = r + 1.0;
@@ -98,9 +101,11 @@ pub(crate) fn run(
                 }
             }
             TerrainRule::Bake { material: m, terrain, chance } => {
-                for k0 in (0..p.x.len()).step_by(64) {
-                    let keep = block(k0, p.x.len(), |i| (p.material[i] == m) & (p.flags[i] & FLAG_DELETE == 0));
-                    for i in set_bits(keep).map(|j| k0 + j) {
+                equal_masks(&p.material[..p.x.len()], m, masks);
+                flag_masks(p.flags, FLAG_DELETE, deleted);
+                for (b, (&of, &gone)) in masks.iter().zip(deleted.iter()).enumerate() {
+                    let k0 = b * 64;
+                    for i in set_bits(of & !gone).map(|j| k0 + j) {
                         // The draw first: it is cheaper than the field's sample, and most fail it.
                         // (Particles that a pixel baked under are absorbed when that pixel is laid,
                         // by the caller, so a failed draw misses none.)
