@@ -147,6 +147,11 @@ impl Cell for u16 {
             // SAFETY: the feature was detected at run time.
             return unsafe { super::seed_avx512::write_seeds_u16(bits, weights, ww, wh, d, stride) };
         }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { super::seed_avx2::write_seeds_u16(bits, weights, ww, wh, d, stride) };
+        }
         super::chamfer::write_seeds(bits, weights, ww, wh, d, stride)
     }
     fn from_weight(w: u32) -> u16 {
@@ -188,7 +193,13 @@ impl Cell for u16 {
             // SAFETY: the feature was detected at run time.
             return unsafe { super::scan_avx512::chain_rows_u16(d, first, stride, rows, n, h, tmp) };
         }
-        for r in 0..rows {
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the feature was detected at run time.
+            done = unsafe { super::scan_avx2::chain_strips_u16(d, first, stride, rows, n, h, tmp) };
+        }
+        for r in done..rows {
             let o = first + r * stride;
             scan_forward(&mut d[o..o + n], h, tmp);
             scan_backward(&mut d[o..o + n], h, tmp);

@@ -196,9 +196,13 @@ fn pass_row(cls: &[u8], cur: &[u32], w: usize, h: usize, y: usize, k: usize, out
         target_feature = "avx512bw",
         target_feature = "avx512vl"
     ));
+    let avx2 = multiversion::target::target_cfg_f!(all(target_arch = "x86_64", target_feature = "avx2"));
     if avx512 {
         // SAFETY: `avx512` is set only where the CPU has AVX-512 F, BW and VL.
         unsafe { row_avx512(cls, cur, (w, h), y, k, out) };
+    } else if avx2 {
+        // SAFETY: `avx2` is set only where the CPU has AVX2.
+        unsafe { row_avx2(cls, cur, (w, h), y, k, out) };
     } else {
         // Only this path needs the row's best distances in memory (made once per rayon task).
         best.resize(w, 0);
@@ -346,6 +350,121 @@ unsafe fn row_avx512(cls: &[u8], cur: &[u32], (w, h): (usize, usize), y: usize, 
     }
 }
 
+/// [`pass_row`] in AVX2, 8 pixels at a time through all their offers, as [`row_avx512`] does
+/// (the portable loops, direction by direction through memory, took 7.4 ns a pixel and pass on
+/// a Zen 2 host). AVX2 has no byte-masked loads: a chunk whose neighbours in one direction are
+/// all inside the map loads them directly; the few chunks at a row's ends, partly outside,
+/// copy their inside lanes through the stack. The same integers and comparisons, so the same
+/// points.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn row_avx2(cls: &[u8], cur: &[u32], (w, h): (usize, usize), y: usize, k: usize, out: &mut [u32]) {
+    use std::arch::x86_64::*;
+    assert!(cls.len() >= w * h && cur.len() >= w * h && out.len() >= w && y < h && w < 1 << 15);
+    let (yi, ki) = (y as i32, k as i32);
+    let rows: [Option<usize>; 3] = [y.checked_sub(k), Some(y), Some(y + k).filter(|&r| r < h)];
+    // (neighbour row, column offset -k / 0 / +k as 0 / 1 / 2), rows outside the map left out.
+    let mut dirs = [(0usize, 1u8); 8];
+    let mut t = 0;
+    for (dy, &ny) in rows.iter().enumerate() {
+        for dx in 0..3u8 {
+            if let Some(ny) = ny.filter(|_| !(dx == 1 && dy == 1)) {
+                dirs[t] = (ny, dx);
+                t += 1;
+            }
+        }
+    }
+    let dirs = &dirs[..t];
+    // Lanes `a..b` of one chunk: the classes (as u32) and points of `n + a .. n + b`, the other
+    // lanes 0, through the stack.
+    let partial = |n: usize, a: usize, b: usize| -> ([u32; 8], [u32; 8]) {
+        let (mut c, mut p) = ([0u32; 8], [0u32; 8]);
+        for i in a..b {
+            (c[i], p[i]) = (cls[n + i] as u32, cur[n + i]);
+        }
+        (c, p)
+    };
+    // SAFETY: the caller checked the CPU; the direct loads read lanes whose pixel and neighbour
+    // lie inside the map (asserted above to be inside the slices); the others go through
+    // `partial`, which indexes the slices.
+    unsafe {
+        let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let own_row = _mm256_set1_epi32(yi << 16);
+        let mut x0 = 0;
+        while x0 < w {
+            let live = (w - x0).min(8);
+            let xs = _mm256_add_epi32(_mm256_set1_epi32(x0 as i32), iota);
+            let me_pos = _mm256_add_epi32(xs, own_row);
+            let at = y * w + x0;
+            let (me, mut o) = if live == 8 {
+                (
+                    _mm256_cvtepu8_epi32(_mm_loadl_epi64(cls.as_ptr().add(at).cast())),
+                    _mm256_loadu_si256(cur.as_ptr().add(at).cast()),
+                )
+            } else {
+                let (c, p) = partial(at, 0, live);
+                (_mm256_loadu_si256(c.as_ptr().cast()), _mm256_loadu_si256(p.as_ptr().cast()))
+            };
+            let diff = _mm256_sub_epi16(o, me_pos);
+            let mut b = _mm256_madd_epi16(diff, diff);
+            for &(ny, dx) in dirs {
+                // The lanes whose neighbour is inside the row: a..b.
+                let (a, bnd, dxi) = match dx {
+                    0 => (k.saturating_sub(x0).min(live), live, -ki),
+                    1 => (0, live, 0),
+                    _ => (0, (w.saturating_sub(x0 + k)).min(live), ki),
+                };
+                if a >= bnd {
+                    continue;
+                }
+                // The neighbour of lane 0; lanes below `a` are never read.
+                let n = (ny * w + x0) as isize + dxi as isize;
+                let (nc, nr) = if a == 0 && bnd == 8 {
+                    let n = n as usize;
+                    (
+                        _mm256_cvtepu8_epi32(_mm_loadl_epi64(cls.as_ptr().add(n).cast())),
+                        _mm256_loadu_si256(cur.as_ptr().add(n).cast()),
+                    )
+                } else {
+                    // n + a >= 0: lane a's neighbour is inside the map.
+                    let (c, p) = partial((n + a as isize) as usize, 0, bnd - a);
+                    // Shift the copied lanes up by a (a is at most 7).
+                    let (mut cs, mut ps) = ([0u32; 8], [0u32; 8]);
+                    cs[a..bnd].copy_from_slice(&c[..bnd - a]);
+                    ps[a..bnd].copy_from_slice(&p[..bnd - a]);
+                    (_mm256_loadu_si256(cs.as_ptr().cast()), _mm256_loadu_si256(ps.as_ptr().cast()))
+                };
+                let valid = _mm256_and_si256(
+                    _mm256_cmpgt_epi32(_mm256_set1_epi32(bnd as i32), iota),
+                    _mm256_cmpgt_epi32(iota, _mm256_set1_epi32(a as i32 - 1)),
+                );
+                let same = _mm256_cmpeq_epi32(nc, me);
+                let offer = _mm256_add_epi32(xs, _mm256_set1_epi32(((ny as i32) << 16) + dxi));
+                // The neighbour itself where its class differs, else its point.
+                let q = _mm256_blendv_epi8(offer, nr, same);
+                let diff = _mm256_sub_epi16(q, me_pos);
+                let d2 = _mm256_madd_epi16(diff, diff);
+                let better = _mm256_and_si256(valid, _mm256_cmpgt_epi32(b, d2));
+                b = _mm256_blendv_epi8(b, d2, better);
+                o = _mm256_blendv_epi8(o, q, better);
+            }
+            if live == 8 {
+                _mm256_storeu_si256(out.as_mut_ptr().add(x0).cast(), o);
+            } else {
+                let mut p = [0u32; 8];
+                _mm256_storeu_si256(p.as_mut_ptr().cast(), o);
+                out[x0..x0 + live].copy_from_slice(&p[..live]);
+            }
+            x0 += 8;
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn row_avx2(_: &[u8], _: &[u32], _: (usize, usize), _: usize, _: usize, _: &mut [u32]) {
+    unreachable!("AVX2 is only selected on x86_64")
+}
+
 #[cfg(not(target_arch = "x86_64"))]
 unsafe fn row_avx512(_: &[u8], _: &[u32], _: (usize, usize), _: usize, _: usize, _: &mut [u32]) {
     unreachable!("AVX-512 is only selected on x86_64")
@@ -355,10 +474,16 @@ unsafe fn row_avx512(_: &[u8], _: &[u32], _: (usize, usize), _: usize, _: usize,
 mod tests {
     use super::*;
 
-    /// The AVX-512 row equals the portable one on random maps and states: classes, points (NONE
-    /// among them, and many near the pixels, so that ties, which keep the earlier offer, are
-    /// common), every step from 1 to past the map's size, rows at the top, middle and bottom,
-    /// widths of every length mod 16. Integers throughout, so equal means bit for bit.
+    #[test]
+    fn avx2_rows_equal_the_portable_ones() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 here: only the portable path runs");
+            return;
+        }
+        // SAFETY: the CPU was checked above.
+        rows_equal_the_portable_ones(|cls, cur, wh, y, k, out| unsafe { row_avx2(cls, cur, wh, y, k, out) });
+    }
+
     #[test]
     fn avx512_rows_equal_the_portable_ones() {
         let cpu = std::arch::is_x86_feature_detected!("avx512f")
@@ -368,6 +493,15 @@ mod tests {
             eprintln!("no AVX-512 BW/VL here: only the portable path runs");
             return;
         }
+        // SAFETY: the CPU was checked above.
+        rows_equal_the_portable_ones(|cls, cur, wh, y, k, out| unsafe { row_avx512(cls, cur, wh, y, k, out) });
+    }
+
+    /// A vector row (`row`) equals the portable one on random maps and states: classes, points
+    /// (NONE among them, and many near the pixels, so that ties, which keep the earlier offer,
+    /// are common), every step from 1 to past the map's size, rows at the top, middle and bottom,
+    /// widths of every length mod 16. Integers throughout, so equal means bit for bit.
+    fn rows_equal_the_portable_ones(row: impl Fn(&[u8], &[u32], (usize, usize), usize, usize, &mut [u32])) {
         let mut rnd = crate::test_rng::xorshift32(0x2545_f491);
         for round in 0..400 {
             let (w, h) = (1 + (rnd() % 70) as usize, 1 + (rnd() % 40) as usize);
@@ -387,8 +521,7 @@ mod tests {
             for y in [0, h / 2, h - 1, (rnd() as usize) % h] {
                 let (mut a, mut b) = (vec![0u32; w], vec![0u32; w]);
                 pass_row_portable(&cls, &cur, (w, h), y, k, &mut a, &mut vec![0i32; w]);
-                // SAFETY: the CPU was checked above.
-                unsafe { row_avx512(&cls, &cur, (w, h), y, k, &mut b) };
+                row(&cls, &cur, (w, h), y, k, &mut b);
                 assert_eq!(a, b, "round {round}: {w}×{h}, row {y}, step {k}");
             }
         }

@@ -18,7 +18,9 @@ mod exact;
 mod jfa;
 mod manhattan;
 mod pfm;
+mod scan_avx2;
 mod scan_avx512;
+mod seed_avx2;
 mod seed_avx512;
 mod seed_bits;
 

@@ -58,10 +58,7 @@ impl SeedBits {
         let nq = (q_hi - q_lo + 1) as usize;
         fit(&mut self.map_wall, nq);
         fit(&mut self.map_free, nq);
-        #[cfg(target_arch = "x86_64")]
-        let wide = std::arch::is_x86_feature_detected!("avx512bw");
-        #[cfg(not(target_arch = "x86_64"))]
-        let wide = false;
+        let wide = ByteBits::detect();
         for cy in 0..rows {
             let y = win.y0 as i64 + cy as i64 - PAD as i64;
             let (wr, fr) = (&mut self.wall[cy * rw..(cy + 1) * rw], &mut self.free[cy * rw..(cy + 1) * rw]);
@@ -132,8 +129,30 @@ fn accumulate(out: &mut [u64], p: &[u64], wall_q: &[u64], free_q: &[u64]) {
     }
 }
 
+/// Which vector form turns a row's bytes into bit words.
+#[derive(Clone, Copy, PartialEq)]
+enum ByteBits {
+    Portable,
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Avx2,
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Avx512,
+}
+
+impl ByteBits {
+    fn detect() -> ByteBits {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512bw") {
+            return ByteBits::Avx512;
+        } else if std::arch::is_x86_feature_detected!("avx2") {
+            return ByteBits::Avx2;
+        }
+        ByteBits::Portable
+    }
+}
+
 /// One map row's wall and free bits in map-aligned words `q_lo..`, zero outside the map.
-fn map_bits(src: &[u8], q_lo: i64, wide: bool, wall: &mut [u64], free: &mut [u64]) {
+fn map_bits(src: &[u8], q_lo: i64, wide: ByteBits, wall: &mut [u64], free: &mut [u64]) {
     let map_nw = src.len().div_ceil(64) as i64;
     let n = wall.len() as i64;
     let (a, b) = (q_lo.max(0), (q_lo + n).min(map_nw));
@@ -146,15 +165,19 @@ fn map_bits(src: &[u8], q_lo: i64, wide: bool, wall: &mut [u64], free: &mut [u64
     let (lo, hi) = ((a - q_lo) as usize, (b - q_lo) as usize);
     let (out, fout) = (&mut wall[lo..hi], &mut free[lo..hi]);
     let full = out.len().min(bytes.len() / 64);
-    #[cfg(target_arch = "x86_64")]
-    if wide {
-        // SAFETY: `wide` is set only after AVX-512BW was detected.
-        unsafe { super::seed_avx512::byte_bits_u64(&bytes[..full * 64], &mut out[..full], &mut fout[..full]) };
-    }
-    if !wide || cfg!(not(target_arch = "x86_64")) {
-        for ((o, f), c) in out[..full].iter_mut().zip(fout[..full].iter_mut()).zip(bytes.chunks_exact(64)) {
-            *o = byte_bits(c);
-            *f = !*o;
+    let (words, fwords) = (&mut out[..full], &mut fout[..full]);
+    match wide {
+        // SAFETY: `Avx512` is detected only where the CPU has AVX-512BW.
+        #[cfg(target_arch = "x86_64")]
+        ByteBits::Avx512 => unsafe { super::seed_avx512::byte_bits_u64(&bytes[..full * 64], words, fwords) },
+        // SAFETY: `Avx2` is detected only where the CPU has AVX2.
+        #[cfg(target_arch = "x86_64")]
+        ByteBits::Avx2 => unsafe { super::seed_avx2::byte_bits_u64(&bytes[..full * 64], words, fwords) },
+        _ => {
+            for ((o, f), c) in words.iter_mut().zip(fwords.iter_mut()).zip(bytes.chunks_exact(64)) {
+                *o = byte_bits(c);
+                *f = !*o;
+            }
         }
     }
     if full < out.len() {

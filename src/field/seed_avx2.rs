@@ -1,0 +1,86 @@
+//! The chamfer family's seed steps for u16 cells with AVX2: the wall map's bytes to bit words,
+//! and the seed cells written from those words a vector at a time; what `seed_avx512` does with
+//! mask registers, here with compares against per-lane bit constants. The portable loops in
+//! `seed_bits` and `chamfer` give the same bits. Only called after
+//! `is_x86_feature_detected!("avx2")`; owns nothing else.
+
+#![cfg(target_arch = "x86_64")]
+
+use std::arch::x86_64::*;
+
+use super::chamfer::{CHUNK, COLPAD, PAD, round_up};
+use super::seed_bits::SeedBits;
+
+/// Lane i of a 16-lane u16 vector: bit i.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn lane_bits() -> __m256i {
+    _mm256_setr_epi16(1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096, 8192, 16384, i16::MIN)
+}
+
+/// The chamfer's seed cells of a window (see `chamfer::write_seeds`): each category's weight
+/// where its bit is set, dearest first, "no path" elsewhere.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[target_feature(enable = "avx2")]
+pub unsafe fn write_seeds_u16(bits: &SeedBits, weights: &[u16], ww: usize, wh: usize, d: &mut [u16], stride: usize) {
+    const { assert!(CHUNK == 32) };
+    const MAX_CATS: usize = 8;
+    assert!(weights.len() <= MAX_CATS, "at most {MAX_CATS} step weights");
+    let width = round_up(ww, CHUNK);
+    let nw = ww.div_ceil(64);
+    let inf = _mm256_set1_epi16(-1);
+    let mut fills = [inf; MAX_CATS];
+    for (f, &w) in fills.iter_mut().zip(weights) {
+        *f = _mm256_set1_epi16(w as i16);
+    }
+    let cats = weights.len();
+    let lanes = lane_bits();
+    assert!((wh + PAD) * stride <= d.len(), "rows inside the buffer");
+    for wy in 0..wh {
+        let row = &mut d[(wy + PAD) * stride + COLPAD..][..width];
+        let p = row.as_mut_ptr();
+        for k in 0..nw {
+            let rest = ww - 64 * k;
+            let keep = if rest >= 64 { !0u64 } else { (1u64 << rest) - 1 };
+            let mut q = [inf; 4];
+            // Dearest first, so the cheapest step's weight is the one left.
+            for c in (0..cats).rev() {
+                let m = bits.word(c, wy, k) & keep;
+                for (j, v) in q.iter_mut().enumerate() {
+                    let b = _mm256_and_si256(_mm256_set1_epi16((m >> (16 * j)) as u16 as i16), lanes);
+                    let set = _mm256_cmpeq_epi16(b, lanes);
+                    *v = _mm256_blendv_epi8(*v, fills[c], set);
+                }
+            }
+            // SAFETY: 64k + 32 <= width, the row's length; the second half only when it fits too.
+            unsafe {
+                _mm256_storeu_si256(p.add(64 * k).cast(), q[0]);
+                _mm256_storeu_si256(p.add(64 * k + 16).cast(), q[1]);
+                if 64 * k + CHUNK < width {
+                    _mm256_storeu_si256(p.add(64 * k + 32).cast(), q[2]);
+                    _mm256_storeu_si256(p.add(64 * k + 48).cast(), q[3]);
+                }
+            }
+        }
+    }
+}
+
+/// `wall[i]` = bit j set where `bytes[64·i + j] != 0`; `free[i]` its complement.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[target_feature(enable = "avx2")]
+pub unsafe fn byte_bits_u64(bytes: &[u8], wall: &mut [u64], free: &mut [u64]) {
+    let zero = _mm256_setzero_si256();
+    for ((w, f), c) in wall.iter_mut().zip(free.iter_mut()).zip(bytes.chunks_exact(64)) {
+        // SAFETY: `c` is 64 bytes, two unaligned 32-byte loads.
+        let (a, b) = unsafe { (_mm256_loadu_si256(c.as_ptr().cast()), _mm256_loadu_si256(c.as_ptr().add(32).cast())) };
+        let za = _mm256_movemask_epi8(_mm256_cmpeq_epi8(a, zero)) as u32 as u64;
+        let zb = _mm256_movemask_epi8(_mm256_cmpeq_epi8(b, zero)) as u32 as u64;
+        let free_bits = za | (zb << 32);
+        *w = !free_bits;
+        *f = free_bits;
+    }
+}
