@@ -414,13 +414,14 @@ pub(crate) fn run(
     let f16c = multiversion::target::target_cfg_f!(all(target_feature = "f16c", target_feature = "avx"));
     let avx512 =
         f16c && multiversion::target::target_cfg_f!(all(target_feature = "avx512f", target_feature = "avx512bw"));
+    let avx2 = multiversion::target::target_cfg_f!(all(target_arch = "x86_64", target_feature = "avx2"));
     match (fx, f16c, avx512) {
-        (None, true, true) => cells::<false, true, true>(grid, shape, c0, e0, out, &mut [], inp, p, ls),
-        (None, true, false) => cells::<false, true, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls),
-        (None, false, _) => cells::<false, false, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls),
-        (Some(fx), true, true) => cells::<true, true, true>(grid, shape, c0, e0, out, fx, inp, p, ls),
-        (Some(fx), true, false) => cells::<true, true, false>(grid, shape, c0, e0, out, fx, inp, p, ls),
-        (Some(fx), false, _) => cells::<true, false, false>(grid, shape, c0, e0, out, fx, inp, p, ls),
+        (None, true, true) => cells::<false, true, true>(grid, shape, c0, e0, out, &mut [], inp, p, ls, avx2),
+        (None, true, false) => cells::<false, true, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls, avx2),
+        (None, false, _) => cells::<false, false, false>(grid, shape, c0, e0, out, &mut [], inp, p, ls, avx2),
+        (Some(fx), true, true) => cells::<true, true, true>(grid, shape, c0, e0, out, fx, inp, p, ls, avx2),
+        (Some(fx), true, false) => cells::<true, true, false>(grid, shape, c0, e0, out, fx, inp, p, ls, avx2),
+        (Some(fx), false, _) => cells::<true, false, false>(grid, shape, c0, e0, out, fx, inp, p, ls, avx2),
     }
 }
 
@@ -436,6 +437,7 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
     inp: &Inputs,
     p: &PairParams,
     ls: &mut LocalStore,
+    avx2: bool,
 ) -> u32 {
     let mut c = c0;
     let mut cells = 0;
@@ -445,7 +447,7 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
         if !range.is_empty() {
             let (cx, cy) = (c % shape.gw, c / shape.gw);
             ls.load::<FX, AVX512>(&grid.entries[range.clone()], inp, p);
-            cell_pairs::<FX, AVX512>(ls, range.len(), cx as u32, cy as u32, p);
+            cell_pairs::<FX, AVX512>(ls, range.len(), cx as u32, cy as u32, p, avx2);
             let (a, b) = (range.start - e0, range.end - e0);
             if AVX512 {
                 // SAFETY: `AVX512` is set only where the CPU has AVX-512F, BW and F16C (see `run`).
@@ -476,7 +478,14 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
 /// (natural overlap, summed), which feeds its bias back. Most pairs of a cell do not touch; the
 /// distance test comes first and is all they cost.
 #[inline(always)]
-fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize, cx: u32, cy: u32, p: &PairParams) {
+fn cell_pairs<const FX: bool, const AVX512: bool>(
+    ls: &mut LocalStore,
+    n: usize,
+    cx: u32,
+    cy: u32,
+    p: &PairParams,
+    avx2: bool,
+) {
     let nm = p.materials;
     // A cell of one material (the common case) takes its pair constants once, not per pair.
     // A fold over the whole list rather than `all`, whose early exit is a branch per particle:
@@ -487,6 +496,11 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(ls: &mut LocalStore, n: usize,
     if AVX512 {
         // SAFETY: `AVX512` is set only where the CPU has AVX-512F and BW (see `run`).
         unsafe { cell_pairs_avx512::<FX>(ls, n, cell, p, one) };
+        return;
+    }
+    if avx2 {
+        // SAFETY: `avx2` is set only where the CPU has AVX2 (see `run`).
+        unsafe { cell_pairs_avx2::<FX>(ls, n, cell, p) };
         return;
     }
     for a in 0..n {
@@ -570,6 +584,87 @@ unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell:
             unsafe { pairs_avx512::<FX>(ls, a, b0, mask as u16, p, one) };
         }
     }
+}
+
+/// [`cell_pairs`] in AVX2, as [`cell_pairs_avx512`] does it: every test first, branch-free
+/// (on a Zen 2 host the portable loop, a test and then its pairs, lost most of its time to the
+/// branches on the tests' random outcomes), then the pairs in the tests' order, each by the
+/// scalar step (AVX2 has no masked lane sums to make the vector step pay).
+///
+/// # Safety
+/// The CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn cell_pairs_avx2<const FX: bool>(ls: &mut LocalStore, n: usize, cell: u32, p: &PairParams) {
+    // As in `cell_pairs_avx512`: `load` padded the inputs, so a test at any b0 < n reads inside.
+    let padded = n.div_ceil(LANES) * LANES + LANES;
+    assert!(ls.x.len() >= padded && ls.y.len() >= padded && ls.r.len() >= padded);
+    assert!(ls.b.len() >= padded && ls.cxy.len() >= padded);
+    let lanes =
+        LanePtrs { xs: ls.x.as_ptr(), ys: ls.y.as_ptr(), rs: ls.r.as_ptr(), bs: ls.b.as_ptr(), cxys: ls.cxy.as_ptr() };
+    let hits = &mut ls.hits[..tests_bound(n)];
+    let mut kept = 0;
+    for a in 0..n {
+        let (xa, ya, ra, ba, ca) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a], ls.cxy[a]);
+        let mut b0 = a + 1;
+        while b0 < n {
+            // SAFETY: the CPU has AVX2 (the caller's promise); b0 + LANES <= padded (above).
+            let mask = unsafe { lane_mask_avx2(&lanes, b0, (xa, ya, ra, ba), ca, cell) };
+            hits[kept] = Hit { a: a as u32, b0: b0 as u32, mask };
+            kept += (mask != 0) as usize;
+            b0 += LANES;
+        }
+    }
+    for k in 0..kept {
+        let Hit { a, b0, mask } = ls.hits[k];
+        for j in set_bits(mask) {
+            pair::<FX>(ls, a as usize, b0 as usize + j, p.materials, p);
+        }
+    }
+}
+
+/// [`lane_mask`] in AVX2 for the partners `b0..b0 + LANES` of `lanes`: two halves of 8 lanes,
+/// the same operations in the same order as [`lane_mask_avx512`] (so the same bits), each
+/// half's compares gathered by one move-mask.
+///
+/// # Safety
+/// The CPU has AVX2, and every pointer of `lanes` is valid for `b0 + LANES` values.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn lane_mask_avx2(
+    lanes: &LanePtrs,
+    b0: usize,
+    (xa, ya, ra, ba): (f32, f32, f32, f32),
+    ca: u32,
+    cell: u32,
+) -> u32 {
+    use std::arch::x86_64::*;
+    const { assert!(LANES == 16) };
+    let mut mask = 0u32;
+    // SAFETY: the caller's promise.
+    unsafe {
+        for half in 0..2 {
+            let k = b0 + 8 * half;
+            let dx = _mm256_sub_ps(_mm256_loadu_ps(lanes.xs.add(k)), _mm256_set1_ps(xa));
+            let dy = _mm256_sub_ps(_mm256_loadu_ps(lanes.ys.add(k)), _mm256_set1_ps(ya));
+            let reach = _mm256_add_ps(
+                _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(ra), _mm256_loadu_ps(lanes.rs.add(k))), _mm256_set1_ps(ba)),
+                _mm256_loadu_ps(lanes.bs.add(k)),
+            );
+            let d2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
+            let near = _mm256_cmp_ps::<_CMP_LT_OQ>(d2, _mm256_mul_ps(reach, reach));
+            let m = _mm256_max_epu16(_mm256_set1_epi32(ca as i32), _mm256_loadu_si256(lanes.cxys.add(k).cast()));
+            let mine = _mm256_cmpeq_epi32(m, _mm256_set1_epi32(cell as i32));
+            let both = _mm256_and_ps(near, _mm256_castsi256_ps(mine));
+            mask |= (_mm256_movemask_ps(both) as u32) << (8 * half);
+        }
+    }
+    mask
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn cell_pairs_avx2<const FX: bool>(_: &mut LocalStore, _: usize, _: u32, _: &PairParams) {
+    unreachable!("AVX2 is only selected on x86_64")
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -840,12 +935,14 @@ mod tests {
 
     use crate::test_rng::xorshift32 as xorshift;
 
-    /// The AVX-512 pair test gives the portable one's mask, bit for bit, on random lanes built
+    /// The AVX2 and AVX-512 pair tests give the portable one's mask, bit for bit, on random lanes built
     /// to straddle both tests (distances around the reach, cells around the cell), with ties.
     #[test]
     #[cfg(target_arch = "x86_64")]
-    fn avx512_pair_test_matches_the_portable_one() {
-        if !(std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw")) {
+    fn vector_pair_tests_match_the_portable_one() {
+        let avx512 = std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw");
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        if !(avx512 || avx2) {
             return;
         }
         let mut next = xorshift(0x1234_5678u32);
@@ -874,9 +971,16 @@ mod tests {
             let portable = lane_mask(&test);
             let ptrs =
                 LanePtrs { xs: xs.as_ptr(), ys: ys.as_ptr(), rs: rs.as_ptr(), bs: bs.as_ptr(), cxys: cxys.as_ptr() };
-            // SAFETY: checked above that the CPU has AVX-512F and BW; every slice holds LANES.
-            let wide = unsafe { lane_mask_avx512(&ptrs, 0, test.a, test.cell_a, test.cell) };
-            differing += (portable != wide) as u32;
+            if avx512 {
+                // SAFETY: checked above that the CPU has AVX-512F and BW; every slice holds LANES.
+                let wide = unsafe { lane_mask_avx512(&ptrs, 0, test.a, test.cell_a, test.cell) };
+                differing += (portable != wide) as u32;
+            }
+            if avx2 {
+                // SAFETY: checked above that the CPU has AVX2; every slice holds LANES.
+                let wide = unsafe { lane_mask_avx2(&ptrs, 0, test.a, test.cell_a, test.cell) };
+                differing += (portable != wide) as u32;
+            }
             set_bits += portable.count_ones();
         }
         assert_eq!(differing, 0);
@@ -980,14 +1084,16 @@ mod tests {
         }
     }
 
-    /// The AVX-512 pair step gives the scalar one's sums bit for bit, with and without effects,
+    /// The AVX2 and AVX-512 pair steps give the scalar one's sums bit for bit, with and without effects,
     /// in cells of one material (constants taken once) and of three (per pair, from rows or
     /// gathered), with particles at the same point (the fallback direction) and the cell tests in
     /// play.
     #[test]
     #[cfg(target_arch = "x86_64")]
-    fn avx512_pair_step_matches_the_scalar_one() {
-        if !(std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw")) {
+    fn vector_pair_steps_match_the_scalar_one() {
+        let avx512 = std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw");
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        if !(avx512 || avx2) {
             return;
         }
         let mut next = xorshift(0x9e37_79b9u32);
@@ -1050,26 +1156,29 @@ mod tests {
                 v
             };
             for (fx, p) in [(false, &p), (true, &p), (false, &with_rows), (true, &with_rows)] {
-                let (mut scalar, mut wide) = (LocalStore::default(), LocalStore::default());
-                for (ls, avx) in [(&mut scalar, false), (&mut wide, true)] {
-                    if fx {
-                        ls.load::<true, false>(&list, &inp, p);
-                        if avx {
-                            cell_pairs::<true, true>(ls, n, 1, 1, p);
-                        } else {
-                            cell_pairs::<true, false>(ls, n, 1, 1, p);
-                        }
-                    } else {
-                        ls.load::<false, false>(&list, &inp, p);
-                        if avx {
-                            cell_pairs::<false, true>(ls, n, 1, 1, p);
-                        } else {
-                            cell_pairs::<false, false>(ls, n, 1, 1, p);
-                        }
+                // The portable path, then each vector one this CPU has (0 portable, 1 AVX2,
+                // 2 AVX-512).
+                let mut stores: Vec<(u8, LocalStore)> = Vec::new();
+                for isa in [0u8, 1, 2].into_iter().filter(|&i| i == 0 || (i == 1 && avx2) || (i == 2 && avx512)) {
+                    let mut ls = LocalStore::default();
+                    match (fx, isa) {
+                        (true, _) => ls.load::<true, false>(&list, &inp, p),
+                        (false, _) => ls.load::<false, false>(&list, &inp, p),
                     }
+                    match (fx, isa) {
+                        (true, 2) => cell_pairs::<true, true>(&mut ls, n, 1, 1, p, false),
+                        (true, i) => cell_pairs::<true, false>(&mut ls, n, 1, 1, p, i == 1),
+                        (false, 2) => cell_pairs::<false, true>(&mut ls, n, 1, 1, p, false),
+                        (false, i) => cell_pairs::<false, false>(&mut ls, n, 1, 1, p, i == 1),
+                    }
+                    stores.push((isa, ls));
                 }
                 let rows = !p.pair_rows.is_empty();
-                assert_eq!(outputs(&scalar), outputs(&wide), "round {round}, effects {fx}, rows {rows}");
+                let scalar = &stores[0].1;
+                for (isa, ls) in &stores[1..] {
+                    assert_eq!(outputs(scalar), outputs(ls), "round {round}, effects {fx}, rows {rows}, isa {isa}");
+                }
+                assert!(stores.len() > 1, "a vector path ran");
                 pairs_seen += scalar.osq[..n].iter().filter(|&&q| q > 0.0).count();
             }
         }
