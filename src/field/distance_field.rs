@@ -84,6 +84,29 @@ impl DistanceField {
     /// than panicking (callers validate positions; this keeps a bad one from poisoning memory).
     #[inline(always)]
     pub fn sample(&self, p: Vec2) -> f32 {
+        // The reads are clamped into the buffer, which changes nothing (the indices are inside it)
+        // and leaves no bounds test, so that a loop of samples vectorises.
+        let last = self.values.len().saturating_sub(1);
+        self.sample_with(p, |k| self.values[k.min(last)])
+    }
+
+    /// [`Self::sample`] without the reads' clamps (on AVX2, which has no 64-bit min, they were a
+    /// good part of a vectorised loop of samples): the same reads, so the same bits.
+    ///
+    /// # Safety
+    /// The field is not empty (every field made from a wall map holds a value per pixel, so that
+    /// all the indices the sample computes are inside it).
+    #[inline(always)]
+    pub(crate) unsafe fn sample_unchecked(&self, p: Vec2) -> f32 {
+        debug_assert!(!self.values.is_empty() && self.values.len() == self.width * self.height);
+        // SAFETY: the caller's promise; see `sample_with` for the indices.
+        self.sample_with(p, |k| unsafe { *self.values.get_unchecked(k) })
+    }
+
+    /// The bilinear sample, reading value k through `at`; every k it asks for is below
+    /// `width · height` when both are at least 1.
+    #[inline(always)]
+    fn sample_with(&self, p: Vec2, at: impl Fn(usize) -> f32) -> f32 {
         let max_x = (self.width - 1) as f32;
         let max_y = (self.height - 1) as f32;
         // max/min (not clamp) so that NaN lands on 0: f32::max returns the non-NaN operand.
@@ -98,10 +121,6 @@ impl DistanceField {
         let j1 = (j0 + 1).min(self.height - 1);
         let r0 = j0 * self.width;
         let r1 = j1 * self.width;
-        // The reads are clamped into the buffer, which changes nothing (the indices are inside it)
-        // and leaves no bounds test, so that a loop of samples vectorises.
-        let last = self.values.len().saturating_sub(1);
-        let at = |k: usize| self.values[k.min(last)];
         let (a, b) = (at(r0 + i0), at(r0 + i1));
         let (c, d) = (at(r1 + i0), at(r1 + i1));
         let top = a + (b - a) * tx;

@@ -34,6 +34,16 @@ pub(crate) fn free_space(field: &DistanceField, p: Vec2, r: f32) -> f32 {
     -field.sample(p) - r
 }
 
+/// [`free_space`] by [`DistanceField::sample_unchecked`], for the update's lane loops.
+///
+/// # Safety
+/// The field is not empty.
+#[inline(always)]
+pub(crate) unsafe fn free_space_unchecked(field: &DistanceField, p: Vec2, r: f32) -> f32 {
+    // SAFETY: the caller's promise.
+    -unsafe { field.sample_unchecked(p) } - r
+}
+
 /// Whether a move by `v` with `free` px of free space needs no tracing: far enough from every
 /// wall, it is just `p0 + v` (the common case, one sample, which the update job takes for a
 /// whole run of particles at once).

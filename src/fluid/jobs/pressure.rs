@@ -881,14 +881,16 @@ impl PressureGrid {
         pic: f32,
     ) {
         let n = x.len().min(y.len()).min(vx.len()).min(vy.len()).min(kx.len()).min(ky.len());
-        if self.gw == 0 {
+        if self.gw == 0 || self.gh == 0 {
             kx[..n].copy_from_slice(&vx[..n]);
             ky[..n].copy_from_slice(&vy[..n]);
             return;
         }
-        // A grid with cells has non-empty lattices (see `resize`). Saying so here, outside the
-        // loop, lets the compiler drop the clamped reads' bounds tests, which lets it vectorise.
-        assert!(!(self.u.is_empty() || self.v.is_empty() || self.du.is_empty() || self.dv.is_empty()));
+        // The lattices have their sizes (see `resize`), which `kick_one`'s unchecked reads rely
+        // on; said once here, outside the loop.
+        let (gw, gh) = (self.gw, self.gh);
+        assert!(self.u.len() == (gw + 1) * gh && self.du.len() == (gw + 1) * gh);
+        assert!(self.v.len() == gw * (gh + 1) && self.dv.len() == gw * (gh + 1));
         for k in 0..n {
             (kx[k], ky[k]) = self.kick_one(x[k], y[k], (vx[k], vy[k]), pic);
         }
@@ -905,9 +907,16 @@ impl PressureGrid {
         let (iv, fv) = stencil(gx - 0.5, gw);
         let (jv, gv) = stencil(gy, gh + 1);
         let (ul, vl) = ((gw + 1, gh), (gw, gh + 1));
-        let flip_x = vx + lerp2(&self.du, ul, iu, ju, fu, gu);
-        let flip_y = vy + lerp2(&self.dv, vl, iv, jv, fv, gv);
-        let (grid_x, grid_y) = (lerp2(&self.u, ul, iu, ju, fu, gu), lerp2(&self.v, vl, iv, jv, fv, gv));
+        // SAFETY: `stencil` keeps each node inside its lattice (i <= n - 2 for n nodes, so i + 1
+        // too), whose sizes `kick_run` asserted.
+        let (flip_x, flip_y, grid_x, grid_y) = unsafe {
+            (
+                vx + lerp2_unchecked(&self.du, ul, iu, ju, fu, gu),
+                vy + lerp2_unchecked(&self.dv, vl, iv, jv, fv, gv),
+                lerp2_unchecked(&self.u, ul, iu, ju, fu, gu),
+                lerp2_unchecked(&self.v, vl, iv, jv, fv, gv),
+            )
+        };
         (flip_x + (grid_x - flip_x) * pic, flip_y + (grid_y - flip_y) * pic)
     }
 
@@ -952,6 +961,32 @@ fn lerp2(val: &[f32], (stride, rows): (usize, usize), i: usize, j: usize, f: f32
     let b = at(j * stride + i1);
     let c = at(j1 * stride + i);
     let d = at(j1 * stride + i1);
+    let top = a + (b - a) * f;
+    let bottom = c + (d - c) * f;
+    top + (bottom - top) * g
+}
+
+/// [`lerp2`] without the clamps: on AVX2, which has no 64-bit min, the clamps of the kick's
+/// 16 reads a particle were much of its vectorised loop. The same reads, so the same bits.
+///
+/// The upper node's clamp needs no min either: [`stencil`] gives i <= n - 2 on a lattice of
+/// n >= 2 nodes, so i + 1 is inside it, and i = 0 on one of 1, where the upper node is i itself;
+/// so the step to it is 1 or 0 for the whole lattice.
+///
+/// # Safety
+/// `val` holds the whole `(stride, rows)` lattice, and `i`, `j` come from [`stencil`] on `stride`
+/// and `rows` nodes.
+#[inline(always)]
+unsafe fn lerp2_unchecked(val: &[f32], (stride, rows): (usize, usize), i: usize, j: usize, f: f32, g: f32) -> f32 {
+    debug_assert!(i <= stride.saturating_sub(2) && j <= rows.saturating_sub(2) && val.len() >= stride * rows);
+    let (di, drow) = ((stride > 1) as usize, if rows > 1 { stride } else { 0 });
+    let base = j * stride + i;
+    // SAFETY: the caller's promise: every index is below stride · rows (see above).
+    let at = |k: usize| unsafe { *val.get_unchecked(k) };
+    let a = at(base);
+    let b = at(base + di);
+    let c = at(base + drow);
+    let d = at(base + drow + di);
     let top = a + (b - a) * f;
     let bottom = c + (d - c) * f;
     top + (bottom - top) * g

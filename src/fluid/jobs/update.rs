@@ -266,6 +266,8 @@ fn free_moves(
     let m = mat.len();
     let (x, y) = (&x[..m], &y[..m]);
     let (vx, vy, kx, ky) = (&run.vx[..m], &run.vy[..m], &run.kx[..m], &run.ky[..m]);
+    // What the unchecked samples below rely on (`cut_tables` asserted it already; this is free).
+    assert!(!field.values().is_empty());
     for j in 0..m {
         let mt = mat[j] as usize & 63;
         let v = Vec2::new(vx[j], vy[j]);
@@ -276,7 +278,8 @@ fn free_moves(
             if kick { buoyant(v.y, ky[j], mass) } else { v.y },
         );
         let w = motion_of(kicked, tables.damping[mt], gs, p);
-        let free = terrain_contact::free_space(field, Vec2::new(x[j], y[j]), tables.radius[mt]);
+        // SAFETY: the field is not empty (asserted above).
+        let free = unsafe { terrain_contact::free_space_unchecked(field, Vec2::new(x[j], y[j]), tables.radius[mt]) };
         (mv.qx[j], mv.qy[j]) = (w.x, w.y);
         (mv.nx[j], mv.ny[j]) = (x[j] + w.x, y[j] + w.y);
         mv.free[j] = free;
@@ -342,7 +345,8 @@ pub(crate) fn run(
         for j in 0..m {
             let mt = (mat[j] as usize).min(last);
             let v = motion(Vec2::new(vx[j], vy[j]), mt, p);
-            let free = terrain_contact::free_space(field, Vec2::new(x[j], y[j]), p.radius[mt]);
+            // SAFETY: the field is not empty (asserted by `cut_tables` above).
+            let free = unsafe { terrain_contact::free_space_unchecked(field, Vec2::new(x[j], y[j]), p.radius[mt]) };
             (vx[j], vy[j]) = (v.x, v.y);
             (mv.nx[j], mv.ny[j]) = (x[j] + v.x, y[j] + v.y);
             mv.free[j] = free;
