@@ -61,14 +61,15 @@ impl GridShape {
         // max/min first (NaN becomes 0), then truncation, which is the floor for values >= 0:
         // the same cell as floor-then-clamp, without the saturating conversion's cost.
         #[allow(clippy::manual_clamp)]
+        // Cells as i32 (compared as i32 below): AVX2 has no 64-bit unsigned compare.
         let fx = |v: f32, n: usize| {
             let c = (v * self.inv_cell).max(0.0).min((n - 1) as f32);
             // SAFETY: c is in 0..=n - 1 < 2^14, so it fits an i32.
-            unsafe { c.to_int_unchecked::<i32>() as usize }
+            unsafe { c.to_int_unchecked::<i32>() }
         };
         let (cx0, cx1) = (fx(x - reach, self.gw), fx(x + reach, self.gw));
         let (cy0, cy1) = (fx(y - reach, self.gh), fx(y + reach, self.gh));
-        Key::new(cx0, cy0, cx1 > cx0, cy1 > cy0)
+        Key::new(cx0 as usize, cy0 as usize, cx1 > cx0, cy1 > cy0)
     }
 }
 

@@ -142,7 +142,7 @@ impl LocalStore {
     /// lanes after them. The buffers are only ever lengthened (to the longest cell seen so far),
     /// never cleared: each cell writes the part it uses, which costs no per-cell bookkeeping.
     #[inline(always)]
-    fn load<const FX: bool, const AVX512: bool>(&mut self, list: &[u32], inp: &Inputs, p: &PairParams) {
+    fn load<const FX: bool, const AVX512: bool>(&mut self, list: &[u32], inp: &Inputs, p: &PairParams, avx2: bool) {
         let n = list.len();
         // Padding lanes sit far away: the distance test rejects them.
         let padded = n.div_ceil(LANES) * LANES + LANES;
@@ -151,6 +151,9 @@ impl LocalStore {
         if AVX512 {
             // SAFETY: `AVX512` is set only where the CPU has AVX-512F (see `run`).
             unsafe { self.pad_avx512::<FX>(n, padded, inp.temp.is_empty()) };
+        } else if avx2 {
+            // SAFETY: `avx2` is set only where the CPU has AVX2 (see `run`).
+            unsafe { self.pad_avx2::<FX>(n, padded, inp.temp.is_empty()) };
         }
         // One gather per field, each a tight loop the compiler turns into vector gathers.
         let list = &list[..n];
@@ -164,7 +167,7 @@ impl LocalStore {
         gather(&mut self.cxy[..n], list, inp.key, |k| cell_word(Key(k).cx0() as u32, Key(k).cy0() as u32));
         gather(&mut self.id[..n], list, inp.id, |id| id);
         Sizing::Length.apply(&mut self.hits, tests_bound(n));
-        if AVX512 {
+        if AVX512 || avx2 {
             if FX && !inp.temp.is_empty() {
                 gather(&mut self.t[..n], list, inp.temp, |t| t);
             }
@@ -232,6 +235,59 @@ impl LocalStore {
                 }
             }
         }
+    }
+
+    /// [`LocalStore::pad_avx512`] in AVX2 vectors (two a LANES): the same values in the same
+    /// places, without the eight library calls a cell.
+    ///
+    /// # Safety
+    /// The CPU has AVX2; every buffer holds `padded` elements, a multiple of LANES (`load` sized
+    /// them).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn pad_avx2<const FX: bool>(&mut self, n: usize, padded: usize, no_temps: bool) {
+        use std::arch::x86_64::*;
+        const { assert!(LANES == 16) };
+        let from = n / LANES * LANES;
+        // SAFETY: the caller's promise; the slicing checks every store's bounds (16 lanes, two
+        // stores of 8 each).
+        unsafe {
+            let (far, zero, none) = (_mm256_set1_ps(1e9), _mm256_setzero_ps(), _mm256_setzero_si256());
+            let two = |v: &mut [f32], x: __m256| {
+                let p = v[..LANES].as_mut_ptr();
+                _mm256_storeu_ps(p, x);
+                _mm256_storeu_ps(p.add(8), x);
+            };
+            for k in (from..padded).step_by(LANES) {
+                two(&mut self.x[k..], far);
+                two(&mut self.y[k..], far);
+                two(&mut self.r[k..], zero);
+                two(&mut self.b[k..], zero);
+                let c = self.cxy[k..k + LANES].as_mut_ptr().cast::<__m256i>();
+                _mm256_storeu_si256(c, none);
+                _mm256_storeu_si256(c.add(1), none);
+            }
+            for k in (0..padded - LANES).step_by(LANES) {
+                for v in [&mut self.ofx, &mut self.ofy, &mut self.osx, &mut self.osy, &mut self.osq] {
+                    two(&mut v[k..], zero);
+                }
+                if FX {
+                    two(&mut self.oh[k..], zero);
+                    if no_temps {
+                        two(&mut self.t[k..], zero);
+                    }
+                    let touch = self.ot[k..k + LANES].as_mut_ptr().cast::<__m256i>();
+                    for q in 0..4 {
+                        _mm256_storeu_si256(touch.add(q), none);
+                    }
+                }
+            }
+        }
+    }
+
+    #[cfg(not(target_arch = "x86_64"))]
+    unsafe fn pad_avx2<const FX: bool>(&mut self, _: usize, _: usize, _: bool) {
+        unreachable!("AVX2 is only selected on x86_64")
     }
 
     #[cfg(not(target_arch = "x86_64"))]
@@ -446,7 +502,7 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
         let range = grid.cell(c);
         if !range.is_empty() {
             let (cx, cy) = (c % shape.gw, c / shape.gw);
-            ls.load::<FX, AVX512>(&grid.entries[range.clone()], inp, p);
+            ls.load::<FX, AVX512>(&grid.entries[range.clone()], inp, p, avx2);
             cell_pairs::<FX, AVX512>(ls, range.len(), cx as u32, cy as u32, p, avx2);
             let (a, b) = (range.start - e0, range.end - e0);
             if AVX512 {
@@ -988,15 +1044,17 @@ mod tests {
         assert!(set_bits > 10_000 && set_bits < 20_000 * LANES as u32 / 2, "{set_bits} bits set");
     }
 
-    /// The AVX-512 load (padding and zeroed outputs in whole vectors, before the gathers) leaves
+    /// The AVX2 and AVX-512 loads (padding and zeroed outputs in whole vectors, before the gathers) leave
     /// what the portable one does wherever the pair steps and the packing read: every input lane
     /// of the cell's particles, the padding lanes after them, zero outputs. Two stores with the
     /// same history of cells of random lengths, their outputs dirtied after every cell as the
     /// pair steps dirty them, so that what a longer cell left behind is there to be cleared.
     #[test]
     #[cfg(target_arch = "x86_64")]
-    fn avx512_load_matches_the_portable_one() {
-        if !std::arch::is_x86_feature_detected!("avx512f") {
+    fn vector_loads_match_the_portable_one() {
+        let avx512 = std::arch::is_x86_feature_detected!("avx512f");
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        if !(avx512 || avx2) {
             return;
         }
         let mut next = xorshift(0x10ad_5eedu32);
@@ -1035,18 +1093,29 @@ mod tests {
                 id: &id,
                 temp: if temps { &temp } else { &[] },
             };
-            let (mut portable, mut wide) = (LocalStore::default(), LocalStore::default());
+            let (mut portable, mut wide, mut avx) =
+                (LocalStore::default(), LocalStore::default(), LocalStore::default());
             for round in 0..300 {
                 let n = 1 + (next() % 70) as usize;
                 let list: Vec<u32> = (0..n).map(|_| next() % m as u32).collect();
                 match fx {
                     true => {
-                        portable.load::<true, false>(&list, &inp, &p);
-                        wide.load::<true, true>(&list, &inp, &p);
+                        portable.load::<true, false>(&list, &inp, &p, false);
+                        if avx512 {
+                            wide.load::<true, true>(&list, &inp, &p, false);
+                        }
+                        if avx2 {
+                            avx.load::<true, false>(&list, &inp, &p, true);
+                        }
                     }
                     false => {
-                        portable.load::<false, false>(&list, &inp, &p);
-                        wide.load::<false, true>(&list, &inp, &p);
+                        portable.load::<false, false>(&list, &inp, &p, false);
+                        if avx512 {
+                            wide.load::<false, true>(&list, &inp, &p, false);
+                        }
+                        if avx2 {
+                            avx.load::<false, false>(&list, &inp, &p, true);
+                        }
                     }
                 }
                 let padded = n.div_ceil(LANES) * LANES + LANES;
@@ -1065,7 +1134,8 @@ mod tests {
                     v
                 };
                 let want = lanes(&portable);
-                for ls in [&portable, &wide] {
+                let vector = [(avx512, &wide), (avx2, &avx)];
+                for ls in std::iter::once(&portable).chain(vector.iter().filter(|v| v.0).map(|v| v.1)) {
                     let got = lanes(ls);
                     assert!(got == want, "round {round}, {n} particles, effects {fx}, temperatures {temps}");
                     let outs = [&ls.ofx, &ls.ofy, &ls.osx, &ls.osy, &ls.osq, &ls.oh];
@@ -1074,7 +1144,7 @@ mod tests {
                     assert!(!fx || ls.ot[..n].iter().all(|&t| t == 0), "round {round}");
                 }
                 // What the pair steps leave: outputs written, inputs past the cell untouched.
-                for ls in [&mut portable, &mut wide] {
+                for ls in [&mut portable, &mut wide, &mut avx] {
                     for o in [&mut ls.ofx, &mut ls.ofy, &mut ls.osx, &mut ls.osy, &mut ls.osq, &mut ls.oh] {
                         o.iter_mut().for_each(|v| *v = -3.5);
                     }
@@ -1162,8 +1232,8 @@ mod tests {
                 for isa in [0u8, 1, 2].into_iter().filter(|&i| i == 0 || (i == 1 && avx2) || (i == 2 && avx512)) {
                     let mut ls = LocalStore::default();
                     match (fx, isa) {
-                        (true, _) => ls.load::<true, false>(&list, &inp, p),
-                        (false, _) => ls.load::<false, false>(&list, &inp, p),
+                        (true, _) => ls.load::<true, false>(&list, &inp, p, false),
+                        (false, _) => ls.load::<false, false>(&list, &inp, p, false),
                     }
                     match (fx, isa) {
                         (true, 2) => cell_pairs::<true, true>(&mut ls, n, 1, 1, p, false),
