@@ -60,8 +60,8 @@ impl GridShape {
     pub fn key(&self, x: f32, y: f32, reach: f32) -> Key {
         // max/min first (NaN becomes 0), then truncation, which is the floor for values >= 0:
         // the same cell as floor-then-clamp, without the saturating conversion's cost.
-        #[allow(clippy::manual_clamp)]
         // Cells as i32 (compared as i32 below): AVX2 has no 64-bit unsigned compare.
+        #[allow(clippy::manual_clamp)]
         let fx = |v: f32, n: usize| {
             let c = (v * self.inv_cell).max(0.0).min((n - 1) as f32);
             // SAFETY: c is in 0..=n - 1 < 2^14, so it fits an i32.

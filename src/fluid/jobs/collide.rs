@@ -590,43 +590,17 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(
     }
 }
 
-/// [`cell_pairs`] in AVX-512: the same tests in the same order, the partners' inputs read
-/// through pointers taken once per cell (indexing the store's vectors in the loop had the
-/// compiler reload each vector's pointer and length and test the bounds at every step, as many
-/// instructions as the test itself).
+/// [`cell_pairs`] in AVX-512: the same tests in the same order ([`all_tests`]), then the pairs
+/// in the tests' order, several of a test at once in vectors.
 ///
 /// # Safety
 /// The CPU has AVX-512F and AVX-512BW.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell: u32, p: &PairParams, one: bool) {
-    // `load` padded the inputs to a whole number of LANES past the last particle, so a test at
-    // any b0 < n reads inside them; said here once, for the pointer reads below.
-    let padded = n.div_ceil(LANES) * LANES + LANES;
-    assert!(ls.x.len() >= padded && ls.y.len() >= padded && ls.r.len() >= padded);
-    assert!(ls.b.len() >= padded && ls.cxy.len() >= padded);
-    // The pair step writes only the outputs; these vectors are neither written nor moved while
-    // the pointers are in use.
-    let lanes =
-        LanePtrs { xs: ls.x.as_ptr(), ys: ls.y.as_ptr(), rs: ls.r.as_ptr(), bs: ls.b.as_ptr(), cxys: ls.cxy.as_ptr() };
-    // First every test, without a branch on its outcome (a fifth find a pair, at random): each
-    // writes its slot and keeps it when it found any. Then the pairs, in the tests' order.
-    let hits = &mut ls.hits[..tests_bound(n)];
-    let mut kept = 0;
-    for a in 0..n {
-        let (xa, ya, ra, ba, ca) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a], ls.cxy[a]);
-        let mut b0 = a + 1;
-        while b0 < n {
-            // No mask for the lanes past the cell's last particle: `load` put the padding 1e9
-            // px away (x and y), with radius and bias 0, so the distance test fails there.
-            // SAFETY: the CPU has AVX-512F and BW (the caller's promise); b0 + LANES <= padded
-            // (above).
-            let mask = unsafe { lane_mask_avx512(&lanes, b0, (xa, ya, ra, ba), ca, cell) };
-            hits[kept] = Hit { a: a as u32, b0: b0 as u32, mask };
-            kept += (mask != 0) as usize;
-            b0 += LANES;
-        }
-    }
+    // SAFETY: the CPU has AVX-512F and BW (the caller's promise); `all_tests` gives only
+    // pointers valid for b0 + LANES values.
+    let kept = all_tests(ls, n, cell, |lanes, b0, a, ca, cell| unsafe { lane_mask_avx512(lanes, b0, a, ca, cell) });
     for k in 0..kept {
         let Hit { a, b0, mask } = ls.hits[k];
         let (a, b0) = (a as usize, b0 as usize);
@@ -642,6 +616,45 @@ unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell:
     }
 }
 
+/// Every pair test of a cell's `n` particles, in order, into the store's hits (those that found
+/// any pair kept, their count returned), without a branch on a test's outcome (a fifth find a
+/// pair, at random): each writes its slot and keeps it when it found any. `mask` is a vector
+/// form of [`lane_mask`] for the partners `b0..b0 + LANES`, reading through pointers taken once
+/// per cell (indexing the store's vectors in the loop had the compiler reload each vector's
+/// pointer and length and test the bounds at every step, as many instructions as the test).
+#[inline(always)]
+fn all_tests(
+    ls: &mut LocalStore,
+    n: usize,
+    cell: u32,
+    mask: impl Fn(&LanePtrs, usize, (f32, f32, f32, f32), u32, u32) -> u32,
+) -> usize {
+    // `load` padded the inputs to a whole number of LANES past the last particle, so a test at
+    // any b0 < n reads inside them (b0 + LANES <= padded); said here once, for the pointer
+    // reads. No mask for the lanes past the cell's last particle: `load` put the padding 1e9 px
+    // away (x and y), with radius and bias 0, so the distance test fails there.
+    let padded = n.div_ceil(LANES) * LANES + LANES;
+    assert!(ls.x.len() >= padded && ls.y.len() >= padded && ls.r.len() >= padded);
+    assert!(ls.b.len() >= padded && ls.cxy.len() >= padded);
+    // The tests write only the hits; these vectors are neither written nor moved while the
+    // pointers are in use.
+    let lanes =
+        LanePtrs { xs: ls.x.as_ptr(), ys: ls.y.as_ptr(), rs: ls.r.as_ptr(), bs: ls.b.as_ptr(), cxys: ls.cxy.as_ptr() };
+    let hits = &mut ls.hits[..tests_bound(n)];
+    let mut kept = 0;
+    for a in 0..n {
+        let (xa, ya, ra, ba, ca) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a], ls.cxy[a]);
+        let mut b0 = a + 1;
+        while b0 < n {
+            let m = mask(&lanes, b0, (xa, ya, ra, ba), ca, cell);
+            hits[kept] = Hit { a: a as u32, b0: b0 as u32, mask: m };
+            kept += (m != 0) as usize;
+            b0 += LANES;
+        }
+    }
+    kept
+}
+
 /// [`cell_pairs`] in AVX2, as [`cell_pairs_avx512`] does it: every test first, branch-free
 /// (on a Zen 2 host the portable loop, a test and then its pairs, lost most of its time to the
 /// branches on the tests' random outcomes), then the pairs in the tests' order, each by the
@@ -652,25 +665,9 @@ unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell:
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn cell_pairs_avx2<const FX: bool>(ls: &mut LocalStore, n: usize, cell: u32, p: &PairParams) {
-    // As in `cell_pairs_avx512`: `load` padded the inputs, so a test at any b0 < n reads inside.
-    let padded = n.div_ceil(LANES) * LANES + LANES;
-    assert!(ls.x.len() >= padded && ls.y.len() >= padded && ls.r.len() >= padded);
-    assert!(ls.b.len() >= padded && ls.cxy.len() >= padded);
-    let lanes =
-        LanePtrs { xs: ls.x.as_ptr(), ys: ls.y.as_ptr(), rs: ls.r.as_ptr(), bs: ls.b.as_ptr(), cxys: ls.cxy.as_ptr() };
-    let hits = &mut ls.hits[..tests_bound(n)];
-    let mut kept = 0;
-    for a in 0..n {
-        let (xa, ya, ra, ba, ca) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a], ls.cxy[a]);
-        let mut b0 = a + 1;
-        while b0 < n {
-            // SAFETY: the CPU has AVX2 (the caller's promise); b0 + LANES <= padded (above).
-            let mask = unsafe { lane_mask_avx2(&lanes, b0, (xa, ya, ra, ba), ca, cell) };
-            hits[kept] = Hit { a: a as u32, b0: b0 as u32, mask };
-            kept += (mask != 0) as usize;
-            b0 += LANES;
-        }
-    }
+    // SAFETY: the CPU has AVX2 (the caller's promise); `all_tests` gives only pointers valid
+    // for b0 + LANES values.
+    let kept = all_tests(ls, n, cell, |lanes, b0, a, ca, cell| unsafe { lane_mask_avx2(lanes, b0, a, ca, cell) });
     for k in 0..kept {
         let Hit { a, b0, mask } = ls.hits[k];
         for j in set_bits(mask) {
