@@ -37,58 +37,49 @@ pub(crate) fn block(k0: usize, n: usize, keep: impl Fn(usize) -> bool) -> u64 {
 /// it, then 3).
 #[multiversion::multiversion(targets = "simd")]
 pub(crate) fn flag_masks(flags: &[u8], bit: u8, out: &mut Vec<u64>) {
-    out.clear();
-    let mut chunks = flags.chunks_exact(64);
-    for c in &mut chunks {
-        out.push(c.iter().enumerate().fold(0, |m, (j, &f)| m | ((f & bit != 0) as u64) << j));
-    }
-    let rest = chunks.remainder();
-    if !rest.is_empty() {
-        out.push(rest.iter().enumerate().fold(0, |m, (j, &f)| m | ((f & bit != 0) as u64) << j));
-    }
+    masks_of(flags, |f| f & bit != 0, out);
 }
 
 /// [`flag_masks`] for the words that are not zero (the particles that have an owner).
 #[multiversion::multiversion(targets = "simd")]
 pub(crate) fn nonzero_masks(words: &[u32], out: &mut Vec<u64>) {
-    out.clear();
-    let mut chunks = words.chunks_exact(64);
-    for c in &mut chunks {
-        out.push(c.iter().enumerate().fold(0, |m, (j, &w)| m | ((w != 0) as u64) << j));
-    }
-    let rest = chunks.remainder();
-    if !rest.is_empty() {
-        out.push(rest.iter().enumerate().fold(0, |m, (j, &w)| m | ((w != 0) as u64) << j));
-    }
+    masks_of(words, |w| w != 0, out);
 }
 
 /// [`flag_masks`] for the bytes equal to `value` (the particles of one material).
 #[multiversion::multiversion(targets = "simd")]
 pub(crate) fn equal_masks(bytes: &[u8], value: u8, out: &mut Vec<u64>) {
-    out.clear();
-    let mut chunks = bytes.chunks_exact(64);
-    for c in &mut chunks {
-        out.push(c.iter().enumerate().fold(0, |m, (j, &b)| m | ((b == value) as u64) << j));
-    }
-    let rest = chunks.remainder();
-    if !rest.is_empty() {
-        out.push(rest.iter().enumerate().fold(0, |m, (j, &b)| m | ((b == value) as u64) << j));
-    }
+    masks_of(bytes, |b| b == value, out);
 }
 
 /// [`flag_masks`] for the values above `t`, or NaN (the particles hot enough, or in doubt).
 #[multiversion::multiversion(targets = "simd")]
 pub(crate) fn above_masks(values: &[f32], t: f32, out: &mut Vec<u64>) {
+    masks_of(values, |v| (v > t) | v.is_nan(), out);
+}
+
+/// The masks of the helpers above: one word a block of 64 of `values`, bit j set where `keep`
+/// holds for value j of the block. Inlined into each helper's versions, so that each is built
+/// with its own test for each instruction set.
+#[inline(always)]
+fn masks_of<T: Copy>(values: &[T], keep: impl Fn(T) -> bool, out: &mut Vec<u64>) {
     out.clear();
-    let hot = |v: f32| ((v > t) | v.is_nan()) as u64;
+    let word = |c: &[T]| c.iter().enumerate().fold(0, |m, (j, &v)| m | (keep(v) as u64) << j);
     let mut chunks = values.chunks_exact(64);
     for c in &mut chunks {
-        out.push(c.iter().enumerate().fold(0, |m, (j, &v)| m | hot(v) << j));
+        out.push(word(c));
     }
     let rest = chunks.remainder();
     if !rest.is_empty() {
-        out.push(rest.iter().enumerate().fold(0, |m, (j, &v)| m | hot(v) << j));
+        out.push(word(rest));
     }
+}
+
+/// The indices of the set bits of `words`, word k standing for indices 64k..64k + 64, lowest
+/// first: how the serial passes visit the candidates of the masks above.
+#[inline(always)]
+pub(crate) fn set_indices(words: impl Iterator<Item = u64>) -> impl Iterator<Item = usize> {
+    words.enumerate().flat_map(|(b, mask)| set_bits(mask).map(move |j| b * 64 + j))
 }
 
 #[cfg(test)]

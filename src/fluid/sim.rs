@@ -22,7 +22,7 @@ use super::jobs::{self, EntryFx, EntryOut};
 use super::material_arrays::MaterialArrays;
 use super::materials::MaterialTable;
 use super::particles::{FLAG_DELETE, FLAG_SPAWN, NewParticle, ParticleId, Particles, SortScratch};
-use super::set_bits::{block, flag_masks, set_bits};
+use super::set_bits::{block, flag_masks, set_bits, set_indices};
 use super::settings::{FRAME_DT, SimSettings};
 use super::split::run_packets;
 use super::spu_pool::{self, SpuPool};
@@ -1030,25 +1030,22 @@ impl Sim {
         if plan.spawns && !self.spawn_rule.is_empty() {
             // The flagged few found 64 at a time (a test per particle was most of the scan).
             flag_masks(&p.flags, FLAG_SPAWN, &mut self.fx_masks);
-            for (b, &mask) in self.fx_masks.iter().enumerate() {
-                let k0 = b * 64;
-                for i in set_bits(mask).map(|j| k0 + j) {
-                    p.flags[i] &= !FLAG_SPAWN;
-                    let Some(m) = self.reactions.rules.get(self.spawn_rule[i] as usize).and_then(|r| r.spawn) else {
-                        continue;
-                    };
-                    if self.fx_spawns.len() >= room {
-                        continue;
-                    }
-                    // Beside the parent, touching it, in a direction fixed by its id and the frame.
-                    let a = effects::reactions::chance_draw(p.id[i], self.frame, 0x5BA7) * std::f32::consts::TAU;
-                    let d = self.mat.radius[p.material[i] as usize] + self.mat.radius[m as usize];
-                    // Shifted there from the parent, which stops at walls: a parent lying on the
-                    // floor must not give birth inside it.
-                    let (parent, offset) = (Vec2::new(p.x[i], p.y[i]), Vec2::new(a.cos(), a.sin()) * d);
-                    let pos = terrain_contact::shift(&self.field, parent, offset, self.mat.radius[m as usize]);
-                    self.fx_spawns.push(NewParticle { pos, vel: p.vel(i), material: m, temperature: None });
+            for i in set_indices(self.fx_masks.iter().copied()) {
+                p.flags[i] &= !FLAG_SPAWN;
+                let Some(m) = self.reactions.rules.get(self.spawn_rule[i] as usize).and_then(|r| r.spawn) else {
+                    continue;
+                };
+                if self.fx_spawns.len() >= room {
+                    continue;
                 }
+                // Beside the parent, touching it, in a direction fixed by its id and the frame.
+                let a = effects::reactions::chance_draw(p.id[i], self.frame, 0x5BA7) * std::f32::consts::TAU;
+                let d = self.mat.radius[p.material[i] as usize] + self.mat.radius[m as usize];
+                // Shifted there from the parent, which stops at walls: a parent lying on the
+                // floor must not give birth inside it.
+                let (parent, offset) = (Vec2::new(p.x[i], p.y[i]), Vec2::new(a.cos(), a.sin()) * d);
+                let pos = terrain_contact::shift(&self.field, parent, offset, self.mat.radius[m as usize]);
+                self.fx_spawns.push(NewParticle { pos, vel: p.vel(i), material: m, temperature: None });
             }
         }
         if plan.melt || plan.bake {

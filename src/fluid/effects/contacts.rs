@@ -4,7 +4,7 @@
 //! (a splash at a pool's surface) from ending and beginning again. Owns only its two lists.
 
 use crate::fluid::events::FluidEvent;
-use crate::fluid::set_bits::{nonzero_masks, set_bits};
+use crate::fluid::set_bits::{nonzero_masks, set_bits, set_indices};
 
 /// Frames a contact may go unseen before it ends.
 pub(crate) const GRACE_FRAMES: u64 = 4;
@@ -45,15 +45,12 @@ impl ContactTracker {
         self.keys.clear();
         // The attached few found 64 at a time (a test per particle was most of the pass).
         nonzero_masks(owner, &mut self.masks);
-        for (b, &mask) in self.masks.iter().enumerate() {
-            let k0 = b * 64;
-            for i in set_bits(mask).map(|j| k0 + j) {
-                if !reports[material[i] as usize] {
-                    continue;
-                }
-                for m in set_bits(touched[i] & !interactor_bits) {
-                    self.keys.push(((owner[i] as u64) << 8) | m as u64);
-                }
+        for i in set_indices(self.masks.iter().copied()) {
+            if !reports[material[i] as usize] {
+                continue;
+            }
+            for m in set_bits(touched[i] & !interactor_bits) {
+                self.keys.push(((owner[i] as u64) << 8) | m as u64);
             }
         }
         self.keys.sort_unstable();

@@ -7,7 +7,7 @@ use glam::Vec2;
 
 use crate::fluid::events::{FluidEvent, MotionEventSettings};
 use crate::fluid::particles::FLAG_EVENT;
-use crate::fluid::set_bits::{flag_masks, set_bits};
+use crate::fluid::set_bits::{flag_masks, set_indices};
 
 #[derive(Default)]
 pub(crate) struct MotionLimiter {
@@ -42,27 +42,20 @@ impl MotionLimiter {
         let mut emitted = 0;
         // The flagged few found 64 at a time (a test per particle was most of the pass).
         flag_masks(flags, FLAG_EVENT, &mut self.blocks);
-        for (b, &mask) in self.blocks.iter().enumerate() {
-            let k0 = b * 64;
-            for i in set_bits(mask).map(|j| k0 + j) {
-                flags[i] &= !FLAG_EVENT;
-                if emitted >= s.max_per_frame {
-                    continue;
-                }
-                let rx = ((x[i] / s.region).max(0.0) as usize).min(rw - 1);
-                let ry = ((y[i] / s.region).max(0.0) as usize).min(rh - 1);
-                let r = ry * rw + rx;
-                if self.ready_at[r] > frame {
-                    continue;
-                }
-                self.ready_at[r] = frame + s.cooldown as u64;
-                out.push(FluidEvent::Motion {
-                    pos: Vec2::new(x[i], y[i]),
-                    strength: strength[i],
-                    material: material[i],
-                });
-                emitted += 1;
+        for i in set_indices(self.blocks.iter().copied()) {
+            flags[i] &= !FLAG_EVENT;
+            if emitted >= s.max_per_frame {
+                continue;
             }
+            let rx = ((x[i] / s.region).max(0.0) as usize).min(rw - 1);
+            let ry = ((y[i] / s.region).max(0.0) as usize).min(rh - 1);
+            let r = ry * rw + rx;
+            if self.ready_at[r] > frame {
+                continue;
+            }
+            self.ready_at[r] = frame + s.cooldown as u64;
+            out.push(FluidEvent::Motion { pos: Vec2::new(x[i], y[i]), strength: strength[i], material: material[i] });
+            emitted += 1;
         }
     }
 }

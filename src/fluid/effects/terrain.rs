@@ -9,7 +9,7 @@ use glam::Vec2;
 use super::reactions::{TerrainRule, chance_draw};
 use crate::field::DistanceField;
 use crate::fluid::particles::{FLAG_DELETE, NewParticle};
-use crate::fluid::set_bits::{above_masks, equal_masks, flag_masks, set_bits};
+use crate::fluid::set_bits::{above_masks, equal_masks, flag_masks, set_indices};
 use crate::terrain::{Rect, WallMap, material};
 
 /// The particle fields the pass reads and writes.
@@ -58,43 +58,40 @@ pub(crate) fn run(
                 // taken anew for each rule, as an earlier rule may have deleted some.
                 above_masks(&p.temp[..p.x.len().min(p.temp.len())], above, masks);
                 flag_masks(p.flags, FLAG_DELETE, deleted);
-                for (b, (&hot, &gone)) in masks.iter().zip(deleted.iter()).enumerate() {
-                    let k0 = b * 64;
-                    for i in set_bits(hot & !gone).map(|j| k0 + j) {
-                        let r = radius[p.material[i] as usize];
-                        let pos = Vec2::new(p.x[i], p.y[i]);
-                        let reach = r + 1.0;
-                        let boxed = ((pos.x + reach).floor() >= ex0)
-                            & ((pos.x - reach).floor() < ex1)
-                            & ((pos.y + reach).floor() >= ey0)
-                            & ((pos.y - reach).floor() < ey1);
-                        if !boxed {
-                            continue;
-                        }
-                        if field.sample(pos) < -(r + 1.5) {
-                            continue;
-                        }
-                        let (x0, x1) = ((pos.x - reach).floor() as i64, (pos.x + reach).floor() as i64);
-                        let (y0, y1) = ((pos.y - reach).floor() as i64, (pos.y + reach).floor() as i64);
-                        'pixels: for py in y0.max(0)..=y1.min(h - 1) {
-                            for px in x0.max(0)..=x1.min(w - 1) {
-                                let (ux, uy) = (px as usize, py as usize);
-                                if wall.get(ux, uy) != terrain {
-                                    continue;
-                                }
-                                let c = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
-                                if c.distance_squared(pos) > reach * reach {
-                                    continue;
-                                }
-                                if spawns.len() >= spawn_room {
-                                    break 'pixels;
-                                }
-                                dirty = dirty.union(&wall.set(ux, uy, material::FREE));
-                                spawns.push(NewParticle::at(c, into));
-                                p.temp[i] -= cost;
-                                if p.temp[i] <= above {
-                                    break 'pixels;
-                                }
+                for i in set_indices(masks.iter().zip(deleted.iter()).map(|(&hot, &gone)| hot & !gone)) {
+                    let r = radius[p.material[i] as usize];
+                    let pos = Vec2::new(p.x[i], p.y[i]);
+                    let reach = r + 1.0;
+                    let boxed = ((pos.x + reach).floor() >= ex0)
+                        & ((pos.x - reach).floor() < ex1)
+                        & ((pos.y + reach).floor() >= ey0)
+                        & ((pos.y - reach).floor() < ey1);
+                    if !boxed {
+                        continue;
+                    }
+                    if field.sample(pos) < -(r + 1.5) {
+                        continue;
+                    }
+                    let (x0, x1) = ((pos.x - reach).floor() as i64, (pos.x + reach).floor() as i64);
+                    let (y0, y1) = ((pos.y - reach).floor() as i64, (pos.y + reach).floor() as i64);
+                    'pixels: for py in y0.max(0)..=y1.min(h - 1) {
+                        for px in x0.max(0)..=x1.min(w - 1) {
+                            let (ux, uy) = (px as usize, py as usize);
+                            if wall.get(ux, uy) != terrain {
+                                continue;
+                            }
+                            let c = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
+                            if c.distance_squared(pos) > reach * reach {
+                                continue;
+                            }
+                            if spawns.len() >= spawn_room {
+                                break 'pixels;
+                            }
+                            dirty = dirty.union(&wall.set(ux, uy, material::FREE));
+                            spawns.push(NewParticle::at(c, into));
+                            p.temp[i] -= cost;
+                            if p.temp[i] <= above {
+                                break 'pixels;
                             }
                         }
                     }
@@ -103,38 +100,30 @@ pub(crate) fn run(
             TerrainRule::Bake { material: m, terrain, chance } => {
                 equal_masks(&p.material[..p.x.len()], m, masks);
                 flag_masks(p.flags, FLAG_DELETE, deleted);
-                for (b, (&of, &gone)) in masks.iter().zip(deleted.iter()).enumerate() {
-                    let k0 = b * 64;
-                    for i in set_bits(of & !gone).map(|j| k0 + j) {
-                        // The draw first: it is cheaper than the field's sample, and most fail it.
-                        // (Particles that a pixel baked under are absorbed when that pixel is laid,
-                        // by the caller, so a failed draw misses none.)
-                        if chance_draw(p.id[i], frame, 200 + ri as u32) >= chance {
-                            continue;
-                        }
-                        let r = radius[m as usize];
-                        let pos = Vec2::new(p.x[i], p.y[i]);
-                        let depth = field.sample(pos);
-                        if depth > 0.0 {
-                            // Inside the wall already (put there by the game): the terrain absorbs it.
-                            p.flags[i] |= FLAG_DELETE;
-                            continue;
-                        }
-                        if depth < -(r + 0.5) {
-                            continue;
-                        }
-                        let (px, py) = (pos.x.floor() as i64, pos.y.floor() as i64);
-                        if px < 0
-                            || py < 0
-                            || px >= w
-                            || py >= h
-                            || wall.get(px as usize, py as usize) != material::FREE
-                        {
-                            continue;
-                        }
-                        dirty = dirty.union(&wall.set(px as usize, py as usize, terrain));
-                        p.flags[i] |= FLAG_DELETE;
+                for i in set_indices(masks.iter().zip(deleted.iter()).map(|(&of, &gone)| of & !gone)) {
+                    // The draw first: it is cheaper than the field's sample, and most fail it.
+                    // (Particles that a pixel baked under are absorbed when that pixel is laid,
+                    // by the caller, so a failed draw misses none.)
+                    if chance_draw(p.id[i], frame, 200 + ri as u32) >= chance {
+                        continue;
                     }
+                    let r = radius[m as usize];
+                    let pos = Vec2::new(p.x[i], p.y[i]);
+                    let depth = field.sample(pos);
+                    if depth > 0.0 {
+                        // Inside the wall already (put there by the game): the terrain absorbs it.
+                        p.flags[i] |= FLAG_DELETE;
+                        continue;
+                    }
+                    if depth < -(r + 0.5) {
+                        continue;
+                    }
+                    let (px, py) = (pos.x.floor() as i64, pos.y.floor() as i64);
+                    if px < 0 || py < 0 || px >= w || py >= h || wall.get(px as usize, py as usize) != material::FREE {
+                        continue;
+                    }
+                    dirty = dirty.union(&wall.set(px as usize, py as usize, terrain));
+                    p.flags[i] |= FLAG_DELETE;
                 }
             }
         }
