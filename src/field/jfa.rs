@@ -375,12 +375,14 @@ unsafe fn row_avx2(cls: &[u8], cur: &[u32], (w, h): (usize, usize), y: usize, k:
         }
     }
     let dirs = &dirs[..t];
-    // Lanes `a..b` of one chunk: the classes (as u32) and points of `n + a .. n + b`, the other
-    // lanes 0, through the stack.
-    let partial = |n: usize, a: usize, b: usize| -> ([u32; 8], [u32; 8]) {
+    // Lanes `a..b` of one chunk whose lane 0 is at index `n` (which may lie before the map when
+    // a > 0; lane a's may not): the classes (as u32) and points, the other lanes 0, through the
+    // stack.
+    let partial = |n: isize, a: usize, b: usize| -> ([u32; 8], [u32; 8]) {
         let (mut c, mut p) = ([0u32; 8], [0u32; 8]);
         for i in a..b {
-            (c[i], p[i]) = (cls[n + i] as u32, cur[n + i]);
+            let k = (n + i as isize) as usize;
+            (c[i], p[i]) = (cls[k] as u32, cur[k]);
         }
         (c, p)
     };
@@ -402,7 +404,7 @@ unsafe fn row_avx2(cls: &[u8], cur: &[u32], (w, h): (usize, usize), y: usize, k:
                     _mm256_loadu_si256(cur.as_ptr().add(at).cast()),
                 )
             } else {
-                let (c, p) = partial(at, 0, live);
+                let (c, p) = partial(at as isize, 0, live);
                 (_mm256_loadu_si256(c.as_ptr().cast()), _mm256_loadu_si256(p.as_ptr().cast()))
             };
             let diff = _mm256_sub_epi16(o, me_pos);
@@ -426,13 +428,8 @@ unsafe fn row_avx2(cls: &[u8], cur: &[u32], (w, h): (usize, usize), y: usize, k:
                         _mm256_loadu_si256(cur.as_ptr().add(n).cast()),
                     )
                 } else {
-                    // n + a >= 0: lane a's neighbour is inside the map.
-                    let (c, p) = partial((n + a as isize) as usize, 0, bnd - a);
-                    // Shift the copied lanes up by a (a is at most 7).
-                    let (mut cs, mut ps) = ([0u32; 8], [0u32; 8]);
-                    cs[a..bnd].copy_from_slice(&c[..bnd - a]);
-                    ps[a..bnd].copy_from_slice(&p[..bnd - a]);
-                    (_mm256_loadu_si256(cs.as_ptr().cast()), _mm256_loadu_si256(ps.as_ptr().cast()))
+                    let (c, p) = partial(n, a, bnd);
+                    (_mm256_loadu_si256(c.as_ptr().cast()), _mm256_loadu_si256(p.as_ptr().cast()))
                 };
                 let valid = _mm256_and_si256(
                     _mm256_cmpgt_epi32(_mm256_set1_epi32(bnd as i32), iota),
