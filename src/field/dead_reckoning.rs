@@ -77,6 +77,13 @@ pub(crate) struct DrState {
     old_p: Vec<u32>,
     /// One row's chain candidates (see [`row_chain`]).
     flags: Vec<u8>,
+    /// The full sweeps' band buffers, with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    wave: super::dr_wave_avx2::Wave,
+    /// For tests: the wavefront (`Some(true)`, where AVX2 is present) or the row sweeps
+    /// (`Some(false)`) whatever the host.
+    #[cfg(test)]
+    force_wave: Option<bool>,
 }
 
 /// The distance from pixel (x, y) to point (px, py), the same f32 operations everywhere (scalar
@@ -194,12 +201,42 @@ impl DrState {
         self.fin.fit(n);
         self.fwd_changed.clear();
         self.fwd_changed.resize(h, (0, 0));
-        sweep_forward(&self.cls, &mut self.fwd, w, h, self.cutoff, &mut self.flags);
-        sweep_backward(&self.cls, &self.fwd, &mut self.fin, w, h, self.cutoff, &mut self.flags);
+        self.sweeps();
         for y in 0..h {
             let r = (y + 1) * pw + 1;
             write_values(&self.cls[r..r + w], &self.fin.d[r..r + w], &mut values[y * w..(y + 1) * w], sat);
         }
+    }
+
+    /// The full forward and backward sweeps: as a wavefront of eight rows with AVX2, else row by
+    /// row (the same steps, so the same bits). With AVX-512 the row sweeps stay: measured there
+    /// they took 267 µs at 256², and the wavefront was measured only on an AVX2 host (Zen 2,
+    /// 783-880 µs row by row, 535 µs as a wavefront).
+    fn sweeps(&mut self) {
+        let (w, h) = (self.w, self.h);
+        #[cfg(target_arch = "x86_64")]
+        {
+            let wave = !std::arch::is_x86_feature_detected!("avx512f");
+            #[cfg(test)]
+            let wave = self.force_wave.unwrap_or(wave);
+            if wave && std::arch::is_x86_feature_detected!("avx2") {
+                let mut planes = super::dr_wave_avx2::Planes {
+                    cls: &self.cls,
+                    fwd: (&mut self.fwd.d, &mut self.fwd.p),
+                    fin: (&mut self.fin.d, &mut self.fin.p),
+                    w,
+                    h,
+                    cutoff: self.cutoff,
+                    none_p: NONE_P,
+                    outside: OUTSIDE,
+                };
+                // SAFETY: AVX2 is present (tested just above).
+                unsafe { self.wave.sweeps(&mut planes) };
+                return;
+            }
+        }
+        sweep_forward(&self.cls, &mut self.fwd, w, h, self.cutoff, &mut self.flags);
+        sweep_backward(&self.cls, &self.fwd, &mut self.fin, w, h, self.cutoff, &mut self.flags);
     }
 
     /// Re-sweeps after the cells in `dirty` changed; returns the rectangle of rewritten values.
@@ -634,6 +671,38 @@ mod tests {
                     assert_eq!(next_flag(&f, t), (t..len).find(|&k| f[k] != 0), "next {f:?} from {t}");
                     assert_eq!(prev_flag(&f, t), (0..=t).rev().find(|&k| f[k] != 0), "prev {f:?} from {t}");
                 }
+            }
+        }
+    }
+
+    /// The full sweeps as a wavefront (where the CPU has AVX2) against the row sweeps, plane by
+    /// plane and bit for bit: random maps of every density, sizes around the band height of
+    /// eight rows and the lag of two pixels a row (1×1 up), a cave, with and without a band.
+    #[test]
+    fn the_wavefront_sweeps_give_the_row_sweeps_bits() {
+        let mut rnd = crate::test_rng::xorshift32(0x0bad_cafe);
+        let mut maps = vec![crate::terrain::cave::cave(256, 3).expect("cave")];
+        for (w, h) in [(1, 1), (1, 9), (9, 1), (2, 2), (3, 17), (16, 8), (17, 15), (31, 24), (40, 33), (64, 7)] {
+            for density in [0, 1, 5, 11, 12] {
+                let cells = (0..w * h).map(|_| (rnd() % 12 < density) as u8).collect();
+                maps.push(WallMap::from_cells(w, h, cells).expect("map"));
+            }
+        }
+        for wall in &maps {
+            for band in [None, Some(3.0), Some(16.0)] {
+                let n = wall.width() * wall.height();
+                let (mut va, mut vb) = (vec![0.0; n], vec![0.0; n]);
+                let mut wave = DrState { force_wave: Some(true), ..Default::default() };
+                wave.compute(wall, band, &mut va, 99.0);
+                let mut rows = DrState { force_wave: Some(false), ..Default::default() };
+                rows.compute(wall, band, &mut vb, 99.0);
+                let what = format!("{}×{} band {band:?}", wall.width(), wall.height());
+                for (a, b) in [(&wave.fwd, &rows.fwd), (&wave.fin, &rows.fin)] {
+                    assert_eq!(a.p, b.p, "points, {what}");
+                    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&a.d), bits(&b.d), "distances, {what}");
+                }
+                assert_eq!(va, vb, "values, {what}");
             }
         }
     }

@@ -12,6 +12,7 @@ mod chamfer_5_7_11;
 mod chamfer_7x7;
 mod dead_reckoning;
 mod distance_field;
+mod dr_wave_avx2;
 mod error;
 mod euclid_3x3;
 mod exact;

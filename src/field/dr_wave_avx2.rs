@@ -1,0 +1,408 @@
+//! Dead reckoning's two full sweeps with AVX2 as a wavefront: eight rows at a time, one per lane,
+//! each lane two pixels behind the lane above it (ahead of it, going back), so that at every step
+//! the eight pixels' neighbours are all done: the three in the row before are the lane before's
+//! last three results, the one beside is the lane's own last. A step is then the pixel's whole
+//! dead-reckoning step (the three taps and the one beside, in the row sweeps' order and with their
+//! operations), for eight pixels in registers, with no serial chain through memory. The same steps
+//! on the same inputs as `dead_reckoning`'s row sweeps, so the same bits (a unit test there holds
+//! them to it). Reads the classes, writes the forward and the final planes; the band buffers are
+//! its own. Only called after `is_x86_feature_detected!("avx2")`.
+
+#![cfg(target_arch = "x86_64")]
+
+use std::arch::x86_64::*;
+
+/// Rows a band sweeps at once (a lane each), and the lag of each lane behind the one before.
+const L: usize = 8;
+const LAG: usize = 2;
+
+/// A band's buffers, in skewed order: entry `t · L + r` holds pixel (t - LAG · r) of the band's
+/// row r, so that step t's eight pixels are one vector.
+/// The distances are kept as their bits, so that one transpose serves all three.
+#[derive(Default)]
+pub(super) struct Wave {
+    cls: Vec<u32>,
+    d: Vec<u32>,
+    p: Vec<u32>,
+    /// A band's rows, row-major, each [`MARGIN`] entries of padding before its pixels and more
+    /// after: what the skewed buffers are made from and unmade into.
+    rows: Vec<u32>,
+}
+
+/// Entries before a band row's first pixel in [`Wave::rows`] (at least the lag of the last lane).
+const MARGIN: usize = 16;
+
+/// Transposes an 8×8 block of u32 held in 8 registers (row i → register i).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn transpose8(r: &mut [__m256i; L]) {
+    let t = [
+        _mm256_unpacklo_epi32(r[0], r[1]),
+        _mm256_unpackhi_epi32(r[0], r[1]),
+        _mm256_unpacklo_epi32(r[2], r[3]),
+        _mm256_unpackhi_epi32(r[2], r[3]),
+        _mm256_unpacklo_epi32(r[4], r[5]),
+        _mm256_unpackhi_epi32(r[4], r[5]),
+        _mm256_unpacklo_epi32(r[6], r[7]),
+        _mm256_unpackhi_epi32(r[6], r[7]),
+    ];
+    let u = [
+        _mm256_unpacklo_epi64(t[0], t[2]),
+        _mm256_unpackhi_epi64(t[0], t[2]),
+        _mm256_unpacklo_epi64(t[1], t[3]),
+        _mm256_unpackhi_epi64(t[1], t[3]),
+        _mm256_unpacklo_epi64(t[4], t[6]),
+        _mm256_unpackhi_epi64(t[4], t[6]),
+        _mm256_unpacklo_epi64(t[5], t[7]),
+        _mm256_unpackhi_epi64(t[5], t[7]),
+    ];
+    for k in 0..4 {
+        r[k] = _mm256_permute2x128_si256::<0x20>(u[k], u[k + 4]);
+        r[k + 4] = _mm256_permute2x128_si256::<0x31>(u[k], u[k + 4]);
+    }
+}
+
+/// Skewed entries from a band's rows (`rw` apart): eight steps at a time, the eight rows' runs of
+/// eight pixels (row r's from pixel t0 - LAG · r) transposed into the eight steps' vectors.
+#[target_feature(enable = "avx2")]
+fn skew(rows: &[u32], rw: usize, out: &mut [u32]) {
+    for t0 in (0..out.len() / L).step_by(L) {
+        let mut v = [_mm256_setzero_si256(); L];
+        for (r, v) in v.iter_mut().enumerate() {
+            let i = r * rw + MARGIN + t0 - LAG * r;
+            let s = &rows[i..i + L];
+            // SAFETY: `s` holds the eight entries read.
+            *v = unsafe { _mm256_loadu_si256(s.as_ptr().cast()) };
+        }
+        transpose8(&mut v);
+        for (k, v) in v.iter().enumerate() {
+            let o = &mut out[(t0 + k) * L..(t0 + k + 1) * L];
+            // SAFETY: `o` holds the eight entries written.
+            unsafe { _mm256_storeu_si256(o.as_mut_ptr().cast(), *v) };
+        }
+    }
+}
+
+/// [`skew`] undone: the skewed entries back into a band's rows.
+#[target_feature(enable = "avx2")]
+fn unskew(src: &[u32], rows: &mut [u32], rw: usize) {
+    for t0 in (0..src.len() / L).step_by(L) {
+        let mut v = [_mm256_setzero_si256(); L];
+        for (k, v) in v.iter_mut().enumerate() {
+            let s = &src[(t0 + k) * L..(t0 + k + 1) * L];
+            // SAFETY: `s` holds the eight entries read.
+            *v = unsafe { _mm256_loadu_si256(s.as_ptr().cast()) };
+        }
+        transpose8(&mut v);
+        for (r, v) in v.iter().enumerate() {
+            let i = r * rw + MARGIN + t0 - LAG * r;
+            let o = &mut rows[i..i + L];
+            // SAFETY: `o` holds the eight entries written.
+            unsafe { _mm256_storeu_si256(o.as_mut_ptr().cast(), *v) };
+        }
+    }
+}
+
+/// What the sweeps read and write: the padded class plane and the forward and final planes (each
+/// `(w + 2) × (h + 2)`, the padding holding "no point" and never written), the map's size, the
+/// band's cut-off and the padding's values.
+pub(super) struct Planes<'a> {
+    pub cls: &'a [u8],
+    pub fwd: (&'a mut [f32], &'a mut [u32]),
+    pub fin: (&'a mut [f32], &'a mut [u32]),
+    pub w: usize,
+    pub h: usize,
+    pub cutoff: f32,
+    pub none_p: u32,
+    pub outside: u8,
+}
+
+/// One candidate of a step: the neighbour's (distance, point, class) and where it sits (dx, dy)
+/// with its weight.
+struct Offer {
+    d: __m256,
+    p: __m256i,
+    c: __m256i,
+}
+
+/// Lane r takes lane r - 1's value, lane 0 takes `first`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn shift_up(v: __m256i, first: i32) -> __m256i {
+    let rot = _mm256_permutevar8x32_epi32(v, _mm256_setr_epi32(7, 0, 1, 2, 3, 4, 5, 6));
+    _mm256_blend_epi32::<1>(rot, _mm256_set1_epi32(first))
+}
+
+/// Lane r takes lane r + 1's value, lane 7 takes `last`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn shift_down(v: __m256i, last: i32) -> __m256i {
+    let rot = _mm256_permutevar8x32_epi32(v, _mm256_setr_epi32(1, 2, 3, 4, 5, 6, 7, 0));
+    _mm256_blend_epi32::<0x80>(rot, _mm256_set1_epi32(last))
+}
+
+impl Offer {
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn shifted(&self, (d, p, c): (f32, u32, i32), up: bool) -> Offer {
+        let sh = |v: __m256i, x: i32| if up { shift_up(v, x) } else { shift_down(v, x) };
+        Offer {
+            d: _mm256_castsi256_ps(sh(_mm256_castps_si256(self.d), d.to_bits() as i32)),
+            p: sh(self.p, p as i32),
+            c: sh(self.c, c),
+        }
+    }
+}
+
+/// The padding's (distance, point, class), as a neighbour outside the map offers it.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn padding(none_p: u32, outside: u8) -> Offer {
+    Offer {
+        d: _mm256_set1_ps(f32::INFINITY),
+        p: _mm256_set1_epi32(none_p as i32),
+        c: _mm256_set1_epi32(outside as i32),
+    }
+}
+
+/// The dead-reckoning test and take of one candidate for eight pixels (x, y) of classes `c`,
+/// best so far (bd, bp): `dist` and the test as `dead_reckoning::offer`, `tap_pass` and `take`
+/// do them. `me` is the neighbour's own point (what it offers when it is of the other class),
+/// `wt` its weight. `CUT`: test the cut-off (a full field's is infinite, which every distance
+/// passes).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn consider<const CUT: bool>(
+    (bd, bp): (&mut __m256, &mut __m256i),
+    o: &Offer,
+    (x, y, c): (__m256i, __m256i, __m256i),
+    (me, wt): (__m256i, f32),
+    cutoff: __m256,
+) {
+    let opp = _mm256_cmpeq_epi32(_mm256_xor_si256(o.c, c), _mm256_set1_epi32(1));
+    // The neighbour itself, when it is of the other class, at distance 0.
+    let nd = _mm256_andnot_ps(_mm256_castsi256_ps(opp), o.d);
+    let q = _mm256_blendv_epi8(o.p, me, opp);
+    let test = _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_add_ps(nd, _mm256_set1_ps(wt)), *bd);
+    let px = _mm256_srai_epi32::<16>(_mm256_slli_epi32::<16>(q));
+    let py = _mm256_srai_epi32::<16>(q);
+    let (ex, ey) = (_mm256_sub_epi32(x, px), _mm256_sub_epi32(y, py));
+    let sq = _mm256_add_epi32(_mm256_mullo_epi32(ex, ex), _mm256_mullo_epi32(ey, ey));
+    let e = _mm256_sqrt_ps(_mm256_cvtepi32_ps(sq));
+    let take = if CUT { _mm256_and_ps(test, _mm256_cmp_ps::<_CMP_LE_OQ>(e, cutoff)) } else { test };
+    *bd = _mm256_blendv_ps(*bd, e, take);
+    *bp = _mm256_blendv_epi8(*bp, q, _mm256_castps_si256(take));
+}
+
+/// The packed points of the pixels at x - 1, x and x + 1 with packed row part `row` (`pack`'s
+/// layout: x in the low half).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn points(x: __m256i, row: __m256i) -> [__m256i; 3] {
+    let low = _mm256_set1_epi32(0xFFFF);
+    let at = |dx: i32| _mm256_or_si256(_mm256_and_si256(_mm256_add_epi32(x, _mm256_set1_epi32(dx)), low), row);
+    [at(-1), at(0), at(1)]
+}
+
+impl Wave {
+    /// Both sweeps over the whole map: forward band by band from the top, then backward from
+    /// the bottom.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn sweeps(&mut self, pl: &mut Planes<'_>) {
+        // Whole blocks of eight steps; the steps past the last are never read. Every band's
+        // classes and forward state stay for its backward sweep, which works on them in place.
+        let steps = (pl.w + LAG * (L - 1)).div_ceil(L) * L;
+        let band = steps * L;
+        let n = pl.h.div_ceil(L) * band;
+        for v in [&mut self.cls, &mut self.d, &mut self.p] {
+            v.resize(n, 0);
+        }
+        for (b, y0) in (0..pl.h).step_by(L).enumerate() {
+            let at = b * band..(b + 1) * band;
+            self.skew_classes(pl, y0, at.clone());
+            if pl.cutoff.is_finite() {
+                self.forward::<true>(pl, y0, at.start);
+            } else {
+                self.forward::<false>(pl, y0, at.start);
+            }
+            self.unskew_rows(pl, y0, at, true);
+        }
+        for (b, y0) in (0..pl.h).step_by(L).enumerate().rev() {
+            let at = b * band..(b + 1) * band;
+            if pl.cutoff.is_finite() {
+                self.backward::<true>(pl, y0, at.start);
+            } else {
+                self.backward::<false>(pl, y0, at.start);
+            }
+            self.unskew_rows(pl, y0, at, false);
+        }
+    }
+
+    /// Row r of a band in [`Wave::rows`]: its width, and where pixel 0 of each row sits.
+    fn row_width(w: usize) -> usize {
+        // The last block of steps reads up to pixel w + LAG · (L - 1) + L - 1 of lane 0.
+        MARGIN + w + LAG * (L - 1) + 2 * L
+    }
+
+    /// The band's classes (the padding's class where a lane has no pixel: before or after its
+    /// row, or below the map) in skewed order, into entries `at`.
+    #[target_feature(enable = "avx2")]
+    fn skew_classes(&mut self, pl: &Planes<'_>, y0: usize, at: std::ops::Range<usize>) {
+        let (w, pw, rw) = (pl.w, pl.w + 2, Self::row_width(pl.w));
+        self.rows.clear();
+        self.rows.resize(L * rw, pl.outside as u32);
+        for r in 0..L.min(pl.h - y0) {
+            let j = y0 + r + 1;
+            let o = &mut self.rows[r * rw + MARGIN..r * rw + MARGIN + w];
+            for (o, &c) in o.iter_mut().zip(&pl.cls[j * pw + 1..j * pw + 1 + w]) {
+                *o = c as u32;
+            }
+        }
+        skew(&self.rows, rw, &mut self.cls[at]);
+    }
+
+    /// The band's results (skewed) into its rows of the forward (or the final) plane.
+    #[target_feature(enable = "avx2")]
+    fn unskew_rows(&mut self, pl: &mut Planes<'_>, y0: usize, at: std::ops::Range<usize>, forward: bool) {
+        let (w, pw, rw) = (pl.w, pl.w + 2, Self::row_width(pl.w));
+        let (d, p) = if forward { (&mut *pl.fwd.0, &mut *pl.fwd.1) } else { (&mut *pl.fin.0, &mut *pl.fin.1) };
+        self.rows.resize(L * rw, 0);
+        unskew(&self.d[at.clone()], &mut self.rows, rw);
+        for r in 0..L.min(pl.h - y0) {
+            let j = y0 + r + 1;
+            let src = &self.rows[r * rw + MARGIN..r * rw + MARGIN + w];
+            for (o, &b) in d[j * pw + 1..j * pw + 1 + w].iter_mut().zip(src) {
+                *o = f32::from_bits(b);
+            }
+        }
+        unskew(&self.p[at], &mut self.rows, rw);
+        for r in 0..L.min(pl.h - y0) {
+            let j = y0 + r + 1;
+            p[j * pw + 1..j * pw + 1 + w].copy_from_slice(&self.rows[r * rw + MARGIN..r * rw + MARGIN + w]);
+        }
+    }
+
+    /// The forward sweep of rows `y0..y0 + L`: each pixel from the three above (left to right),
+    /// then the one to its left. Lane 0's row above is the plane's row `y0 - 1` (the padding
+    /// for the first band).
+    #[target_feature(enable = "avx2")]
+    fn forward<const CUT: bool>(&mut self, pl: &Planes<'_>, y0: usize, o: usize) {
+        let (w, pw) = (pl.w, pl.w + 2);
+        let steps = w + LAG * (L - 1);
+        let (fd, fp) = (&*pl.fwd.0, &*pl.fwd.1);
+        assert!(self.cls.len() >= o + steps * L && self.d.len() >= o + steps * L && self.p.len() >= o + steps * L);
+        // Pixel (x, y0 - 1) for x in -1..=w, the padding beyond.
+        let above = |x: isize| -> (f32, u32, i32) {
+            if x >= -1 && x <= w as isize {
+                let i = (y0 * pw) as isize + 1 + x;
+                let i = i as usize;
+                (fd[i], fp[i], pl.cls[i] as i32)
+            } else {
+                (f32::INFINITY, pl.none_p, pl.outside as i32)
+            }
+        };
+        let pad = padding(pl.none_p, pl.outside);
+        let lanes = _mm256_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14);
+        let y = _mm256_add_epi32(_mm256_set1_epi32(y0 as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+        let cutoff = _mm256_set1_ps(pl.cutoff);
+        let (row, row_above) =
+            (_mm256_slli_epi32::<16>(y), _mm256_slli_epi32::<16>(_mm256_sub_epi32(y, _mm256_set1_epi32(1))));
+        // The step before's results (the pixels to the left), and the up-right offers of the
+        // two steps before (this step's up-left and up).
+        let mut last = Offer { d: pad.d, p: pad.p, c: pad.c };
+        let mut ur2 = pad.shifted(above(-1), true);
+        let mut ur1 = pad.shifted(above(0), true);
+        for t in 0..steps {
+            let x = _mm256_sub_epi32(_mm256_set1_epi32(t as i32), lanes);
+            // SAFETY: t < steps, and the buffer holds o + steps · L entries (asserted above).
+            let c = unsafe { _mm256_loadu_si256(self.cls.as_ptr().add(o + t * L).cast()) };
+            let ur = last.shifted(above(t as isize + 1), true);
+            let mut bd = _mm256_set1_ps(f32::INFINITY);
+            let mut bp = pad.p;
+            let px = (x, y, c);
+            let [ul_at, u_at, ur_at] = points(x, row_above);
+            let l_at = _mm256_or_si256(_mm256_and_si256(ul_at, _mm256_set1_epi32(0xFFFF)), row);
+            let s2 = std::f32::consts::SQRT_2;
+            consider::<CUT>((&mut bd, &mut bp), &ur2, px, (ul_at, s2), cutoff);
+            consider::<CUT>((&mut bd, &mut bp), &ur1, px, (u_at, 1.0), cutoff);
+            consider::<CUT>((&mut bd, &mut bp), &ur, px, (ur_at, s2), cutoff);
+            consider::<CUT>((&mut bd, &mut bp), &last, px, (l_at, 1.0), cutoff);
+            // A lane without a pixel offers what the padding offers.
+            let none = _mm256_cmpeq_epi32(c, pad.c);
+            bd = _mm256_blendv_ps(bd, pad.d, _mm256_castsi256_ps(none));
+            bp = _mm256_blendv_epi8(bp, pad.p, none);
+            // SAFETY: as the load above.
+            unsafe {
+                _mm256_storeu_si256(self.d.as_mut_ptr().add(o + t * L).cast(), _mm256_castps_si256(bd));
+                _mm256_storeu_si256(self.p.as_mut_ptr().add(o + t * L).cast(), bp);
+            }
+            last = Offer { d: bd, p: bp, c };
+            ur2 = ur1;
+            ur1 = ur;
+        }
+    }
+
+    /// The backward sweep of rows `y0..y0 + L`, from the forward state: each pixel from the
+    /// three below (left to right), then the one to its right, steps from the right. Lane 7's
+    /// row below is the final plane's row `y0 + L` (the padding below the map).
+    #[target_feature(enable = "avx2")]
+    fn backward<const CUT: bool>(&mut self, pl: &Planes<'_>, y0: usize, o: usize) {
+        let (w, h, pw) = (pl.w, pl.h, pl.w + 2);
+        let steps = w + LAG * (L - 1);
+        let (gd, gp) = (&*pl.fin.0, &*pl.fin.1);
+        assert!(self.cls.len() >= o + steps * L && self.d.len() >= o + steps * L && self.p.len() >= o + steps * L);
+        // Pixel (x, y0 + L) for x in -1..=w, the padding beyond (and below the map).
+        let below = |x: isize| -> (f32, u32, i32) {
+            if y0 + L < h && x >= -1 && x <= w as isize {
+                let i = ((y0 + L + 1) * pw) as isize + 1 + x;
+                let i = i as usize;
+                (gd[i], gp[i], pl.cls[i] as i32)
+            } else {
+                (f32::INFINITY, pl.none_p, pl.outside as i32)
+            }
+        };
+        // Lane 7 at step t is pixel t - LAG · 7.
+        let x7 = |t: isize| t - (LAG * (L - 1)) as isize;
+        let pad = padding(pl.none_p, pl.outside);
+        let lanes = _mm256_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14);
+        let y = _mm256_add_epi32(_mm256_set1_epi32(y0 as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+        let cutoff = _mm256_set1_ps(pl.cutoff);
+        let (row, row_below) =
+            (_mm256_slli_epi32::<16>(y), _mm256_slli_epi32::<16>(_mm256_add_epi32(y, _mm256_set1_epi32(1))));
+        let s = steps as isize;
+        let mut last = Offer { d: pad.d, p: pad.p, c: pad.c };
+        let mut dl2 = pad.shifted(below(x7(s + 1) - 1), false);
+        let mut dl1 = pad.shifted(below(x7(s) - 1), false);
+        for t in (0..steps).rev() {
+            let x = _mm256_sub_epi32(_mm256_set1_epi32(t as i32), lanes);
+            // SAFETY: t < steps, and the buffers hold o + steps · L entries (asserted above).
+            let (c, mut bd, mut bp) = unsafe {
+                (
+                    _mm256_loadu_si256(self.cls.as_ptr().add(o + t * L).cast()),
+                    _mm256_castsi256_ps(_mm256_loadu_si256(self.d.as_ptr().add(o + t * L).cast())),
+                    _mm256_loadu_si256(self.p.as_ptr().add(o + t * L).cast()),
+                )
+            };
+            let dl = last.shifted(below(x7(t as isize) - 1), false);
+            let px = (x, y, c);
+            let [dl_at, d_at, dr_at] = points(x, row_below);
+            let r_at = _mm256_or_si256(_mm256_and_si256(dr_at, _mm256_set1_epi32(0xFFFF)), row);
+            let s2 = std::f32::consts::SQRT_2;
+            consider::<CUT>((&mut bd, &mut bp), &dl, px, (dl_at, s2), cutoff);
+            consider::<CUT>((&mut bd, &mut bp), &dl1, px, (d_at, 1.0), cutoff);
+            consider::<CUT>((&mut bd, &mut bp), &dl2, px, (dr_at, s2), cutoff);
+            consider::<CUT>((&mut bd, &mut bp), &last, px, (r_at, 1.0), cutoff);
+            let none = _mm256_cmpeq_epi32(c, pad.c);
+            bd = _mm256_blendv_ps(bd, pad.d, _mm256_castsi256_ps(none));
+            bp = _mm256_blendv_epi8(bp, pad.p, none);
+            // SAFETY: as the loads above.
+            unsafe {
+                _mm256_storeu_si256(self.d.as_mut_ptr().add(o + t * L).cast(), _mm256_castps_si256(bd));
+                _mm256_storeu_si256(self.p.as_mut_ptr().add(o + t * L).cast(), bp);
+            }
+            last = Offer { d: bd, p: bp, c };
+            dl2 = dl1;
+            dl1 = dl;
+        }
+    }
+}
