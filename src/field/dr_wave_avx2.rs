@@ -117,8 +117,8 @@ pub(super) struct Planes<'a> {
     pub outside: u8,
 }
 
-/// One candidate of a step: the neighbour's (distance, point, class) and where it sits (dx, dy)
-/// with its weight.
+/// What a neighbour offers a step: its (distance, point, class), eight lanes.
+#[derive(Clone, Copy)]
 struct Offer {
     d: __m256,
     p: __m256i,
@@ -221,18 +221,18 @@ impl Wave {
             let at = b * band..(b + 1) * band;
             self.skew_classes(pl, y0, at.clone());
             if pl.cutoff.is_finite() {
-                self.forward::<true>(pl, y0, at.start);
+                self.sweep::<true, true>(pl, y0, at.start);
             } else {
-                self.forward::<false>(pl, y0, at.start);
+                self.sweep::<true, false>(pl, y0, at.start);
             }
             self.unskew_rows(pl, y0, at, true);
         }
         for (b, y0) in (0..pl.h).step_by(L).enumerate().rev() {
             let at = b * band..(b + 1) * band;
             if pl.cutoff.is_finite() {
-                self.backward::<true>(pl, y0, at.start);
+                self.sweep::<false, true>(pl, y0, at.start);
             } else {
-                self.backward::<false>(pl, y0, at.start);
+                self.sweep::<false, false>(pl, y0, at.start);
             }
             self.unskew_rows(pl, y0, at, false);
         }
@@ -282,127 +282,83 @@ impl Wave {
         }
     }
 
-    /// The forward sweep of rows `y0..y0 + L`: each pixel from the three above (left to right),
-    /// then the one to its left. Lane 0's row above is the plane's row `y0 - 1` (the padding
-    /// for the first band).
+    /// One band's sweep, rows `y0..y0 + L` (entries from `o` on). Forward: each pixel from the
+    /// three above (left to right), then the one to its left; lane 0's row above is the forward
+    /// plane's row `y0 - 1` (the padding for the first band). Backward, steps from the right and
+    /// from the forward state (the entries hold it, and get the final one): each pixel from the
+    /// three below (left to right), then the one to its right; lane 7's row below is the final
+    /// plane's row `y0 + L` (the padding below the map). `CUT`: the band's cut-off is finite.
     #[target_feature(enable = "avx2")]
-    fn forward<const CUT: bool>(&mut self, pl: &Planes<'_>, y0: usize, o: usize) {
-        let (w, pw) = (pl.w, pl.w + 2);
-        let steps = w + LAG * (L - 1);
-        let (fd, fp) = (&*pl.fwd.0, &*pl.fwd.1);
-        assert!(self.cls.len() >= o + steps * L && self.d.len() >= o + steps * L && self.p.len() >= o + steps * L);
-        // Pixel (x, y0 - 1) for x in -1..=w, the padding beyond.
-        let above = |x: isize| -> (f32, u32, i32) {
-            if x >= -1 && x <= w as isize {
-                let i = (y0 * pw) as isize + 1 + x;
-                let i = i as usize;
-                (fd[i], fp[i], pl.cls[i] as i32)
-            } else {
-                (f32::INFINITY, pl.none_p, pl.outside as i32)
-            }
-        };
-        let pad = padding(pl.none_p, pl.outside);
-        let lanes = _mm256_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14);
-        let y = _mm256_add_epi32(_mm256_set1_epi32(y0 as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-        let cutoff = _mm256_set1_ps(pl.cutoff);
-        let (row, row_above) =
-            (_mm256_slli_epi32::<16>(y), _mm256_slli_epi32::<16>(_mm256_sub_epi32(y, _mm256_set1_epi32(1))));
-        // The step before's results (the pixels to the left), and the up-right offers of the
-        // two steps before (this step's up-left and up).
-        let mut last = Offer { d: pad.d, p: pad.p, c: pad.c };
-        let mut ur2 = pad.shifted(above(-1), true);
-        let mut ur1 = pad.shifted(above(0), true);
-        for t in 0..steps {
-            let x = _mm256_sub_epi32(_mm256_set1_epi32(t as i32), lanes);
-            // SAFETY: t < steps, and the buffer holds o + steps · L entries (asserted above).
-            let c = unsafe { _mm256_loadu_si256(self.cls.as_ptr().add(o + t * L).cast()) };
-            let ur = last.shifted(above(t as isize + 1), true);
-            let mut bd = _mm256_set1_ps(f32::INFINITY);
-            let mut bp = pad.p;
-            let px = (x, y, c);
-            let [ul_at, u_at, ur_at] = points(x, row_above);
-            let l_at = _mm256_or_si256(_mm256_and_si256(ul_at, _mm256_set1_epi32(0xFFFF)), row);
-            let s2 = std::f32::consts::SQRT_2;
-            consider::<CUT>((&mut bd, &mut bp), &ur2, px, (ul_at, s2), cutoff);
-            consider::<CUT>((&mut bd, &mut bp), &ur1, px, (u_at, 1.0), cutoff);
-            consider::<CUT>((&mut bd, &mut bp), &ur, px, (ur_at, s2), cutoff);
-            consider::<CUT>((&mut bd, &mut bp), &last, px, (l_at, 1.0), cutoff);
-            // A lane without a pixel offers what the padding offers.
-            let none = _mm256_cmpeq_epi32(c, pad.c);
-            bd = _mm256_blendv_ps(bd, pad.d, _mm256_castsi256_ps(none));
-            bp = _mm256_blendv_epi8(bp, pad.p, none);
-            // SAFETY: as the load above.
-            unsafe {
-                _mm256_storeu_si256(self.d.as_mut_ptr().add(o + t * L).cast(), _mm256_castps_si256(bd));
-                _mm256_storeu_si256(self.p.as_mut_ptr().add(o + t * L).cast(), bp);
-            }
-            last = Offer { d: bd, p: bp, c };
-            ur2 = ur1;
-            ur1 = ur;
-        }
-    }
-
-    /// The backward sweep of rows `y0..y0 + L`, from the forward state: each pixel from the
-    /// three below (left to right), then the one to its right, steps from the right. Lane 7's
-    /// row below is the final plane's row `y0 + L` (the padding below the map).
-    #[target_feature(enable = "avx2")]
-    fn backward<const CUT: bool>(&mut self, pl: &Planes<'_>, y0: usize, o: usize) {
+    fn sweep<const FORWARD: bool, const CUT: bool>(&mut self, pl: &Planes<'_>, y0: usize, o: usize) {
         let (w, h, pw) = (pl.w, pl.h, pl.w + 2);
         let steps = w + LAG * (L - 1);
-        let (gd, gp) = (&*pl.fin.0, &*pl.fin.1);
         assert!(self.cls.len() >= o + steps * L && self.d.len() >= o + steps * L && self.p.len() >= o + steps * L);
-        // Pixel (x, y0 + L) for x in -1..=w, the padding beyond (and below the map).
-        let below = |x: isize| -> (f32, u32, i32) {
-            if y0 + L < h && x >= -1 && x <= w as isize {
-                let i = ((y0 + L + 1) * pw) as isize + 1 + x;
-                let i = i as usize;
-                (gd[i], gp[i], pl.cls[i] as i32)
-            } else {
-                (f32::INFINITY, pl.none_p, pl.outside as i32)
+        let (ad, ap) = if FORWARD { (&*pl.fwd.0, &*pl.fwd.1) } else { (&*pl.fin.0, &*pl.fin.1) };
+        // The end lane's neighbour in the adjacent row at step t: lane 0's up-right (pixel
+        // t + 1), lane 7's down-left (pixel t - LAG · 7 - 1); the padding off the row or the map.
+        let adjacent = if FORWARD { Some(y0) } else { (y0 + L < h).then_some(y0 + L + 1) };
+        let feed = |t: isize| -> (f32, u32, i32) {
+            let x = if FORWARD { t + 1 } else { t - (LAG * (L - 1)) as isize - 1 };
+            match adjacent {
+                Some(j) if x >= -1 && x <= w as isize => {
+                    let i = ((j * pw) as isize + 1 + x) as usize;
+                    (ad[i], ap[i], pl.cls[i] as i32)
+                }
+                _ => (f32::INFINITY, pl.none_p, pl.outside as i32),
             }
         };
-        // Lane 7 at step t is pixel t - LAG · 7.
-        let x7 = |t: isize| t - (LAG * (L - 1)) as isize;
+        // The step k steps before step t, in sweep order.
+        let before = |t: isize, k: isize| if FORWARD { t - k } else { t + k };
         let pad = padding(pl.none_p, pl.outside);
         let lanes = _mm256_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14);
         let y = _mm256_add_epi32(_mm256_set1_epi32(y0 as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+        let dy = if FORWARD { -1 } else { 1 };
+        let (row, row_adjacent) =
+            (_mm256_slli_epi32::<16>(y), _mm256_slli_epi32::<16>(_mm256_add_epi32(y, _mm256_set1_epi32(dy))));
         let cutoff = _mm256_set1_ps(pl.cutoff);
-        let (row, row_below) =
-            (_mm256_slli_epi32::<16>(y), _mm256_slli_epi32::<16>(_mm256_add_epi32(y, _mm256_set1_epi32(1))));
-        let s = steps as isize;
-        let mut last = Offer { d: pad.d, p: pad.p, c: pad.c };
-        let mut dl2 = pad.shifted(below(x7(s + 1) - 1), false);
-        let mut dl1 = pad.shifted(below(x7(s) - 1), false);
-        for t in (0..steps).rev() {
+        let s2 = std::f32::consts::SQRT_2;
+        // The step before's results (the pixels beside), and the adjacent row's offers the two
+        // steps before shifted in (this step's, in sweep order, one and two pixels back).
+        let first = if FORWARD { 0 } else { steps as isize - 1 };
+        let mut last = pad;
+        let mut back2 = pad.shifted(feed(before(first, 2)), FORWARD);
+        let mut back1 = pad.shifted(feed(before(first, 1)), FORWARD);
+        for i in 0..steps {
+            let t = if FORWARD { i } else { steps - 1 - i };
             let x = _mm256_sub_epi32(_mm256_set1_epi32(t as i32), lanes);
+            let k = o + t * L;
             // SAFETY: t < steps, and the buffers hold o + steps · L entries (asserted above).
-            let (c, mut bd, mut bp) = unsafe {
+            let (c, start_d, start_p) = unsafe {
                 (
-                    _mm256_loadu_si256(self.cls.as_ptr().add(o + t * L).cast()),
-                    _mm256_castsi256_ps(_mm256_loadu_si256(self.d.as_ptr().add(o + t * L).cast())),
-                    _mm256_loadu_si256(self.p.as_ptr().add(o + t * L).cast()),
+                    _mm256_loadu_si256(self.cls.as_ptr().add(k).cast()),
+                    _mm256_castsi256_ps(_mm256_loadu_si256(self.d.as_ptr().add(k).cast())),
+                    _mm256_loadu_si256(self.p.as_ptr().add(k).cast()),
                 )
             };
-            let dl = last.shifted(below(x7(t as isize) - 1), false);
+            let (mut bd, mut bp) = if FORWARD { (pad.d, pad.p) } else { (start_d, start_p) };
+            let cur = last.shifted(feed(t as isize), FORWARD);
             let px = (x, y, c);
-            let [dl_at, d_at, dr_at] = points(x, row_below);
-            let r_at = _mm256_or_si256(_mm256_and_si256(dr_at, _mm256_set1_epi32(0xFFFF)), row);
-            let s2 = std::f32::consts::SQRT_2;
-            consider::<CUT>((&mut bd, &mut bp), &dl, px, (dl_at, s2), cutoff);
-            consider::<CUT>((&mut bd, &mut bp), &dl1, px, (d_at, 1.0), cutoff);
-            consider::<CUT>((&mut bd, &mut bp), &dl2, px, (dr_at, s2), cutoff);
-            consider::<CUT>((&mut bd, &mut bp), &last, px, (r_at, 1.0), cutoff);
+            // The adjacent row's three, left to right, then the one beside.
+            let at = points(x, row_adjacent);
+            let taps = if FORWARD { [&back2, &back1, &cur] } else { [&cur, &back1, &back2] };
+            for ((tap, at), wt) in taps.into_iter().zip(at).zip([s2, 1.0, s2]) {
+                consider::<CUT>((&mut bd, &mut bp), tap, px, (at, wt), cutoff);
+            }
+            let beside = if FORWARD { at[0] } else { at[2] };
+            let beside = _mm256_or_si256(_mm256_and_si256(beside, _mm256_set1_epi32(0xFFFF)), row);
+            consider::<CUT>((&mut bd, &mut bp), &last, px, (beside, 1.0), cutoff);
+            // A lane without a pixel offers what the padding offers.
             let none = _mm256_cmpeq_epi32(c, pad.c);
             bd = _mm256_blendv_ps(bd, pad.d, _mm256_castsi256_ps(none));
             bp = _mm256_blendv_epi8(bp, pad.p, none);
             // SAFETY: as the loads above.
             unsafe {
-                _mm256_storeu_si256(self.d.as_mut_ptr().add(o + t * L).cast(), _mm256_castps_si256(bd));
-                _mm256_storeu_si256(self.p.as_mut_ptr().add(o + t * L).cast(), bp);
+                _mm256_storeu_si256(self.d.as_mut_ptr().add(k).cast(), _mm256_castps_si256(bd));
+                _mm256_storeu_si256(self.p.as_mut_ptr().add(k).cast(), bp);
             }
             last = Offer { d: bd, p: bp, c };
-            dl2 = dl1;
-            dl1 = dl;
+            back2 = back1;
+            back1 = cur;
         }
     }
 }
