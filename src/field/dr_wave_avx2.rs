@@ -17,8 +17,8 @@ const L: usize = 8;
 const LAG: usize = 2;
 
 /// A band's buffers, in skewed order: entry `t · L + r` holds pixel (t - LAG · r) of the band's
-/// row r, so that step t's eight pixels are one vector.
-/// The distances are kept as their bits, so that one transpose serves all three.
+/// row r, so that step t's eight pixels are one vector. The distances are kept as their bits, so
+/// that one transpose serves all three.
 #[derive(Default)]
 pub(super) struct Wave {
     cls: Vec<u32>,
@@ -142,6 +142,8 @@ fn shift_down(v: __m256i, last: i32) -> __m256i {
 }
 
 impl Offer {
+    /// This offer moved one lane along the band (lane r takes lane r - 1's when `up`, lane
+    /// r + 1's otherwise), the freed end lane taking (d, p, c).
     #[inline]
     #[target_feature(enable = "avx2")]
     fn shifted(&self, (d, p, c): (f32, u32, i32), up: bool) -> Offer {
@@ -238,7 +240,7 @@ impl Wave {
         }
     }
 
-    /// Row r of a band in [`Wave::rows`]: its width, and where pixel 0 of each row sits.
+    /// The width of a band's row in [`Wave::rows`] (pixel 0 at [`MARGIN`]).
     fn row_width(w: usize) -> usize {
         // The last block of steps reads up to pixel w + LAG · (L - 1) + L - 1 of lane 0.
         MARGIN + w + LAG * (L - 1) + 2 * L
