@@ -21,10 +21,10 @@ use crate::terrain::{Rect, WallMap};
 /// "No point": far away, and small enough that squared distances stay inside i32.
 const NONE: i32 = -16384;
 /// [`NONE`] for both coordinates, packed.
-const NONE_P: u32 = pack(NONE, NONE);
+pub(super) const NONE_P: u32 = pack(NONE, NONE);
 const S2: f32 = std::f32::consts::SQRT_2;
 /// Class of the padding ring: a pixel of neither class.
-const OUTSIDE: u8 = 2;
+pub(super) const OUTSIDE: u8 = 2;
 
 /// A point as one word: x in the low half, y in the high half, each as i16 (maps are at most
 /// 8192 px across and [`NONE`] is -16384), so that a step moves one word instead of two.
@@ -227,8 +227,6 @@ impl DrState {
                     w,
                     h,
                     cutoff: self.cutoff,
-                    none_p: NONE_P,
-                    outside: OUTSIDE,
                 };
                 // SAFETY: AVX2 is present (tested just above).
                 unsafe { self.wave.sweeps(&mut planes) };

@@ -12,6 +12,8 @@
 
 use std::arch::x86_64::*;
 
+use super::dead_reckoning::{NONE_P, OUTSIDE};
+
 /// Rows a band sweeps at once (a lane each), and the lag of each lane behind the one before.
 const L: usize = 8;
 const LAG: usize = 2;
@@ -36,26 +38,18 @@ const MARGIN: usize = 16;
 #[inline]
 #[target_feature(enable = "avx2")]
 fn transpose8(r: &mut [__m256i; L]) {
-    let t = [
-        _mm256_unpacklo_epi32(r[0], r[1]),
-        _mm256_unpackhi_epi32(r[0], r[1]),
-        _mm256_unpacklo_epi32(r[2], r[3]),
-        _mm256_unpackhi_epi32(r[2], r[3]),
-        _mm256_unpacklo_epi32(r[4], r[5]),
-        _mm256_unpackhi_epi32(r[4], r[5]),
-        _mm256_unpacklo_epi32(r[6], r[7]),
-        _mm256_unpackhi_epi32(r[6], r[7]),
-    ];
-    let u = [
-        _mm256_unpacklo_epi64(t[0], t[2]),
-        _mm256_unpackhi_epi64(t[0], t[2]),
-        _mm256_unpacklo_epi64(t[1], t[3]),
-        _mm256_unpackhi_epi64(t[1], t[3]),
-        _mm256_unpacklo_epi64(t[4], t[6]),
-        _mm256_unpackhi_epi64(t[4], t[6]),
-        _mm256_unpacklo_epi64(t[5], t[7]),
-        _mm256_unpackhi_epi64(t[5], t[7]),
-    ];
+    // 32-bit interleaves of row pairs, then 64-bit interleaves of those pairs' results: 4×4
+    // transposes inside each 128-bit lane; one round of 128-bit lane swaps assembles them.
+    let mut t = [_mm256_setzero_si256(); L];
+    for m in 0..4 {
+        t[2 * m] = _mm256_unpacklo_epi32(r[2 * m], r[2 * m + 1]);
+        t[2 * m + 1] = _mm256_unpackhi_epi32(r[2 * m], r[2 * m + 1]);
+    }
+    let mut u = [_mm256_setzero_si256(); L];
+    for (m, (x, y)) in [(0, 2), (1, 3), (4, 6), (5, 7)].into_iter().enumerate() {
+        u[2 * m] = _mm256_unpacklo_epi64(t[x], t[y]);
+        u[2 * m + 1] = _mm256_unpackhi_epi64(t[x], t[y]);
+    }
     for k in 0..4 {
         r[k] = _mm256_permute2x128_si256::<0x20>(u[k], u[k + 4]);
         r[k + 4] = _mm256_permute2x128_si256::<0x31>(u[k], u[k + 4]);
@@ -104,8 +98,8 @@ fn unskew(src: &[u32], rows: &mut [u32], rw: usize) {
 }
 
 /// What the sweeps read and write: the padded class plane and the forward and final planes (each
-/// `(w + 2) × (h + 2)`, the padding holding "no point" and never written), the map's size, the
-/// band's cut-off and the padding's values.
+/// `(w + 2) × (h + 2)`, the padding holding "no point" and never written), the map's size and the
+/// band's cut-off.
 pub(super) struct Planes<'a> {
     pub cls: &'a [u8],
     pub fwd: (&'a mut [f32], &'a mut [u32]),
@@ -113,8 +107,6 @@ pub(super) struct Planes<'a> {
     pub w: usize,
     pub h: usize,
     pub cutoff: f32,
-    pub none_p: u32,
-    pub outside: u8,
 }
 
 /// What a neighbour offers a step: its (distance, point, class), eight lanes.
@@ -159,11 +151,11 @@ impl Offer {
 /// The padding's (distance, point, class), as a neighbour outside the map offers it.
 #[inline]
 #[target_feature(enable = "avx2")]
-fn padding(none_p: u32, outside: u8) -> Offer {
+fn padding() -> Offer {
     Offer {
         d: _mm256_set1_ps(f32::INFINITY),
-        p: _mm256_set1_epi32(none_p as i32),
-        c: _mm256_set1_epi32(outside as i32),
+        p: _mm256_set1_epi32(NONE_P as i32),
+        c: _mm256_set1_epi32(OUTSIDE as i32),
     }
 }
 
@@ -252,7 +244,7 @@ impl Wave {
     fn skew_classes(&mut self, pl: &Planes<'_>, y0: usize, at: std::ops::Range<usize>) {
         let (w, pw, rw) = (pl.w, pl.w + 2, Self::row_width(pl.w));
         self.rows.clear();
-        self.rows.resize(L * rw, pl.outside as u32);
+        self.rows.resize(L * rw, OUTSIDE as u32);
         for r in 0..L.min(pl.h - y0) {
             let j = y0 + r + 1;
             let o = &mut self.rows[r * rw + MARGIN..r * rw + MARGIN + w];
@@ -306,12 +298,12 @@ impl Wave {
                     let i = ((j * pw) as isize + 1 + x) as usize;
                     (ad[i], ap[i], pl.cls[i] as i32)
                 }
-                _ => (f32::INFINITY, pl.none_p, pl.outside as i32),
+                _ => (f32::INFINITY, NONE_P, OUTSIDE as i32),
             }
         };
         // The step k steps before step t, in sweep order.
         let before = |t: isize, k: isize| if FORWARD { t - k } else { t + k };
-        let pad = padding(pl.none_p, pl.outside);
+        let pad = padding();
         let lanes = _mm256_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14);
         let y = _mm256_add_epi32(_mm256_set1_epi32(y0 as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
         let dy = if FORWARD { -1 } else { 1 };
@@ -330,14 +322,19 @@ impl Wave {
             let x = _mm256_sub_epi32(_mm256_set1_epi32(t as i32), lanes);
             let k = o + t * L;
             // SAFETY: t < steps, and the buffers hold o + steps · L entries (asserted above).
-            let (c, start_d, start_p) = unsafe {
-                (
-                    _mm256_loadu_si256(self.cls.as_ptr().add(k).cast()),
-                    _mm256_castsi256_ps(_mm256_loadu_si256(self.d.as_ptr().add(k).cast())),
-                    _mm256_loadu_si256(self.p.as_ptr().add(k).cast()),
-                )
+            let c = unsafe { _mm256_loadu_si256(self.cls.as_ptr().add(k).cast()) };
+            // Forward starts from "no point", backward from the forward state the entries hold.
+            let (mut bd, mut bp) = if FORWARD {
+                (pad.d, pad.p)
+            } else {
+                // SAFETY: as above.
+                unsafe {
+                    (
+                        _mm256_castsi256_ps(_mm256_loadu_si256(self.d.as_ptr().add(k).cast())),
+                        _mm256_loadu_si256(self.p.as_ptr().add(k).cast()),
+                    )
+                }
             };
-            let (mut bd, mut bp) = if FORWARD { (pad.d, pad.p) } else { (start_d, start_p) };
             let cur = last.shifted(feed(t as isize), FORWARD);
             let px = (x, y, c);
             // The adjacent row's three, left to right, then the one beside.
