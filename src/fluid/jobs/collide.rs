@@ -83,10 +83,14 @@ struct Hit {
 }
 
 /// The most lane tests a cell of `n` particles makes (each particle against the later ones,
-/// LANES at a time), plus one: the test loop writes every test's slot before deciding to keep it.
+/// [`HALF`] or LANES at a time), plus one: the test loop writes every test's slot before deciding
+/// to keep it.
 fn tests_bound(n: usize) -> usize {
-    n * n.div_ceil(LANES) + 1
+    n * n.div_ceil(HALF) + 1
 }
+
+/// The lanes of one AVX2 pair test: one vector of f32.
+const HALF: usize = 8;
 
 impl LocalStore {
     /// The longest cell list this store holds without growing.
@@ -600,7 +604,8 @@ fn cell_pairs<const FX: bool, const AVX512: bool>(
 unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell: u32, p: &PairParams, one: bool) {
     // SAFETY: the CPU has AVX-512F and BW (the caller's promise); `all_tests` gives only
     // pointers valid for b0 + LANES values.
-    let kept = all_tests(ls, n, cell, |lanes, b0, a, ca, cell| unsafe { lane_mask_avx512(lanes, b0, a, ca, cell) });
+    let kept =
+        all_tests::<LANES>(ls, n, cell, |lanes, b0, a, ca, cell| unsafe { lane_mask_avx512(lanes, b0, a, ca, cell) });
     for k in 0..kept {
         let Hit { a, b0, mask } = ls.hits[k];
         let (a, b0) = (a as usize, b0 as usize);
@@ -619,11 +624,12 @@ unsafe fn cell_pairs_avx512<const FX: bool>(ls: &mut LocalStore, n: usize, cell:
 /// Every pair test of a cell's `n` particles, in order, into the store's hits (those that found
 /// any pair kept, their count returned), without a branch on a test's outcome (a fifth find a
 /// pair, at random): each writes its slot and keeps it when it found any. `mask` is a vector
-/// form of [`lane_mask`] for the partners `b0..b0 + LANES`, reading through pointers taken once
-/// per cell (indexing the store's vectors in the loop had the compiler reload each vector's
-/// pointer and length and test the bounds at every step, as many instructions as the test).
+/// form of [`lane_mask`] for the partners `b0..b0 + STEP` (STEP is LANES or [`HALF`]), reading
+/// through pointers taken once per cell (indexing the store's vectors in the loop had the
+/// compiler reload each vector's pointer and length and test the bounds at every step, as many
+/// instructions as the test).
 #[inline(always)]
-fn all_tests(
+fn all_tests<const STEP: usize>(
     ls: &mut LocalStore,
     n: usize,
     cell: u32,
@@ -641,16 +647,27 @@ fn all_tests(
     let lanes =
         LanePtrs { xs: ls.x.as_ptr(), ys: ls.y.as_ptr(), rs: ls.r.as_ptr(), bs: ls.b.as_ptr(), cxys: ls.cxy.as_ptr() };
     let hits = &mut ls.hits[..tests_bound(n)];
-    let mut kept = 0;
-    for a in 0..n {
-        let (xa, ya, ra, ba, ca) = (ls.x[a], ls.y[a], ls.r[a], ls.b[a], ls.cxy[a]);
-        let mut b0 = a + 1;
-        while b0 < n {
-            let m = mask(&lanes, b0, (xa, ya, ra, ba), ca, cell);
-            hits[kept] = Hit { a: a as u32, b0: b0 as u32, mask: m };
-            kept += (m != 0) as usize;
-            b0 += LANES;
-        }
+    // One loop over every test, (a, b0) stepped without a branch: the nested loops (a test or
+    // two per particle) ended at trip counts that change with a, and their exits were
+    // mispredicted; the collide job took 3 % less so on Zen 2. The tests: particle a against
+    // ceil((n - 1 - a) / STEP) vectors, summed over a.
+    let (q, r) = (n.saturating_sub(1) / STEP, n.saturating_sub(1) % STEP);
+    let tests = STEP * q * (q + 1) / 2 + r * (q + 1);
+    assert!(tests <= hits.len() && (ls.x.len().min(ls.y.len()).min(ls.r.len()).min(ls.b.len()).min(ls.cxy.len()) >= n));
+    let (mut a, mut b0, mut kept) = (0usize, 1usize, 0usize);
+    for _ in 0..tests {
+        // SAFETY: a < n while tests remain (each a's tests end before a moves on), and the
+        // store's vectors hold n (asserted).
+        let (xa, ya, ra, ba, ca) =
+            unsafe { (*lanes.xs.add(a), *lanes.ys.add(a), *lanes.rs.add(a), *lanes.bs.add(a), *lanes.cxys.add(a)) };
+        let m = mask(&lanes, b0, (xa, ya, ra, ba), ca, cell);
+        // SAFETY: kept counts tests made, fewer than `tests` <= hits.len() (asserted).
+        unsafe { *hits.get_unchecked_mut(kept) = Hit { a: a as u32, b0: b0 as u32, mask: m } };
+        kept += (m != 0) as usize;
+        b0 += STEP;
+        let next = b0 >= n;
+        a += next as usize;
+        b0 = if next { a + 1 } else { b0 };
     }
     kept
 }
@@ -658,7 +675,10 @@ fn all_tests(
 /// [`cell_pairs`] in AVX2, as [`cell_pairs_avx512`] does it: every test first, branch-free
 /// (on a Zen 2 host the portable loop, a test and then its pairs, lost most of its time to the
 /// branches on the tests' random outcomes), then the pairs in the tests' order, each by the
-/// scalar step (AVX2 has no masked lane sums to make the vector step pay).
+/// scalar step (AVX2 has no masked lane sums to make the vector step pay). A test takes
+/// [`HALF`] partners, one vector, and the pairs come in the same order as from tests of LANES.
+/// (A quarter fewer vectors are tested so, in the dam break, whose cells hold ~18 particles; that
+/// alone measured no faster than tests of two vectors, on Zen 2.)
 ///
 /// # Safety
 /// The CPU has AVX2.
@@ -667,7 +687,8 @@ fn all_tests(
 unsafe fn cell_pairs_avx2<const FX: bool>(ls: &mut LocalStore, n: usize, cell: u32, p: &PairParams) {
     // SAFETY: the CPU has AVX2 (the caller's promise); `all_tests` gives only pointers valid
     // for b0 + LANES values.
-    let kept = all_tests(ls, n, cell, |lanes, b0, a, ca, cell| unsafe { lane_mask_avx2(lanes, b0, a, ca, cell) });
+    let kept =
+        all_tests::<HALF>(ls, n, cell, |lanes, b0, a, ca, cell| unsafe { lane_mask_avx2(lanes, b0, a, ca, cell) });
     for k in 0..kept {
         let Hit { a, b0, mask } = ls.hits[k];
         for j in set_bits(mask) {
@@ -676,12 +697,12 @@ unsafe fn cell_pairs_avx2<const FX: bool>(ls: &mut LocalStore, n: usize, cell: u
     }
 }
 
-/// [`lane_mask`] in AVX2 for the partners `b0..b0 + LANES` of `lanes`: two halves of 8 lanes,
-/// the same operations in the same order as [`lane_mask_avx512`] (so the same bits), each
-/// half's compares gathered by one move-mask.
+/// [`lane_mask`] in AVX2 for the partners `b0..b0 + HALF` of `lanes`: the same operations in
+/// the same order as [`lane_mask_avx512`] (so the same bits), the compares gathered by one
+/// move-mask.
 ///
 /// # Safety
-/// The CPU has AVX2, and every pointer of `lanes` is valid for `b0 + LANES` values.
+/// The CPU has AVX2, and every pointer of `lanes` is valid for `b0 + HALF` values.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn lane_mask_avx2(
@@ -692,27 +713,23 @@ unsafe fn lane_mask_avx2(
     cell: u32,
 ) -> u32 {
     use std::arch::x86_64::*;
-    const { assert!(LANES == 16) };
-    let mut mask = 0u32;
+    const { assert!(HALF == 8) };
+    let k = b0;
     // SAFETY: the caller's promise.
     unsafe {
-        for half in 0..2 {
-            let k = b0 + 8 * half;
-            let dx = _mm256_sub_ps(_mm256_loadu_ps(lanes.xs.add(k)), _mm256_set1_ps(xa));
-            let dy = _mm256_sub_ps(_mm256_loadu_ps(lanes.ys.add(k)), _mm256_set1_ps(ya));
-            let reach = _mm256_add_ps(
-                _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(ra), _mm256_loadu_ps(lanes.rs.add(k))), _mm256_set1_ps(ba)),
-                _mm256_loadu_ps(lanes.bs.add(k)),
-            );
-            let d2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
-            let near = _mm256_cmp_ps::<_CMP_LT_OQ>(d2, _mm256_mul_ps(reach, reach));
-            let m = _mm256_max_epu16(_mm256_set1_epi32(ca as i32), _mm256_loadu_si256(lanes.cxys.add(k).cast()));
-            let mine = _mm256_cmpeq_epi32(m, _mm256_set1_epi32(cell as i32));
-            let both = _mm256_and_ps(near, _mm256_castsi256_ps(mine));
-            mask |= (_mm256_movemask_ps(both) as u32) << (8 * half);
-        }
+        let dx = _mm256_sub_ps(_mm256_loadu_ps(lanes.xs.add(k)), _mm256_set1_ps(xa));
+        let dy = _mm256_sub_ps(_mm256_loadu_ps(lanes.ys.add(k)), _mm256_set1_ps(ya));
+        let reach = _mm256_add_ps(
+            _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(ra), _mm256_loadu_ps(lanes.rs.add(k))), _mm256_set1_ps(ba)),
+            _mm256_loadu_ps(lanes.bs.add(k)),
+        );
+        let d2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
+        let near = _mm256_cmp_ps::<_CMP_LT_OQ>(d2, _mm256_mul_ps(reach, reach));
+        let m = _mm256_max_epu16(_mm256_set1_epi32(ca as i32), _mm256_loadu_si256(lanes.cxys.add(k).cast()));
+        let mine = _mm256_cmpeq_epi32(m, _mm256_set1_epi32(cell as i32));
+        let both = _mm256_and_ps(near, _mm256_castsi256_ps(mine));
+        _mm256_movemask_ps(both) as u32
     }
-    mask
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -1030,8 +1047,12 @@ mod tests {
                 differing += (portable != wide) as u32;
             }
             if avx2 {
-                // SAFETY: checked above that the CPU has AVX2; every slice holds LANES.
-                let wide = unsafe { lane_mask_avx2(&ptrs, 0, test.a, test.cell_a, test.cell) };
+                // SAFETY: checked above that the CPU has AVX2; every slice holds LANES, two
+                // tests of HALF.
+                let wide = unsafe {
+                    lane_mask_avx2(&ptrs, 0, test.a, test.cell_a, test.cell)
+                        | lane_mask_avx2(&ptrs, HALF, test.a, test.cell_a, test.cell) << HALF
+                };
                 differing += (portable != wide) as u32;
             }
             set_bits += portable.count_ones();
