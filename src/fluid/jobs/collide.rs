@@ -163,13 +163,17 @@ impl LocalStore {
         let list = &list[..n];
         gather(&mut self.x[..n], list, inp.x, |x| x);
         gather(&mut self.y[..n], list, inp.y, |y| y);
-        gather2(&mut self.vx[..n], list, (inp.x, inp.px), |x, px| x - px);
-        gather2(&mut self.vy[..n], list, (inp.y, inp.py), |y, py| y - py);
+        // The AVX2 pair step reads the velocities and ids of its few pairs' particles straight
+        // from the inputs (see `cell_pairs_avx2`): a cell of ~18 lists ~6 pairs.
+        if AVX512 || !avx2 {
+            gather2(&mut self.vx[..n], list, (inp.x, inp.px), |x, px| x - px);
+            gather2(&mut self.vy[..n], list, (inp.y, inp.py), |y, py| y - py);
+            gather(&mut self.id[..n], list, inp.id, |id| id);
+        }
         gather(&mut self.b[..n], list, inp.bias, |b| b);
         gather(&mut self.mat[..n], list, inp.material, |m| m as u32);
         gather(&mut self.r[..n], &self.mat[..n], p.radius, |r| r);
         gather(&mut self.cxy[..n], list, inp.key, |k| cell_word(Key(k).cx0() as u32, Key(k).cy0() as u32));
-        gather(&mut self.id[..n], list, inp.id, |id| id);
         Sizing::Length.apply(&mut self.hits, tests_bound(n));
         if AVX512 || avx2 {
             if FX && !inp.temp.is_empty() {
@@ -507,7 +511,7 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
         if !range.is_empty() {
             let (cx, cy) = (c % shape.gw, c / shape.gw);
             ls.load::<FX, AVX512>(&grid.entries[range.clone()], inp, p, avx2);
-            cell_pairs::<FX, AVX512>(ls, range.len(), cx as u32, cy as u32, p, avx2);
+            cell_pairs::<FX, AVX512>(ls, &grid.entries[range.clone()], inp, (cx as u32, cy as u32), p, avx2);
             let (a, b) = (range.start - e0, range.end - e0);
             if AVX512 {
                 // SAFETY: `AVX512` is set only where the CPU has AVX-512F, BW and F16C (see `run`).
@@ -536,31 +540,32 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
 /// shift of `hard ×` the excess that leaves the velocity alone, so no pile of particles is ever
 /// crushed into itself and correcting it adds no energy. Each particle reports its compression
 /// (natural overlap, summed), which feeds its bias back. Most pairs of a cell do not touch; the
-/// distance test comes first and is all they cost.
+/// distance test comes first and is all they cost. `list` is the cell's particles, `n` of them.
 #[inline(always)]
 fn cell_pairs<const FX: bool, const AVX512: bool>(
     ls: &mut LocalStore,
-    n: usize,
-    cx: u32,
-    cy: u32,
+    list: &[u32],
+    inp: &Inputs,
+    (cx, cy): (u32, u32),
     p: &PairParams,
     avx2: bool,
 ) {
     let nm = p.materials;
-    // A cell of one material (the common case) takes its pair constants once, not per pair.
-    // A fold over the whole list rather than `all`, whose early exit is a branch per particle:
-    // this compiles to vector compares.
-    let m0 = ls.mat[0];
-    let one = ls.mat[..n].iter().fold(true, |all, &m| all & (m == m0));
+    let n = list.len();
     let cell = cell_word(cx, cy);
     if AVX512 {
+        // A cell of one material (the common case) takes its pair constants once, not per
+        // pair. A fold over the whole list rather than `all`, whose early exit is a branch per
+        // particle: this compiles to vector compares.
+        let m0 = ls.mat[0];
+        let one = ls.mat[..n].iter().fold(true, |all, &m| all & (m == m0));
         // SAFETY: `AVX512` is set only where the CPU has AVX-512F and BW (see `run`).
         unsafe { cell_pairs_avx512::<FX>(ls, n, cell, p, one) };
         return;
     }
     if avx2 {
         // SAFETY: `avx2` is set only where the CPU has AVX2 (see `run`).
-        unsafe { cell_pairs_avx2::<FX>(ls, n, cell, p) };
+        unsafe { cell_pairs_avx2::<FX>(ls, list, inp, cell, p) };
         return;
     }
     for a in 0..n {
@@ -684,15 +689,26 @@ fn all_tests<const STEP: usize>(
 /// The CPU has AVX2.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-unsafe fn cell_pairs_avx2<const FX: bool>(ls: &mut LocalStore, n: usize, cell: u32, p: &PairParams) {
+unsafe fn cell_pairs_avx2<const FX: bool>(ls: &mut LocalStore, list: &[u32], inp: &Inputs, cell: u32, p: &PairParams) {
     // SAFETY: the CPU has AVX2 (the caller's promise); `all_tests` gives only pointers valid
     // for b0 + LANES values.
-    let kept =
-        all_tests::<HALF>(ls, n, cell, |lanes, b0, a, ca, cell| unsafe { lane_mask_avx2(lanes, b0, a, ca, cell) });
+    let kept = all_tests::<HALF>(ls, list.len(), cell, |lanes, b0, a, ca, cell| unsafe {
+        lane_mask_avx2(lanes, b0, a, ca, cell)
+    });
+    // The velocity x - px as `load` computes it, and the id, from the inputs.
+    let n = inp.x.len().min(inp.px.len()).min(inp.y.len()).min(inp.py.len()).min(inp.id.len());
+    let (x, px, y, py, id) = (&inp.x[..n], &inp.px[..n], &inp.y[..n], &inp.py[..n], &inp.id[..n]);
+    let of = |k: usize| {
+        let i = list[k] as usize;
+        ((x[i] - px[i], y[i] - py[i]), i)
+    };
     for k in 0..kept {
         let Hit { a, b0, mask } = ls.hits[k];
+        let (va, ia) = of(a as usize);
         for j in set_bits(mask) {
-            pair::<FX>(ls, a as usize, b0 as usize + j, p.materials, p);
+            let b = b0 as usize + j;
+            let (vb, ib) = of(b);
+            pair_with::<FX>(ls, (a as usize, b), p.materials, p, (va, vb), || (id[ia], id[ib]));
         }
     }
 }
@@ -733,7 +749,7 @@ unsafe fn lane_mask_avx2(
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-unsafe fn cell_pairs_avx2<const FX: bool>(_: &mut LocalStore, _: usize, _: u32, _: &PairParams) {
+unsafe fn cell_pairs_avx2<const FX: bool>(_: &mut LocalStore, _: &[u32], _: &Inputs, _: u32, _: &PairParams) {
     unreachable!("AVX2 is only selected on x86_64")
 }
 
@@ -969,15 +985,36 @@ unsafe fn pairs_avx512<const FX: bool>(_: &mut LocalStore, _: usize, _: usize, _
 /// One touching pair: the impulse, the shift and the compression, to both particles.
 #[inline(always)]
 fn pair<const FX: bool>(ls: &mut LocalStore, a: usize, b: usize, nm: usize, p: &PairParams) {
+    let v = ((ls.vx[a], ls.vy[a]), (ls.vx[b], ls.vy[b]));
+    let ids = (ls.id[a], ls.id[b]);
+    pair_with::<FX>(ls, (a, b), nm, p, v, || ids);
+}
+
+/// [`pair`] with the two particles' velocities `v` and their ids (`ids`, asked for only when
+/// the pair sits at one point) given.
+#[inline(always)]
+fn pair_with<const FX: bool>(
+    ls: &mut LocalStore,
+    (a, b): (usize, usize),
+    nm: usize,
+    p: &PairParams,
+    ((vxa, vya), (vxb, vyb)): ((f32, f32), (f32, f32)),
+    ids: impl Fn() -> (u32, u32),
+) {
     let dx = ls.x[b] - ls.x[a];
     let dy = ls.y[b] - ls.y[a];
     let d = (dx * dx + dy * dy).sqrt();
     let rsum = ls.r[a] + ls.r[b];
     let reach = rsum + ls.b[a] + ls.b[b];
-    let (nx, ny) = if d > 1e-6 { (dx / d, dy / d) } else { fallback_normal(ls.id[a], ls.id[b]) };
+    let (nx, ny) = if d > 1e-6 {
+        (dx / d, dy / d)
+    } else {
+        let (ia, ib) = ids();
+        fallback_normal(ia, ib)
+    };
     let overlap = (rsum - d).max(0.0);
     let [kk, wa, wb, _] = p.pair[ls.mat[a] as usize * nm + ls.mat[b] as usize];
-    let vn = (ls.vx[b] - ls.vx[a]) * nx + (ls.vy[b] - ls.vy[a]) * ny;
+    let vn = (vxb - vxa) * nx + (vyb - vya) * ny;
     let imp = (kk * p.stiffness * (reach - d) - p.damping * vn).max(0.0);
     let shift = kk * p.hard * (overlap - p.soft).max(0.0);
     ls.ofx[a] -= nx * imp * wa;
@@ -1138,23 +1175,28 @@ mod tests {
                 }
                 let padded = n.div_ceil(LANES) * LANES + LANES;
                 let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                // Every lane the pair steps and the packing read, as bits.
-                let lanes = |ls: &LocalStore| {
-                    let inputs = [&ls.x, &ls.y, &ls.vx, &ls.vy, &ls.b, &ls.r];
+                // Every lane the pair steps and the packing read, as bits; the velocities and
+                // ids only where the pair step reads them from the store (not AVX2's).
+                let lanes = |ls: &LocalStore, velocities: bool| {
+                    let inputs = [&ls.x, &ls.y, &ls.b, &ls.r];
                     let mut v: Vec<Vec<u32>> = inputs.iter().map(|v| bits(&v[..n])).collect();
                     v.extend([&ls.x, &ls.y, &ls.r, &ls.b].map(|v| bits(&v[n..padded])));
                     v.push(ls.mat[..n].to_vec());
                     v.push(ls.cxy[..padded].to_vec());
-                    v.push(ls.id[..n].to_vec());
+                    if velocities {
+                        v.extend([bits(&ls.vx[..n]), bits(&ls.vy[..n]), ls.id[..n].to_vec()]);
+                    }
                     if fx {
                         v.push(bits(&ls.t[..n]));
                     }
                     v
                 };
-                let want = lanes(&portable);
-                let vector = [(avx512, &wide), (avx2, &avx)];
-                for ls in std::iter::once(&portable).chain(vector.iter().filter(|v| v.0).map(|v| v.1)) {
-                    let got = lanes(ls);
+                let vector = [(avx512, &wide, true), (avx2, &avx, false)];
+                let stores =
+                    std::iter::once((&portable, true)).chain(vector.iter().filter(|v| v.0).map(|v| (v.1, v.2)));
+                for (ls, velocities) in stores {
+                    let got = lanes(ls, velocities);
+                    let want = lanes(&portable, velocities);
                     assert!(got == want, "round {round}, {n} particles, effects {fx}, temperatures {temps}");
                     let outs = [&ls.ofx, &ls.ofy, &ls.osx, &ls.osy, &ls.osq, &ls.oh];
                     let count = if fx { 6 } else { 5 };
@@ -1249,15 +1291,20 @@ mod tests {
                 let mut stores: Vec<(u8, LocalStore)> = Vec::new();
                 for isa in [0u8, 1, 2].into_iter().filter(|&i| i == 0 || (i == 1 && avx2) || (i == 2 && avx512)) {
                     let mut ls = LocalStore::default();
+                    // Each path loads as `cells` has it load (the AVX2 one leaves the velocities
+                    // and ids to its pair step).
                     match (fx, isa) {
-                        (true, _) => ls.load::<true, false>(&list, &inp, p, false),
-                        (false, _) => ls.load::<false, false>(&list, &inp, p, false),
+                        (true, 2) => ls.load::<true, true>(&list, &inp, p, false),
+                        (true, i) => ls.load::<true, false>(&list, &inp, p, i == 1),
+                        (false, 2) => ls.load::<false, true>(&list, &inp, p, false),
+                        (false, i) => ls.load::<false, false>(&list, &inp, p, i == 1),
                     }
+                    let at = (1, 1);
                     match (fx, isa) {
-                        (true, 2) => cell_pairs::<true, true>(&mut ls, n, 1, 1, p, false),
-                        (true, i) => cell_pairs::<true, false>(&mut ls, n, 1, 1, p, i == 1),
-                        (false, 2) => cell_pairs::<false, true>(&mut ls, n, 1, 1, p, false),
-                        (false, i) => cell_pairs::<false, false>(&mut ls, n, 1, 1, p, i == 1),
+                        (true, 2) => cell_pairs::<true, true>(&mut ls, &list, &inp, at, p, false),
+                        (true, i) => cell_pairs::<true, false>(&mut ls, &list, &inp, at, p, i == 1),
+                        (false, 2) => cell_pairs::<false, true>(&mut ls, &list, &inp, at, p, false),
+                        (false, i) => cell_pairs::<false, false>(&mut ls, &list, &inp, at, p, i == 1),
                     }
                     stores.push((isa, ls));
                 }
