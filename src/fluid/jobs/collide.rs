@@ -441,6 +441,66 @@ unsafe fn pack_avx512(_: &LocalStore, _: &mut [EntryOut]) {
     unreachable!("AVX-512 is only selected on x86_64")
 }
 
+/// [`EntryOut::pack`] of a cell's outputs into its records, eight at a time in AVX2: the same
+/// clamp and the same conversion (so the same bits), then 16- and 32-bit interleaves put each
+/// record's first four fields side by side, stored as one 8-byte word and the compression as
+/// one 2-byte word, instead of building each record's vector from five scalars. The last
+/// records short of eight take the scalar packing.
+///
+/// # Safety
+/// The CPU has AVX2 and F16C, and the store's outputs hold `out.len()` rounded up to eight
+/// (`load` pads them to LANES).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn pack_avx2(ls: &LocalStore, out: &mut [EntryOut]) {
+    use std::arch::x86_64::*;
+    let n = out.len();
+    let fields = [&ls.ofx, &ls.ofy, &ls.osx, &ls.osy, &ls.osq];
+    assert!(fields.iter().all(|f| f.len() >= n.div_ceil(HALF) * HALF));
+    let whole = n / HALF * HALF;
+    // Records are `repr(C)`, five `Half` (transparent u16) each, 10 bytes.
+    let dst = out.as_mut_ptr().cast::<u8>();
+    // SAFETY: the caller's promise; the reads lie inside the outputs (asserted), the stores
+    // inside records 0..whole of `out`.
+    unsafe {
+        let m = crate::fluid::half::Half::MAX_F32;
+        let (lo, hi) = (_mm256_set1_ps(-m), _mm256_set1_ps(m));
+        for k in (0..whole).step_by(HALF) {
+            let mut h = [_mm_setzero_si128(); 5];
+            for (h, f) in h.iter_mut().zip(fields) {
+                let x = _mm256_max_ps(lo, _mm256_min_ps(hi, _mm256_loadu_ps(f.as_ptr().add(k))));
+                *h = _mm256_cvtps_ph::<_MM_FROUND_TO_NEAREST_INT>(x);
+            }
+            let (xy0, xy1) = (_mm_unpacklo_epi16(h[0], h[1]), _mm_unpackhi_epi16(h[0], h[1]));
+            let (s0, s1) = (_mm_unpacklo_epi16(h[2], h[3]), _mm_unpackhi_epi16(h[2], h[3]));
+            // Records k + 2q and k + 2q + 1 in the low and the high half of pairs[q].
+            let pairs = [
+                _mm_unpacklo_epi32(xy0, s0),
+                _mm_unpackhi_epi32(xy0, s0),
+                _mm_unpacklo_epi32(xy1, s1),
+                _mm_unpackhi_epi32(xy1, s1),
+            ];
+            let mut squeeze = [0u16; HALF];
+            _mm_storeu_si128(squeeze.as_mut_ptr().cast(), h[4]);
+            for (q, r) in pairs.into_iter().enumerate() {
+                let at = dst.add(10 * (k + 2 * q));
+                _mm_storel_epi64(at.cast(), r);
+                _mm_storel_epi64(at.add(10).cast(), _mm_unpackhi_epi64(r, r));
+                at.add(8).cast::<u16>().write_unaligned(squeeze[2 * q]);
+                at.add(18).cast::<u16>().write_unaligned(squeeze[2 * q + 1]);
+            }
+        }
+    }
+    for (k, o) in out.iter_mut().enumerate().skip(whole) {
+        *o = EntryOut::pack::<true>([ls.ofx[k], ls.ofy[k], ls.osx[k], ls.osy[k], ls.osq[k]]);
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn pack_avx2(_: &LocalStore, _: &mut [EntryOut]) {
+    unreachable!("AVX2 is only selected on x86_64")
+}
+
 /// A direction for a pair at exactly the same point (the pile-up trap): from a hash of the two
 /// ids, so it depends on nothing else, reversed when the pair is swapped.
 #[inline(never)]
@@ -516,6 +576,9 @@ fn cells<const FX: bool, const F16C: bool, const AVX512: bool>(
             if AVX512 {
                 // SAFETY: `AVX512` is set only where the CPU has AVX-512F, BW and F16C (see `run`).
                 unsafe { pack_avx512(ls, &mut out[a..b]) };
+            } else if F16C && avx2 {
+                // SAFETY: `F16C` and `avx2` are set only where the CPU has F16C, AVX and AVX2.
+                unsafe { pack_avx2(ls, &mut out[a..b]) };
             } else {
                 for (k, o) in out[a..b].iter_mut().enumerate() {
                     *o = EntryOut::pack::<F16C>([ls.ofx[k], ls.ofy[k], ls.osx[k], ls.osy[k], ls.osq[k]]);
@@ -1321,15 +1384,17 @@ mod tests {
         assert!(pairs_seen > 8000, "{pairs_seen} particles with contacts");
     }
 
-    /// The AVX-512 record packing gives [`EntryOut::pack`]'s records, bit for bit, for every
+    /// The AVX-512 and AVX2 record packings give [`EntryOut::pack`]'s records, bit for bit, for every
     /// length of a cell list up to past three vectors of records, with values that round, that
     /// saturate (beyond ±65504), infinities and NaN; and it writes no record past the list's.
     #[test]
     #[cfg(target_arch = "x86_64")]
-    fn avx512_record_packing_matches_the_scalar_one() {
+    fn vector_record_packings_match_the_scalar_one() {
         let f16c = std::arch::is_x86_feature_detected!("f16c") && std::arch::is_x86_feature_detected!("avx");
-        if !(f16c && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw"))
-        {
+        let avx512 =
+            f16c && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw");
+        let avx2 = f16c && std::arch::is_x86_feature_detected!("avx2");
+        if !(avx512 || avx2) {
             return;
         }
         let mut next = xorshift(0x0bad_f00du32);
@@ -1350,15 +1415,28 @@ mod tests {
             let want: Vec<EntryOut> = (0..n)
                 .map(|k| EntryOut::pack::<false>([ls.ofx[k], ls.ofy[k], ls.osx[k], ls.osy[k], ls.osq[k]]))
                 .collect();
-            // One record more than the list, which the packing must leave alone.
-            let sentinel = EntryOut { fx: crate::fluid::half::Half(0x1234), ..Default::default() };
-            let mut got = vec![sentinel; n + 1];
-            // SAFETY: checked above that the CPU has AVX-512F, BW and F16C; the outputs are padded.
-            unsafe { pack_avx512(&ls, &mut got[..n]) };
-            let bits =
-                |v: &[EntryOut]| v.iter().map(|e| [e.fx.0, e.fy.0, e.sx.0, e.sy.0, e.squeeze.0]).collect::<Vec<_>>();
-            assert_eq!(bits(&got[..n]), bits(&want), "{n} records");
-            assert_eq!(got[n], sentinel, "{n} records: the next one was written");
+            for (isa, present) in [("AVX-512", avx512), ("AVX2", avx2)] {
+                if !present {
+                    continue;
+                }
+                // One record more than the list, which the packing must leave alone.
+                let sentinel = EntryOut { fx: crate::fluid::half::Half(0x1234), ..Default::default() };
+                let mut got = vec![sentinel; n + 1];
+                // SAFETY: checked above that the CPU has what each path needs; the outputs are
+                // padded.
+                unsafe {
+                    if isa == "AVX2" {
+                        pack_avx2(&ls, &mut got[..n]);
+                    } else {
+                        pack_avx512(&ls, &mut got[..n]);
+                    }
+                }
+                let bits = |v: &[EntryOut]| {
+                    v.iter().map(|e| [e.fx.0, e.fy.0, e.sx.0, e.sy.0, e.squeeze.0]).collect::<Vec<_>>()
+                };
+                assert_eq!(bits(&got[..n]), bits(&want), "{isa}: {n} records");
+                assert_eq!(got[n], sentinel, "{isa}: {n} records: the next one was written");
+            }
         }
     }
 
