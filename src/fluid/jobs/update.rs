@@ -363,17 +363,17 @@ pub(crate) fn run(
         // What is stored, lane by lane; an unusable result deletes the particle (its previous
         // position set to its position, so that its state stays finite until it goes).
         let key = &o.key[r.clone()];
-        for j in 0..m {
+        // Eight lanes at a time in AVX2 (the compiler ran this loop one particle at a time),
+        // the rest below.
+        let from = if multiversion::target::target_cfg_f!(all(target_arch = "x86_64", target_feature = "avx2")) {
+            // SAFETY: this version of `run` is compiled for, and so runs only on, CPUs with AVX2.
+            unsafe { store_lanes_avx2(&mut mv, (vx, vy), (x, y, key, mat), shape, p) }
+        } else {
+            0
+        };
+        for j in from..m {
             let mt = (mat[j] as usize).min(last);
-            let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(vx[j], vy[j]));
-            let ok = usable(np, nv, p);
-            let new_key = shape.key(np.x, np.y, p.radius[mt] + p.margin).0;
-            mv.qx[j] = if ok { np.x - nv.x } else { x[j] };
-            mv.qy[j] = if ok { np.y - nv.y } else { y[j] };
-            mv.nx[j] = if ok { np.x } else { x[j] };
-            mv.ny[j] = if ok { np.y } else { y[j] };
-            mv.key[j] = if ok { new_key } else { key[j] };
-            mv.clear[j] = ok;
+            store_lane(&mut mv, j, (vx[j], vy[j]), (x[j], y[j], key[j], mt), shape, p);
         }
         mv.write_back(&mut o, r.clone());
         for (f, &ok) in o.flags[r].iter_mut().zip(&mv.clear[..m]) {
@@ -381,6 +381,115 @@ pub(crate) fn run(
         }
     }
     n as u32
+}
+
+/// Lane `j` of [`run`]'s store loop: the new position `mv.nx`, `mv.ny` with velocity (vx, vy)
+/// kept if usable, with its previous position and key (`mv.clear` says whether it was), else
+/// the old position (x, y) and key (of material `mt`).
+#[inline(always)]
+fn store_lane(
+    mv: &mut Moves,
+    j: usize,
+    (vx, vy): (f32, f32),
+    (x, y, key, mt): (f32, f32, u32, usize),
+    shape: &GridShape,
+    p: &StepParams,
+) {
+    let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(vx, vy));
+    let ok = usable(np, nv, p);
+    let new_key = shape.key(np.x, np.y, p.radius[mt] + p.margin).0;
+    mv.qx[j] = if ok { np.x - nv.x } else { x };
+    mv.qy[j] = if ok { np.y - nv.y } else { y };
+    mv.nx[j] = if ok { np.x } else { x };
+    mv.ny[j] = if ok { np.y } else { y };
+    mv.key[j] = if ok { new_key } else { key };
+    mv.clear[j] = ok;
+}
+
+/// [`run`]'s store loop for the lanes `0..` a multiple of eight below the run's length, in
+/// AVX2, with the same operations (so the same bits): [`usable`], [`GridShape::key`] (its max
+/// with 0 sends NaN to 0, as `f32::max` does; a cell index only ever sees the floor, so the
+/// sign of a zero does not matter) and the selects. Returns where the scalar loop takes over.
+///
+/// # Safety
+/// The CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::type_complexity)]
+unsafe fn store_lanes_avx2(
+    mv: &mut Moves,
+    (vx, vy): (&[f32; RUN], &[f32; RUN]),
+    (x, y, key, mat): (&[f32], &[f32], &[u32], &[u8]),
+    shape: &GridShape,
+    p: &StepParams,
+) -> usize {
+    use std::arch::x86_64::*;
+    let m = x.len().min(y.len()).min(key.len()).min(mat.len()).min(RUN);
+    let whole = m / 8 * 8;
+    let last = p.radius.len() as i32 - 1;
+    let s = _mm256_set1_ps;
+    let abs = _mm256_castsi256_ps(_mm256_set1_epi32(i32::MAX));
+    let finite = |v: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(v, abs), s(f32::INFINITY));
+    let cells = |v: __m256, n: usize| {
+        let c =
+            _mm256_min_ps(_mm256_max_ps(_mm256_mul_ps(v, s(shape.inv_cell)), _mm256_setzero_ps()), s((n - 1) as f32));
+        _mm256_cvttps_epi32(c)
+    };
+    for j in (0..whole).step_by(8) {
+        // SAFETY: j + 8 <= m, within every slice and array read or written.
+        unsafe {
+            let ld = |a: *const f32| _mm256_loadu_ps(a.add(j));
+            let (nx, ny) = (ld(mv.nx.as_ptr()), ld(mv.ny.as_ptr()));
+            let (vxj, vyj) = (ld(vx.as_ptr()), ld(vy.as_ptr()));
+            let (xj, yj) = (ld(x.as_ptr()), ld(y.as_ptr()));
+            let outside = _mm256_or_ps(
+                _mm256_or_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(nx, s(-1.0)), _mm256_cmp_ps::<_CMP_LT_OQ>(ny, s(-1.0))),
+                _mm256_or_ps(
+                    _mm256_cmp_ps::<_CMP_GT_OQ>(nx, s(p.width + 1.0)),
+                    _mm256_cmp_ps::<_CMP_GT_OQ>(ny, s(p.height + 1.0)),
+                ),
+            );
+            let ok = _mm256_andnot_ps(
+                outside,
+                _mm256_and_ps(_mm256_and_ps(finite(nx), finite(ny)), _mm256_and_ps(finite(vxj), finite(vyj))),
+            );
+            let mt = _mm256_min_epi32(
+                _mm256_cvtepu8_epi32(_mm_loadl_epi64(mat.as_ptr().add(j).cast())),
+                _mm256_set1_epi32(last),
+            );
+            let reach = _mm256_add_ps(_mm256_i32gather_ps::<4>(p.radius.as_ptr(), mt), s(p.margin));
+            let (cx0, cx1) = (cells(_mm256_sub_ps(nx, reach), shape.gw), cells(_mm256_add_ps(nx, reach), shape.gw));
+            let (cy0, cy1) = (cells(_mm256_sub_ps(ny, reach), shape.gh), cells(_mm256_add_ps(ny, reach), shape.gh));
+            let wide = _mm256_and_si256(_mm256_cmpgt_epi32(cx1, cx0), _mm256_set1_epi32(1 << 28));
+            let tall = _mm256_and_si256(_mm256_cmpgt_epi32(cy1, cy0), _mm256_set1_epi32(1 << 29));
+            let new_key =
+                _mm256_or_si256(_mm256_or_si256(cx0, _mm256_slli_epi32::<14>(cy0)), _mm256_or_si256(wide, tall));
+            let st = |a: *mut f32, v: __m256| _mm256_storeu_ps(a.add(j), v);
+            st(mv.qx.as_mut_ptr(), _mm256_blendv_ps(xj, _mm256_sub_ps(nx, vxj), ok));
+            st(mv.qy.as_mut_ptr(), _mm256_blendv_ps(yj, _mm256_sub_ps(ny, vyj), ok));
+            st(mv.nx.as_mut_ptr(), _mm256_blendv_ps(xj, nx, ok));
+            st(mv.ny.as_mut_ptr(), _mm256_blendv_ps(yj, ny, ok));
+            let old = _mm256_loadu_si256(key.as_ptr().add(j).cast());
+            let k = _mm256_blendv_epi8(old, new_key, _mm256_castps_si256(ok));
+            _mm256_storeu_si256(mv.key.as_mut_ptr().add(j).cast(), k);
+            let bits = _mm256_movemask_ps(ok);
+            for (l, c) in mv.clear[j..j + 8].iter_mut().enumerate() {
+                *c = (bits >> l) & 1 != 0;
+            }
+        }
+    }
+    whole
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn store_lanes_avx2(
+    _: &mut Moves,
+    _: (&[f32; RUN], &[f32; RUN]),
+    _: (&[f32], &[f32], &[u32], &[u8]),
+    _: &GridShape,
+    _: &StepParams,
+) -> usize {
+    unreachable!("AVX2 is only selected on x86_64")
 }
 
 /// The update with the plan's particle effects: solids stay put, only liquids take the pressure
@@ -598,5 +707,85 @@ fn stored(mv: &mut Moves, fate: &[u8], b: Before, tables: &LaneTables, margin: f
         mv.nx[j] = if store { np.x } else { x[j] };
         mv.ny[j] = if store { np.y } else { y[j] };
         mv.key[j] = if store { new_key } else { key[j] };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fluid::settings::WallSettings;
+
+    /// The AVX2 store lanes give [`store_lane`]'s bits on every lane: random positions inside,
+    /// at and beyond the stage and the grid, NaN and infinite positions and velocities, every
+    /// material (and ids past the table, which are clamped), so that both outcomes of the
+    /// usability test and of the range's width and height occur.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_store_lanes_give_the_scalar_ones() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut next = crate::test_rng::xorshift32(0x51de_0c4a);
+        let mut other = crate::test_rng::xorshift32(0x0c4a_51de);
+        let radius = [0.5f32, 0.75, 0.3];
+        let p = StepParams {
+            gravity: Vec2::ZERO,
+            time_ratio: 1.0,
+            drag: 0.0,
+            max_speed: 8.0,
+            wall: WallSettings::default(),
+            radius: &radius,
+            gravity_scale: &[1.0; 3],
+            damping: &[0.0; 3],
+            margin: 0.25,
+            pic: 0.05,
+            width: 200.0,
+            height: 120.0,
+        };
+        let shape = GridShape::new(200, 120, 4.0);
+        let specials = [f32::NAN, f32::INFINITY, -f32::INFINITY, -1.0, 201.0, -0.0, 1e30, 3.999_999_8];
+        let mut value = |span: f32| {
+            let r = next();
+            if r.is_multiple_of(11) {
+                specials[(r / 11) as usize % specials.len()]
+            } else {
+                (r % 100_000) as f32 / 100_000.0 * span - 5.0
+            }
+        };
+        let (mut kept, mut lost) = (0, 0);
+        for _ in 0..200 {
+            let mut lanes = Moves::default();
+            for j in 0..RUN {
+                (lanes.nx[j], lanes.ny[j]) = (value(215.0), value(135.0));
+            }
+            let (mut vx, mut vy) = ([0.0f32; RUN], [0.0f32; RUN]);
+            for j in 0..RUN {
+                (vx[j], vy[j]) = (value(12.0), value(12.0));
+            }
+            let x: Vec<f32> = (0..RUN).map(|_| value(200.0)).collect();
+            let y: Vec<f32> = (0..RUN).map(|_| value(120.0)).collect();
+            let key: Vec<u32> = (0..RUN).map(|_| other()).collect();
+            let mat: Vec<u8> = (0..RUN).map(|_| (other() % 4) as u8).collect();
+            let mut scalar = Moves::default();
+            (scalar.nx, scalar.ny) = (lanes.nx, lanes.ny);
+            for j in 0..RUN {
+                let mt = (mat[j] as usize).min(radius.len() - 1);
+                store_lane(&mut scalar, j, (vx[j], vy[j]), (x[j], y[j], key[j], mt), &shape, &p);
+            }
+            // SAFETY: checked above that the CPU has AVX2.
+            let done = unsafe { store_lanes_avx2(&mut lanes, (&vx, &vy), (&x, &y, &key, &mat), &shape, &p) };
+            assert_eq!(done, RUN);
+            let bits = |v: &[f32; RUN]| v.map(f32::to_bits);
+            assert_eq!(bits(&lanes.qx), bits(&scalar.qx));
+            assert_eq!(bits(&lanes.qy), bits(&scalar.qy));
+            assert_eq!(bits(&lanes.nx), bits(&scalar.nx));
+            assert_eq!(bits(&lanes.ny), bits(&scalar.ny));
+            assert_eq!(lanes.key, scalar.key);
+            assert_eq!(lanes.clear, scalar.clear);
+            kept += scalar.clear.iter().filter(|&&c| c).count();
+            lost += scalar.clear.iter().filter(|&&c| !c).count();
+        }
+        // Both outcomes occur, often.
+        assert!(kept > 2000 && lost > 2000, "{kept} kept, {lost} lost");
     }
 }
