@@ -22,7 +22,7 @@ use crate::terrain::{Rect, WallMap};
 const NONE: i32 = -16384;
 /// [`NONE`] for both coordinates, packed.
 pub(super) const NONE_P: u32 = pack(NONE, NONE);
-const S2: f32 = std::f32::consts::SQRT_2;
+pub(super) const S2: f32 = std::f32::consts::SQRT_2;
 /// Class of the padding ring: a pixel of neither class.
 pub(super) const OUTSIDE: u8 = 2;
 

@@ -12,7 +12,7 @@
 
 use std::arch::x86_64::*;
 
-use super::dead_reckoning::{NONE_P, OUTSIDE};
+use super::dead_reckoning::{NONE_P, OUTSIDE, S2};
 
 /// Rows a band sweeps at once (a lane each), and the lag of each lane behind the one before.
 const L: usize = 8;
@@ -310,7 +310,6 @@ impl Wave {
         let (row, row_adjacent) =
             (_mm256_slli_epi32::<16>(y), _mm256_slli_epi32::<16>(_mm256_add_epi32(y, _mm256_set1_epi32(dy))));
         let cutoff = _mm256_set1_ps(pl.cutoff);
-        let s2 = std::f32::consts::SQRT_2;
         // The step before's results (the pixels beside), and the adjacent row's offers the two
         // steps before shifted in (this step's, in sweep order, one and two pixels back).
         let first = if FORWARD { 0 } else { steps as isize - 1 };
@@ -340,7 +339,7 @@ impl Wave {
             // The adjacent row's three, left to right, then the one beside.
             let at = points(x, row_adjacent);
             let taps = if FORWARD { [&back2, &back1, &cur] } else { [&cur, &back1, &back2] };
-            for ((tap, at), wt) in taps.into_iter().zip(at).zip([s2, 1.0, s2]) {
+            for ((tap, at), wt) in taps.into_iter().zip(at).zip([S2, 1.0, S2]) {
                 consider::<CUT>((&mut bd, &mut bp), tap, px, (at, wt), cutoff);
             }
             let beside = if FORWARD { at[0] } else { at[2] };

@@ -793,18 +793,17 @@ unsafe fn lane_mask_avx2(
 ) -> u32 {
     use std::arch::x86_64::*;
     const { assert!(HALF == 8) };
-    let k = b0;
     // SAFETY: the caller's promise.
     unsafe {
-        let dx = _mm256_sub_ps(_mm256_loadu_ps(lanes.xs.add(k)), _mm256_set1_ps(xa));
-        let dy = _mm256_sub_ps(_mm256_loadu_ps(lanes.ys.add(k)), _mm256_set1_ps(ya));
+        let dx = _mm256_sub_ps(_mm256_loadu_ps(lanes.xs.add(b0)), _mm256_set1_ps(xa));
+        let dy = _mm256_sub_ps(_mm256_loadu_ps(lanes.ys.add(b0)), _mm256_set1_ps(ya));
         let reach = _mm256_add_ps(
-            _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(ra), _mm256_loadu_ps(lanes.rs.add(k))), _mm256_set1_ps(ba)),
-            _mm256_loadu_ps(lanes.bs.add(k)),
+            _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(ra), _mm256_loadu_ps(lanes.rs.add(b0))), _mm256_set1_ps(ba)),
+            _mm256_loadu_ps(lanes.bs.add(b0)),
         );
         let d2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
         let near = _mm256_cmp_ps::<_CMP_LT_OQ>(d2, _mm256_mul_ps(reach, reach));
-        let m = _mm256_max_epu16(_mm256_set1_epi32(ca as i32), _mm256_loadu_si256(lanes.cxys.add(k).cast()));
+        let m = _mm256_max_epu16(_mm256_set1_epi32(ca as i32), _mm256_loadu_si256(lanes.cxys.add(b0).cast()));
         let mine = _mm256_cmpeq_epi32(m, _mm256_set1_epi32(cell as i32));
         let both = _mm256_and_ps(near, _mm256_castsi256_ps(mine));
         _mm256_movemask_ps(both) as u32
