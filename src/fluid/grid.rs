@@ -13,7 +13,7 @@ pub(crate) struct Key(pub u32);
 pub(crate) const MAX_CELLS: usize = 1 << 14;
 
 impl Key {
-    #[inline(always)]
+    #[cfg(test)]
     pub fn new(cx0: usize, cy0: usize, wide: bool, tall: bool) -> Key {
         Key(cx0 as u32 | (cy0 as u32) << 14 | (wide as u32) << 28 | (tall as u32) << 29)
     }
@@ -69,7 +69,8 @@ impl GridShape {
         };
         let (cx0, cx1) = (fx(x - reach, self.gw), fx(x + reach, self.gw));
         let (cy0, cy1) = (fx(y - reach, self.gh), fx(y + reach, self.gh));
-        Key::new(cx0 as usize, cy0 as usize, cx1 > cx0, cy1 > cy0)
+        // Key::new's bits, in 32-bit lanes: through usize, lane loops of keys ran scalar.
+        Key(cx0 as u32 | (cy0 as u32) << 14 | u32::from(cx1 > cx0) << 28 | u32::from(cy1 > cy0) << 29)
     }
 }
 

@@ -268,23 +268,31 @@ fn free_moves(
     let (vx, vy, kx, ky) = (&run.vx[..m], &run.vy[..m], &run.kx[..m], &run.ky[..m]);
     // What the unchecked samples below rely on (`cut_tables` asserted it already; this is free).
     assert!(!field.values().is_empty());
+    // Two lane loops: the velocities first, then the free space and the moves (as one loop,
+    // the compiler ran it one particle at a time).
+    for j in 0..m {
+        let mt = mat[j] as usize & 63;
+        let mass = tables.mass[mt];
+        let kick = kicks & (tables.liquid[mt] != 0);
+        mv.qx[j] = if kick { buoyant(vx[j], kx[j], mass) } else { vx[j] };
+        mv.qy[j] = if kick { buoyant(vy[j], ky[j], mass) } else { vy[j] };
+    }
     for j in 0..m {
         let mt = mat[j] as usize & 63;
         let v = Vec2::new(vx[j], vy[j]);
-        let (mass, gs) = (tables.mass[mt], tables.gravity_scale[mt]);
-        let kick = kicks & (tables.liquid[mt] != 0);
-        let kicked = Vec2::new(
-            if kick { buoyant(v.x, kx[j], mass) } else { v.x },
-            if kick { buoyant(v.y, ky[j], mass) } else { v.y },
-        );
-        let w = motion_of(kicked, tables.damping[mt], gs, p);
+        let gs = tables.gravity_scale[mt];
+        let w = motion_of(Vec2::new(mv.qx[j], mv.qy[j]), tables.damping[mt], gs, p);
+        (mv.qx[j], mv.qy[j]) = (w.x, w.y);
+        mv.change[j] = motion_change_of(w, v, gs, p);
+    }
+    for j in 0..m {
+        let mt = mat[j] as usize & 63;
+        let w = Vec2::new(mv.qx[j], mv.qy[j]);
         // SAFETY: the field is not empty (asserted above).
         let free = unsafe { terrain_contact::free_space_unchecked(field, Vec2::new(x[j], y[j]), tables.radius[mt]) };
-        (mv.qx[j], mv.qy[j]) = (w.x, w.y);
         (mv.nx[j], mv.ny[j]) = (x[j] + w.x, y[j] + w.y);
         mv.free[j] = free;
         mv.clear[j] = terrain_contact::moves_freely(w, free);
-        mv.change[j] = motion_change_of(w, v, gs, p);
     }
 }
 
@@ -511,6 +519,8 @@ pub(crate) fn run_effects(
     let n = o.x.len();
     let mut run = Run::default();
     let mut mv = Moves::default();
+    // What is stored, apart from `mv`: written in place, its selects became masked stores.
+    let mut st = Moves::default();
     let mut fate = [STORE; RUN];
     let (p, mass) = &cut_tables(p, mass, field);
     let tables = LaneTables::new(p, mass, e);
@@ -545,8 +555,8 @@ pub(crate) fn run_effects(
             py: &o.py[r.clone()],
             key: &o.key[r.clone()],
         };
-        stored(&mut mv, &fate[..m], before, &tables, p.margin, shape);
-        mv.write_back(&mut o, r.clone());
+        stored(&mut st, &mv, &fate[..m], before, &tables, p.margin, shape);
+        st.write_back(&mut o, r.clone());
         for (f, &fate) in o.flags[r].iter_mut().zip(&fate[..m]) {
             *f |= if fate == STORE { 0 } else { FLAG_DELETE };
         }
@@ -682,15 +692,20 @@ struct Before<'a> {
 /// What [`run_effects`] stores for a run, lane by lane, from each lane's fate, into `mv` (new
 /// position, previous position, key). A function of its own for the reason [`free_moves`] is.
 #[inline(always)]
-fn stored(mv: &mut Moves, fate: &[u8], b: Before, tables: &LaneTables, margin: f32, shape: &GridShape) {
+fn stored(st: &mut Moves, mv: &Moves, fate: &[u8], b: Before, tables: &LaneTables, margin: f32, shape: &GridShape) {
     let m = fate.len();
     let (mat, x, y) = (&b.mat[..m], &b.x[..m], &b.y[..m]);
     let (px, py, key) = (&b.px[..m], &b.py[..m], &b.key[..m]);
+    // The keys first, as a loop of their own (in one with the selects, it ran scalar).
+    let mut keys = [0u32; RUN];
     for j in 0..m {
         let mt = mat[j] as usize & 63;
+        keys[j] = shape.key(mv.nx[j], mv.ny[j], tables.radius[mt] + margin).0;
+    }
+    for j in 0..m {
         let (store, lost) = (fate[j] == STORE, fate[j] == LOST);
         let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
-        let new_key = shape.key(np.x, np.y, tables.radius[mt] + margin).0;
+        let new_key = keys[j];
         // The previous position: the Verlet pair's when stored, the position when lost (its
         // state kept finite until it goes), as it was when faded.
         let prev = |new: f32, v: f32, pos: f32, old: f32| {
@@ -702,11 +717,11 @@ fn stored(mv: &mut Moves, fate: &[u8], b: Before, tables: &LaneTables, margin: f
                 old
             }
         };
-        mv.qx[j] = prev(np.x, nv.x, x[j], px[j]);
-        mv.qy[j] = prev(np.y, nv.y, y[j], py[j]);
-        mv.nx[j] = if store { np.x } else { x[j] };
-        mv.ny[j] = if store { np.y } else { y[j] };
-        mv.key[j] = if store { new_key } else { key[j] };
+        st.qx[j] = prev(np.x, nv.x, x[j], px[j]);
+        st.qy[j] = prev(np.y, nv.y, y[j], py[j]);
+        st.nx[j] = if store { np.x } else { x[j] };
+        st.ny[j] = if store { np.y } else { y[j] };
+        st.key[j] = if store { new_key } else { key[j] };
     }
 }
 
