@@ -37,6 +37,8 @@ pub unsafe fn write_seeds_u16(bits: &SeedBits, weights: &[u16], ww: usize, wh: u
     }
     let cats = weights.len();
     let lanes = lane_bits();
+    // Byte shuffles that copy the word's 16-bit chunk j into every 16-bit lane.
+    let pick: [__m256i; 4] = std::array::from_fn(|j| _mm256_set1_epi16((((2 * j + 1) << 8) | (2 * j)) as i16));
     assert!((wh + PAD) * stride <= d.len(), "rows inside the buffer");
     for wy in 0..wh {
         let row = &mut d[(wy + PAD) * stride + COLPAD..][..width];
@@ -47,9 +49,11 @@ pub unsafe fn write_seeds_u16(bits: &SeedBits, weights: &[u16], ww: usize, wh: u
             let mut q = [inf; 4];
             // Dearest first, so the cheapest step's weight is the one left.
             for c in (0..cats).rev() {
-                let m = bits.word(c, wy, k) & keep;
+                let m = _mm256_set1_epi64x((bits.word(c, wy, k) & keep) as i64);
                 for (j, v) in q.iter_mut().enumerate() {
-                    let b = _mm256_and_si256(_mm256_set1_epi16((m >> (16 * j)) as u16 as i16), lanes);
+                    // Bits 16j.. of the word in every lane: one byte shuffle of the word
+                    // broadcast once (a broadcast per vector from a scalar shift cost three).
+                    let b = _mm256_and_si256(_mm256_shuffle_epi8(m, pick[j]), lanes);
                     let set = _mm256_cmpeq_epi16(b, lanes);
                     *v = _mm256_blendv_epi8(*v, fills[c], set);
                 }

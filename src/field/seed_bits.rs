@@ -105,9 +105,24 @@ impl SeedBits {
         let p = &self.wall_at[PAD * plane + PAD * rw..][..n];
         for (c, steps) in cats.iter().enumerate() {
             let out = &mut self.cats[c * n..(c + 1) * n];
-            out.fill(0);
-            for &(dx, dy) in steps {
-                let o = (dx + PAD as i32) as usize * plane + ((PAD as i32 + dy) as usize) * rw;
+            let at = |&(dx, dy): &(i32, i32)| (dx + PAD as i32) as usize * plane + ((PAD as i32 + dy) as usize) * rw;
+            // Four steps a pass (every shipped mask's categories hold a multiple of four), so
+            // that `out` and `p` are read once for four steps, not once for each; the first pass
+            // writes `out` rather than adding to it.
+            let mut quads = steps.chunks_exact(4);
+            let mut first = true;
+            for q in quads.by_ref() {
+                let o: [usize; 4] = std::array::from_fn(|k| at(&q[k]));
+                let walls = o.map(|o| &self.wall_at[o..o + n]);
+                let frees = o.map(|o| &self.free_at[o..o + n]);
+                accumulate4(out, p, walls, frees, first);
+                first = false;
+            }
+            if first {
+                out.fill(0);
+            }
+            for step in quads.remainder() {
+                let o = at(step);
                 accumulate(out, p, &self.wall_at[o..o + n], &self.free_at[o..o + n]);
             }
         }
@@ -126,6 +141,21 @@ impl SeedBits {
 fn accumulate(out: &mut [u64], p: &[u64], wall_q: &[u64], free_q: &[u64]) {
     for (((o, &p), &w), &f) in out.iter_mut().zip(p).zip(wall_q).zip(free_q) {
         *o |= (p & f) | (!p & w);
+    }
+}
+
+/// [`accumulate`] for four neighbours at once; with `fresh`, into an `out` taken as zero.
+#[multiversion(targets = "simd")]
+fn accumulate4(out: &mut [u64], p: &[u64], wall_q: [&[u64]; 4], free_q: [&[u64]; 4], fresh: bool) {
+    let n = out.len().min(p.len());
+    let (w, f) = (wall_q.map(|s| &s[..n]), free_q.map(|s| &s[..n]));
+    let keep = if fresh { 0 } else { !0 };
+    for (i, (o, &p)) in out[..n].iter_mut().zip(&p[..n]).enumerate() {
+        let mut v = *o & keep;
+        for k in 0..4 {
+            v |= (p & f[k][i]) | (!p & w[k][i]);
+        }
+        *o = v;
     }
 }
 
