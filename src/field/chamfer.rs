@@ -130,11 +130,25 @@ pub(crate) fn transform<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &
     b.bits.compute(wall, win, &taps.steps);
     C::write_seeds(&b.bits, &taps.weights, ww, wh, d, b.stride);
     let (f, h, t, st) = (&taps.forward[..], taps.horizontal, &mut b.tmp[..], b.stride);
-    match f.len() {
-        0 | 1 => sweep_n::<C, 1>(d, st, ww, wh, f, h, t),
-        2..=4 => sweep_n::<C, 4>(d, st, ww, wh, f, h, t),
-        5..=8 => sweep_n::<C, 8>(d, st, ww, wh, f, h, t),
-        _ => sweep_n::<C, 16>(d, st, ww, wh, f, h, t),
+    if C::EXACT_SUMS {
+        // Integer cells run each shipped mask with its own tap count (a padding tap costs a
+        // load, an add and a min per chunk like a real one).
+        match f.len() {
+            0 | 1 => sweep_n::<C, 1>(d, st, ww, wh, f, h, t),
+            2 | 3 => sweep_n::<C, 3>(d, st, ww, wh, f, h, t),
+            4..=7 => sweep_n::<C, 7>(d, st, ww, wh, f, h, t),
+            8..=15 => sweep_n::<C, 15>(d, st, ww, wh, f, h, t),
+            _ => sweep_n::<C, 16>(d, st, ww, wh, f, h, t),
+        }
+    } else {
+        // f32 cells (Euclid 3×3, three taps) keep the padded counts: with exactly three, its
+        // incremental update measured slower (r16 24.7 -> 26.9 us, Zen 2).
+        match f.len() {
+            0 | 1 => sweep_n::<C, 1>(d, st, ww, wh, f, h, t),
+            2..=4 => sweep_n::<C, 4>(d, st, ww, wh, f, h, t),
+            5..=8 => sweep_n::<C, 8>(d, st, ww, wh, f, h, t),
+            _ => sweep_n::<C, 16>(d, st, ww, wh, f, h, t),
+        }
     }
 }
 
@@ -174,7 +188,8 @@ pub(crate) fn write_seeds<C: Cell>(bits: &SeedBits, weights: &[C], ww: usize, wh
 /// that their rounding is the textbook's too.
 ///
 /// The taps are padded to `N` by taps of weight "no path", which change no minimum: a fixed tap
-/// count unrolls the tap loop (the shipped masks have 1, 3, 7 and 15 taps).
+/// count unrolls the tap loop (the shipped masks have 1, 3, 7 and 15 taps, each run with its own
+/// count, as a padding tap costs a load, an add and a min per chunk like a real one).
 #[allow(clippy::too_many_arguments)]
 #[multiversion(targets = "simd")]
 fn sweep_n<C: Cell, const N: usize>(
