@@ -386,9 +386,8 @@ pub(crate) fn banded(wall: &WallMap, out_rect: Rect, k: usize, values: &mut [f32
     let ry0 = out_rect.y0.saturating_sub(k + 1);
     let ry1 = (out_rect.y1 + k + 1).min(h);
     let rows = ry1 - ry0;
-    s.gw16.clear();
+    // Every cell is written by the column sweep before it is read: sized, not filled.
     s.gw16.resize(rows * cols, cap);
-    s.gf16.clear();
     s.gf16.resize(rows * cols, cap);
     let xa = cx0.max(0) as usize;
     let xb = ((cx0 + (ow + 2 * k) as i64) as usize).min(w);
