@@ -18,6 +18,8 @@ pub(crate) struct Cursors {
     next: Vec<u32>,
     tag: Vec<u32>,
     generation: u32,
+    /// Each particle's heat sum of a packet, turned into its temperature change after the walk.
+    heat: Vec<f32>,
 }
 
 impl Cursors {
@@ -125,6 +127,11 @@ fn particles<const FX: bool, const F16C: bool>(
     let (field, material, radius) = (cx.field, cx.material, cx.radius);
     cur.begin(shape.cells());
     let n = o.px.len();
+    let heats = FX && o.temp.is_some();
+    if heats && cur.heat.len() < n {
+        // Grown to the largest packet seen, then kept: no allocation once warmed up.
+        cur.heat.resize(n, 0.0);
+    }
     for k in 0..n {
         let i = i0 + k;
         let key = Key(keys[i]);
@@ -143,8 +150,8 @@ fn particles<const FX: bool, const F16C: bool>(
             }
         }
         if FX {
-            if let Some(t) = o.temp.as_deref_mut() {
-                t[k] += heat / cx.heat_cap[material[i] as usize];
+            if heats {
+                cur.heat[k] = heat;
             }
             if let Some(t) = o.touched.as_deref_mut() {
                 t[k] = touch;
@@ -170,6 +177,14 @@ fn particles<const FX: bool, const F16C: bool>(
         let target = bias.gain * squeeze;
         let nb = b + (target - b) * if target > b { bias.grow } else { bias.shrink };
         o.bias[k] = nb.clamp(0.0, bias.max);
+    }
+    // The temperatures after the walk, as a loop of their own: a division each, which in the
+    // walk ran one at a time, waited on (9 % of the job in the mixed scene).
+    if let (true, Some(t)) = (heats, o.temp.as_deref_mut()) {
+        let (t, heat, mat) = (&mut t[..n], &cur.heat[..n], &material[i0..i0 + n]);
+        for ((t, &h), &m) in t.iter_mut().zip(heat).zip(mat) {
+            *t += h / cx.heat_cap[m as usize];
+        }
     }
     n as u32
 }
