@@ -224,6 +224,18 @@ impl Calm {
         c
     }
 
+    /// The tables (touch, open, below, above), for the vector form of [`Calm::is_calm`] in the
+    /// update job.
+    pub(crate) fn tables(&self) -> (&[u64; 64], &[u32; 64], &[f32; 64], &[f32; 64]) {
+        (&self.touch, &self.open, &self.below, &self.above)
+    }
+
+    /// A `Calm` of given tables (tests of the vector form).
+    #[cfg(test)]
+    pub(crate) fn from_tables(touch: [u64; 64], open: [u32; 64], below: [f32; 64], above: [f32; 64]) -> Calm {
+        Calm { touch, open, below, above }
+    }
+
     /// True only where [`decide`] (with the same rules, transitions, material, temperature and
     /// touches) returns no decision: no rule's touch is there, none needs no touch, and no
     /// transition's temperature is crossed (compared as `decide` compares).

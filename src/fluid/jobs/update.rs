@@ -109,6 +109,7 @@ impl Default for Run {
 /// result was usable; in [`run_effects`], `qx`, `qy` first hold the new velocity, and a fate
 /// array of its own says what is stored). Local arrays, so that the compiler sees that the lane
 /// loops writing them cannot alias the particle arrays they read.
+#[derive(Clone)]
 struct Moves {
     nx: [f32; RUN],
     ny: [f32; RUN],
@@ -524,6 +525,7 @@ pub(crate) fn run_effects(
     let mut fate = [STORE; RUN];
     let (p, mass) = &cut_tables(p, mass, field);
     let tables = LaneTables::new(p, mass, e);
+    let avx2 = multiversion::target::target_cfg_f!(all(target_arch = "x86_64", target_feature = "avx2"));
     // No threshold (or nobody to take the strength): no change is above infinity.
     let th = if fx.strength.is_some() { e.motion_threshold.unwrap_or(f32::INFINITY) } else { f32::INFINITY };
     for k0 in (0..n).step_by(RUN) {
@@ -536,7 +538,7 @@ pub(crate) fn run_effects(
         let temps = fx.temp.as_deref().map_or(&NO_TEMPERATURES[..m], |t| &t[r.clone()]);
         let touches = fx.touched.map_or(&NO_TOUCHES[..m], |t| &t[r.clone()]);
         let lanes = Lanes { mat, temps, touches, ids: &fx.id[r.clone()], x, y };
-        first_fates(&mut fate[..m], &mut mv, lanes, &tables, th, p, e);
+        first_fates(&mut fate[..m], &mut mv, lanes, &tables, th, p, (e.reactions, e.frame), avx2);
         // Only the lanes left undecided (near a wall, reacting, giving an event) go one by one.
         for j in 0..m {
             if fate[j] == UNDECIDED {
@@ -640,8 +642,10 @@ struct Lanes<'a> {
 /// usable place with no motion event and nothing to react to (its free move as it stands). The
 /// others are left [`UNDECIDED`]; a solid with nothing to react to is settled (its place kept,
 /// its velocity zero), as [`effects_one`] would settle it. A function of its own for the
-/// reason [`free_moves`] is.
+/// reason [`free_moves`] is. Eight lanes at a time in AVX2 where `avx2` says the CPU has it
+/// (this loop also ran one particle at a time), the rest here.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn first_fates(
     fate: &mut [u8],
     mv: &mut Moves,
@@ -649,18 +653,21 @@ fn first_fates(
     tables: &LaneTables,
     th: f32,
     p: &StepParams,
-    e: &EffectParams,
+    (reactions, frame): (bool, u64),
+    avx2: bool,
 ) {
     let m = fate.len();
     let (mat, temps, touches, ids) = (&l.mat[..m], &l.temps[..m], &l.touches[..m], &l.ids[..m]);
     let (x, y) = (&l.x[..m], &l.y[..m]);
-    for j in 0..m {
+    // SAFETY: `avx2` is set only where the CPU has AVX2 (see `run_effects`).
+    let from = if avx2 { unsafe { first_fates_avx2(fate, mv, l, tables, th, p, (reactions, frame)) } } else { 0 };
+    for j in from..m {
         let mt = mat[j] as usize & 63;
         let (np, nv) = (Vec2::new(mv.nx[j], mv.ny[j]), Vec2::new(mv.qx[j], mv.qy[j]));
         let (mobile, fade) = (tables.mobile[mt] != 0, tables.fade[mt]);
         let event = (tables.liquid[mt] != 0) & (mv.change[j] > th);
-        let calm = !e.reactions | tables.calm.is_calm(mat[j] as usize, temps[j], touches[j]);
-        let faded = (fade > 0.0) & (chance_draw(ids[j], e.frame, 0xFADE) < fade);
+        let calm = !reactions | tables.calm.is_calm(mat[j] as usize, temps[j], touches[j]);
+        let faded = (fade > 0.0) & (chance_draw(ids[j], frame, 0xFADE) < fade);
         let moved = mobile & mv.clear[j] & !event & calm & usable(np, nv, p);
         // A solid with nothing to react to stays where it is, at rest.
         let settled = !mobile & calm;
@@ -676,6 +683,163 @@ fn first_fates(
         mv.qx[j] = if settled { 0.0 } else { mv.qx[j] };
         mv.qy[j] = if settled { 0.0 } else { mv.qy[j] };
     }
+}
+
+/// [`first_fates`] for the lanes `0..` a multiple of eight below the run's length, in AVX2, with
+/// the same operations (so the same bits): the table reads as gathers, [`Calm::is_calm`] with
+/// the touch masks in 64-bit lanes, [`chance_draw`]'s hash in 64-bit lanes (its product built
+/// from 32-bit ones: AVX2 has no 64-bit multiply) and [`usable`] as [`store_lanes_avx2`] has
+/// it; `mv`'s settled lanes written with blends. Returns where the scalar loop takes over.
+/// (The compiler ran the loop one particle at a time, with branches, as it did the
+/// store loop.)
+///
+/// # Safety
+/// The CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn first_fates_avx2(
+    fate: &mut [u8],
+    mv: &mut Moves,
+    l: Lanes,
+    tables: &LaneTables,
+    th: f32,
+    p: &StepParams,
+    (reactions, frame): (bool, u64),
+) -> usize {
+    use std::arch::x86_64::*;
+    let m = fate.len().min(l.mat.len()).min(l.temps.len()).min(l.touches.len()).min(l.ids.len());
+    let m = m.min(l.x.len()).min(l.y.len()).min(RUN);
+    let whole = m / 8 * 8;
+    let (touch, open, below, above) = tables.calm.tables();
+    let s = _mm256_set1_ps;
+    let i = _mm256_set1_epi32;
+    let abs = _mm256_castsi256_ps(i(i32::MAX));
+    let finite = |v: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(v, abs), s(f32::INFINITY));
+    let key = frame.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ((0xFADE_u64) << 40);
+    // The low 64 bits of a · b, lane by lane, from 32-bit products.
+    let mul64 = |a: __m256i, b: __m256i| {
+        let lo = _mm256_mul_epu32(a, b);
+        let cross = _mm256_add_epi64(
+            _mm256_mul_epu32(_mm256_srli_epi64::<32>(a), b),
+            _mm256_mul_epu32(a, _mm256_srli_epi64::<32>(b)),
+        );
+        _mm256_add_epi64(lo, _mm256_slli_epi64::<32>(cross))
+    };
+    let (c1, c2) =
+        (_mm256_set1_epi64x(0xff51_afd7_ed55_8ccd_u64 as i64), _mm256_set1_epi64x(0xc4ce_b9fe_1a85_ec53_u64 as i64));
+    // The low 32 bits of four 64-bit lanes, in the low half.
+    let low_words = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+    let halves = |lo: __m256i, hi: __m256i| {
+        _mm256_permute2x128_si256::<0x20>(
+            _mm256_permutevar8x32_epi32(lo, low_words),
+            _mm256_permutevar8x32_epi32(hi, low_words),
+        )
+    };
+    for j in (0..whole).step_by(8) {
+        // SAFETY: j + 8 <= m, within every slice and array read or written; the gathers'
+        // indices are below 64, the tables' length.
+        unsafe {
+            let ld = |a: *const f32| _mm256_loadu_ps(a.add(j));
+            let mat = _mm256_cvtepu8_epi32(_mm_loadl_epi64(l.mat.as_ptr().add(j).cast()));
+            let mt = _mm256_and_si256(mat, i(63));
+            let gather_u32 = |t: &[u32; 64], ix: __m256i| _mm256_i32gather_epi32::<4>(t.as_ptr().cast(), ix);
+            let nonzero = |v: __m256i| _mm256_xor_si256(_mm256_cmpeq_epi32(v, _mm256_setzero_si256()), i(-1));
+            let mobile = nonzero(gather_u32(&tables.mobile, mt));
+            let liquid = nonzero(gather_u32(&tables.liquid, mt));
+            let fade = _mm256_i32gather_ps::<4>(tables.fade.as_ptr(), mt);
+            let event = _mm256_and_si256(
+                liquid,
+                _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(ld(mv.change.as_ptr()), s(th))),
+            );
+            let calm = if reactions {
+                let cm = _mm256_min_epi32(mat, i(63));
+                let temp = ld(l.temps.as_ptr());
+                let crossed = _mm256_or_ps(
+                    _mm256_cmp_ps::<_CMP_GT_OQ>(temp, _mm256_i32gather_ps::<4>(above.as_ptr(), cm)),
+                    _mm256_cmp_ps::<_CMP_LT_OQ>(temp, _mm256_i32gather_ps::<4>(below.as_ptr(), cm)),
+                );
+                let untouched = |k: usize, ix: __m128i| {
+                    let mask = _mm256_i32gather_epi64::<8>(touch.as_ptr().cast(), ix);
+                    let t = _mm256_loadu_si256(l.touches.as_ptr().add(j + 4 * k).cast());
+                    _mm256_cmpeq_epi64(_mm256_and_si256(t, mask), _mm256_setzero_si256())
+                };
+                let quiet =
+                    halves(untouched(0, _mm256_castsi256_si128(cm)), untouched(1, _mm256_extracti128_si256::<1>(cm)));
+                let below64 = _mm256_cmpgt_epi32(i(64), mat);
+                let closed = _mm256_cmpeq_epi32(gather_u32(open, cm), _mm256_setzero_si256());
+                _mm256_andnot_si256(
+                    _mm256_castps_si256(crossed),
+                    _mm256_and_si256(_mm256_and_si256(below64, quiet), closed),
+                )
+            } else {
+                i(-1)
+            };
+            // `chance_draw(id, frame, 0xFADE)` in two halves of four 64-bit lanes.
+            let draw = |k: usize| {
+                let id = _mm256_cvtepu32_epi64(_mm_loadu_si128(l.ids.as_ptr().add(j + 4 * k).cast()));
+                let mut h = _mm256_xor_si256(id, _mm256_set1_epi64x(key as i64));
+                h = _mm256_xor_si256(h, _mm256_srli_epi64::<33>(h));
+                h = mul64(h, c1);
+                h = _mm256_xor_si256(h, _mm256_srli_epi64::<33>(h));
+                h = mul64(h, c2);
+                h = _mm256_xor_si256(h, _mm256_srli_epi64::<33>(h));
+                _mm256_srli_epi64::<40>(h)
+            };
+            // Below 2²⁴: exact as i32 and as f32, as `chance_draw`'s conversion is.
+            let r = _mm256_mul_ps(_mm256_cvtepi32_ps(halves(draw(0), draw(1))), s(1.0 / (1u64 << 24) as f32));
+            let faded = _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_GT_OQ>(fade, _mm256_setzero_ps()),
+                _mm256_cmp_ps::<_CMP_LT_OQ>(r, fade),
+            );
+            let (nx, ny, qx, qy) = (ld(mv.nx.as_ptr()), ld(mv.ny.as_ptr()), ld(mv.qx.as_ptr()), ld(mv.qy.as_ptr()));
+            let outside = _mm256_or_ps(
+                _mm256_or_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(nx, s(-1.0)), _mm256_cmp_ps::<_CMP_LT_OQ>(ny, s(-1.0))),
+                _mm256_or_ps(
+                    _mm256_cmp_ps::<_CMP_GT_OQ>(nx, s(p.width + 1.0)),
+                    _mm256_cmp_ps::<_CMP_GT_OQ>(ny, s(p.height + 1.0)),
+                ),
+            );
+            let ok = _mm256_andnot_ps(
+                outside,
+                _mm256_and_ps(_mm256_and_ps(finite(nx), finite(ny)), _mm256_and_ps(finite(qx), finite(qy))),
+            );
+            let clear = nonzero(_mm256_cvtepu8_epi32(_mm_loadl_epi64(mv.clear.as_ptr().add(j).cast())));
+            let moved = _mm256_and_si256(
+                _mm256_and_si256(_mm256_andnot_si256(event, _mm256_and_si256(mobile, clear)), calm),
+                _mm256_castps_si256(ok),
+            );
+            let settled = _mm256_andnot_si256(mobile, calm);
+            let kept = _mm256_blendv_epi8(i(UNDECIDED as i32), i(STORE as i32), _mm256_or_si256(moved, settled));
+            let f = _mm256_blendv_epi8(kept, i(FADED as i32), _mm256_castps_si256(faded));
+            let mut words = [0i32; 8];
+            _mm256_storeu_si256(words.as_mut_ptr().cast(), f);
+            for (o, &w) in fate[j..j + 8].iter_mut().zip(&words) {
+                *o = w as u8;
+            }
+            let st = _mm256_castsi256_ps(settled);
+            let put = |a: *mut f32, v: __m256| _mm256_storeu_ps(a.add(j), v);
+            put(mv.nx.as_mut_ptr(), _mm256_blendv_ps(nx, ld(l.x.as_ptr()), st));
+            put(mv.ny.as_mut_ptr(), _mm256_blendv_ps(ny, ld(l.y.as_ptr()), st));
+            put(mv.qx.as_mut_ptr(), _mm256_andnot_ps(st, qx));
+            put(mv.qy.as_mut_ptr(), _mm256_andnot_ps(st, qy));
+        }
+    }
+    whole
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+#[allow(clippy::too_many_arguments)]
+unsafe fn first_fates_avx2(
+    _: &mut [u8],
+    _: &mut Moves,
+    _: Lanes,
+    _: &LaneTables,
+    _: f32,
+    _: &StepParams,
+    _: (bool, u64),
+) -> usize {
+    unreachable!("AVX2 is only selected on x86_64")
 }
 
 /// A run's particles before their moves are stored (their material after the reactions).
@@ -802,5 +966,110 @@ mod tests {
         }
         // Both outcomes occur, often.
         assert!(kept > 2000 && lost > 2000, "{kept} kept, {lost} lost");
+    }
+
+    /// The AVX2 first fates give [`first_fates`]'s scalar lanes' fates and moves, bit for bit, on
+    /// random runs: random tables (mobile, liquid, fading materials; rules' touches, open rules
+    /// and transition temperatures), material ids past the tables, NaN and infinite
+    /// temperatures, positions and velocities, and runs whose length is not a multiple of eight
+    /// (the scalar loop takes the rest). Every fate and settled solids occur, often.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_first_fates_give_the_scalar_ones() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut next = crate::test_rng::xorshift32(0x7a7e_f00d);
+        let mut other = crate::test_rng::xorshift32(0xf00d_7a7e);
+        let radius = [0.5f32; 3];
+        let p = StepParams {
+            gravity: Vec2::ZERO,
+            time_ratio: 1.0,
+            drag: 0.0,
+            max_speed: 8.0,
+            wall: WallSettings::default(),
+            radius: &radius,
+            gravity_scale: &[1.0; 3],
+            damping: &[0.0; 3],
+            margin: 0.25,
+            pic: 0.05,
+            width: 200.0,
+            height: 120.0,
+        };
+        let specials = [f32::NAN, f32::INFINITY, -f32::INFINITY, -1.0, 201.0, 121.0, -0.0, 1e30];
+        let mut counts = [0usize; 4];
+        let mut settled = 0;
+        for round in 0..400 {
+            let mut value = |span: f32| {
+                let r = next();
+                if r.is_multiple_of(9) {
+                    specials[(r / 9) as usize % specials.len()]
+                } else {
+                    (r % 100_000) as f32 / 100_000.0 * span - 5.0
+                }
+            };
+            let mut t = LaneTables {
+                mass: [1.0; 64],
+                radius: [0.5; 64],
+                damping: [0.0; 64],
+                gravity_scale: [1.0; 64],
+                liquid: [0; 64],
+                mobile: [0; 64],
+                fade: [0.0; 64],
+                calm: reactions::Calm::from_tables([0; 64], [0; 64], [f32::NEG_INFINITY; 64], [f32::INFINITY; 64]),
+            };
+            let (mut touch, mut open, mut below, mut above) = ([0u64; 64], [0u32; 64], [0f32; 64], [0f32; 64]);
+            for k in 0..64 {
+                t.mobile[k] = u32::from(!other().is_multiple_of(3));
+                t.liquid[k] = other() % 2;
+                t.fade[k] = if other().is_multiple_of(3) { (other() % 1000) as f32 / 1000.0 } else { 0.0 };
+                touch[k] = if other().is_multiple_of(2) { 1u64 << (other() % 64) | 1u64 << (other() % 64) } else { 0 };
+                open[k] = u32::from(other().is_multiple_of(6));
+                below[k] = if other().is_multiple_of(2) { f32::NEG_INFINITY } else { value(40.0) };
+                above[k] = if other().is_multiple_of(2) { f32::INFINITY } else { value(200.0) };
+            }
+            t.calm = reactions::Calm::from_tables(touch, open, below, above);
+            let m = RUN - (other() % 12) as usize;
+            let mat: Vec<u8> = (0..RUN).map(|_| (other() % 70) as u8).collect();
+            let temps: Vec<f32> = (0..RUN).map(|_| value(250.0)).collect();
+            let touches: Vec<u64> =
+                (0..RUN).map(|_| if other().is_multiple_of(2) { 1u64 << (other() % 64) } else { 0 }).collect();
+            let ids: Vec<u32> = (0..RUN).map(|_| other()).collect();
+            let x: Vec<f32> = (0..RUN).map(|_| value(200.0)).collect();
+            let y: Vec<f32> = (0..RUN).map(|_| value(120.0)).collect();
+            let mut mv = Moves::default();
+            for j in 0..RUN {
+                (mv.nx[j], mv.ny[j], mv.qx[j], mv.qy[j]) = (value(210.0), value(130.0), value(12.0), value(12.0));
+                mv.change[j] = value(3.0);
+                mv.clear[j] = !other().is_multiple_of(4);
+            }
+            let th = if round % 5 == 0 { f32::INFINITY } else { 0.5 };
+            let (reacts, frame) = (round % 4 != 0, u64::from(other()) * 977);
+            let lanes = Lanes {
+                mat: &mat[..m],
+                temps: &temps[..m],
+                touches: &touches[..m],
+                ids: &ids[..m],
+                x: &x[..m],
+                y: &y[..m],
+            };
+            let (mut scalar, mut vector) = (mv.clone(), mv.clone());
+            let (mut f_scalar, mut f_vector) = ([9u8; RUN], [9u8; RUN]);
+            first_fates(&mut f_scalar[..m], &mut scalar, lanes, &t, th, &p, (reacts, frame), false);
+            first_fates(&mut f_vector[..m], &mut vector, lanes, &t, th, &p, (reacts, frame), true);
+            assert_eq!(f_vector, f_scalar, "round {round}");
+            let bits = |v: &[f32; RUN]| v.map(f32::to_bits);
+            for (a, b) in
+                [(&vector.nx, &scalar.nx), (&vector.ny, &scalar.ny), (&vector.qx, &scalar.qx), (&vector.qy, &scalar.qy)]
+            {
+                assert_eq!(bits(a), bits(b), "round {round}");
+            }
+            for j in 0..m {
+                counts[f_scalar[j] as usize] += 1;
+                settled += usize::from(scalar.qx[j].to_bits() == 0 && mv.qx[j].to_bits() != 0);
+            }
+        }
+        let [store, faded, _, undecided] = counts;
+        assert!(store > 2000 && faded > 2000 && undecided > 2000 && settled > 500, "{counts:?}, {settled} settled");
     }
 }
