@@ -269,8 +269,8 @@ fn free_moves(
     let (vx, vy, kx, ky) = (&run.vx[..m], &run.vy[..m], &run.kx[..m], &run.ky[..m]);
     // What the unchecked samples below rely on (`cut_tables` asserted it already; this is free).
     assert!(!field.values().is_empty());
-    // Two lane loops: the velocities first, then the free space and the moves (as one loop,
-    // the compiler ran it one particle at a time).
+    // Three lane loops: the kicked velocities, their motion, then the free space and the moves
+    // (as one loop, the compiler ran it one particle at a time).
     for j in 0..m {
         let mt = mat[j] as usize & 63;
         let mass = tables.mass[mt];
@@ -685,13 +685,13 @@ fn first_fates(
     }
 }
 
-/// [`first_fates`] for the lanes `0..` a multiple of eight below the run's length, in AVX2, with
-/// the same operations (so the same bits): the table reads as gathers, [`Calm::is_calm`] with
-/// the touch masks in 64-bit lanes, [`chance_draw`]'s hash in 64-bit lanes (its product built
-/// from 32-bit ones: AVX2 has no 64-bit multiply) and [`usable`] as [`store_lanes_avx2`] has
-/// it; `mv`'s settled lanes written with blends. Returns where the scalar loop takes over.
-/// (The compiler ran the loop one particle at a time, with branches, as it did the
-/// store loop.)
+/// [`first_fates`] for the lanes `0..` a multiple of eight below the run's length, in AVX2,
+/// with the same operations (so the same bits): the table reads as gathers,
+/// [`reactions::Calm::is_calm`] with the touch masks in 64-bit lanes, [`chance_draw`]'s hash in
+/// 64-bit lanes (its product built from 32-bit ones: AVX2 has no 64-bit multiply) and
+/// [`usable`] as [`store_lanes_avx2`] has it; `mv`'s settled lanes written with blends.
+/// Returns where the scalar loop takes over. (The compiler ran the loop one particle at a
+/// time, with branches, as it did the store loop.)
 ///
 /// # Safety
 /// The CPU has AVX2.
@@ -853,8 +853,9 @@ struct Before<'a> {
     key: &'a [u32],
 }
 
-/// What [`run_effects`] stores for a run, lane by lane, from each lane's fate, into `mv` (new
-/// position, previous position, key). A function of its own for the reason [`free_moves`] is.
+/// What [`run_effects`] stores for a run, lane by lane, from each lane's fate and its moves in
+/// `mv`, into `st` (new position, previous position, key). A function of its own for the
+/// reason [`free_moves`] is.
 #[inline(always)]
 fn stored(st: &mut Moves, mv: &Moves, fate: &[u8], b: Before, tables: &LaneTables, margin: f32, shape: &GridShape) {
     let m = fate.len();
