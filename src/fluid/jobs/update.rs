@@ -437,8 +437,6 @@ unsafe fn store_lanes_avx2(
     let whole = m / 8 * 8;
     let last = p.radius.len() as i32 - 1;
     let s = _mm256_set1_ps;
-    let abs = _mm256_castsi256_ps(_mm256_set1_epi32(i32::MAX));
-    let finite = |v: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(v, abs), s(f32::INFINITY));
     let cells = |v: __m256, n: usize| {
         let c =
             _mm256_min_ps(_mm256_max_ps(_mm256_mul_ps(v, s(shape.inv_cell)), _mm256_setzero_ps()), s((n - 1) as f32));
@@ -451,17 +449,7 @@ unsafe fn store_lanes_avx2(
             let (nx, ny) = (ld(mv.nx.as_ptr()), ld(mv.ny.as_ptr()));
             let (vxj, vyj) = (ld(vx.as_ptr()), ld(vy.as_ptr()));
             let (xj, yj) = (ld(x.as_ptr()), ld(y.as_ptr()));
-            let outside = _mm256_or_ps(
-                _mm256_or_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(nx, s(-1.0)), _mm256_cmp_ps::<_CMP_LT_OQ>(ny, s(-1.0))),
-                _mm256_or_ps(
-                    _mm256_cmp_ps::<_CMP_GT_OQ>(nx, s(p.width + 1.0)),
-                    _mm256_cmp_ps::<_CMP_GT_OQ>(ny, s(p.height + 1.0)),
-                ),
-            );
-            let ok = _mm256_andnot_ps(
-                outside,
-                _mm256_and_ps(_mm256_and_ps(finite(nx), finite(ny)), _mm256_and_ps(finite(vxj), finite(vyj))),
-            );
+            let ok = usable_avx2((nx, ny), (vxj, vyj), p);
             let mt = _mm256_min_epi32(
                 _mm256_cvtepu8_epi32(_mm_loadl_epi64(mat.as_ptr().add(j).cast())),
                 _mm256_set1_epi32(last),
@@ -488,6 +476,32 @@ unsafe fn store_lanes_avx2(
         }
     }
     whole
+}
+
+/// [`usable`] for eight lanes: positions `n`, velocities `v`; all ones where usable.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn usable_avx2(
+    (nx, ny): (std::arch::x86_64::__m256, std::arch::x86_64::__m256),
+    (vx, vy): (std::arch::x86_64::__m256, std::arch::x86_64::__m256),
+    p: &StepParams,
+) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    let s = _mm256_set1_ps;
+    let abs = _mm256_castsi256_ps(_mm256_set1_epi32(i32::MAX));
+    let finite = |v: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(v, abs), s(f32::INFINITY));
+    let outside = _mm256_or_ps(
+        _mm256_or_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(nx, s(-1.0)), _mm256_cmp_ps::<_CMP_LT_OQ>(ny, s(-1.0))),
+        _mm256_or_ps(
+            _mm256_cmp_ps::<_CMP_GT_OQ>(nx, s(p.width + 1.0)),
+            _mm256_cmp_ps::<_CMP_GT_OQ>(ny, s(p.height + 1.0)),
+        ),
+    );
+    _mm256_andnot_ps(
+        outside,
+        _mm256_and_ps(_mm256_and_ps(finite(nx), finite(ny)), _mm256_and_ps(finite(vx), finite(vy))),
+    )
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -714,8 +728,6 @@ unsafe fn first_fates_avx2(
     let (touch, open, below, above) = tables.calm.tables();
     let s = _mm256_set1_ps;
     let i = _mm256_set1_epi32;
-    let abs = _mm256_castsi256_ps(i(i32::MAX));
-    let finite = |v: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(v, abs), s(f32::INFINITY));
     let key = frame.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ((0xFADE_u64) << 40);
     // The low 64 bits of a · b, lane by lane, from 32-bit products.
     let mul64 = |a: __m256i, b: __m256i| {
@@ -793,17 +805,7 @@ unsafe fn first_fates_avx2(
                 _mm256_cmp_ps::<_CMP_LT_OQ>(r, fade),
             );
             let (nx, ny, qx, qy) = (ld(mv.nx.as_ptr()), ld(mv.ny.as_ptr()), ld(mv.qx.as_ptr()), ld(mv.qy.as_ptr()));
-            let outside = _mm256_or_ps(
-                _mm256_or_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(nx, s(-1.0)), _mm256_cmp_ps::<_CMP_LT_OQ>(ny, s(-1.0))),
-                _mm256_or_ps(
-                    _mm256_cmp_ps::<_CMP_GT_OQ>(nx, s(p.width + 1.0)),
-                    _mm256_cmp_ps::<_CMP_GT_OQ>(ny, s(p.height + 1.0)),
-                ),
-            );
-            let ok = _mm256_andnot_ps(
-                outside,
-                _mm256_and_ps(_mm256_and_ps(finite(nx), finite(ny)), _mm256_and_ps(finite(qx), finite(qy))),
-            );
+            let ok = usable_avx2((nx, ny), (qx, qy), p);
             let clear = nonzero(_mm256_cvtepu8_epi32(_mm_loadl_epi64(mv.clear.as_ptr().add(j).cast())));
             let moved = _mm256_and_si256(
                 _mm256_and_si256(_mm256_andnot_si256(event, _mm256_and_si256(mobile, clear)), calm),
@@ -895,6 +897,34 @@ mod tests {
     use super::*;
     use crate::fluid::settings::WallSettings;
 
+    /// A lane test's value from the random word `r`: one of `specials` one time in `every`,
+    /// else uniform in -5..span - 5.
+    fn lane_value(r: u32, every: u32, specials: &[f32], span: f32) -> f32 {
+        if r.is_multiple_of(every) {
+            specials[(r / every) as usize % specials.len()]
+        } else {
+            (r % 100_000) as f32 / 100_000.0 * span - 5.0
+        }
+    }
+
+    /// The step constants of the lane tests: a 200 × 120 stage, three materials of `radius`.
+    fn lane_params(radius: &[f32; 3]) -> StepParams<'_> {
+        StepParams {
+            gravity: Vec2::ZERO,
+            time_ratio: 1.0,
+            drag: 0.0,
+            max_speed: 8.0,
+            wall: WallSettings::default(),
+            radius,
+            gravity_scale: &[1.0; 3],
+            damping: &[0.0; 3],
+            margin: 0.25,
+            pic: 0.05,
+            width: 200.0,
+            height: 120.0,
+        }
+    }
+
     /// The AVX2 store lanes give [`store_lane`]'s bits on every lane: random positions inside,
     /// at and beyond the stage and the grid, NaN and infinite positions and velocities, every
     /// material (and ids past the table, which are clamped), so that both outcomes of the
@@ -908,30 +938,10 @@ mod tests {
         let mut next = crate::test_rng::xorshift32(0x51de_0c4a);
         let mut other = crate::test_rng::xorshift32(0x0c4a_51de);
         let radius = [0.5f32, 0.75, 0.3];
-        let p = StepParams {
-            gravity: Vec2::ZERO,
-            time_ratio: 1.0,
-            drag: 0.0,
-            max_speed: 8.0,
-            wall: WallSettings::default(),
-            radius: &radius,
-            gravity_scale: &[1.0; 3],
-            damping: &[0.0; 3],
-            margin: 0.25,
-            pic: 0.05,
-            width: 200.0,
-            height: 120.0,
-        };
+        let p = lane_params(&radius);
         let shape = GridShape::new(200, 120, 4.0);
         let specials = [f32::NAN, f32::INFINITY, -f32::INFINITY, -1.0, 201.0, -0.0, 1e30, 3.999_999_8];
-        let mut value = |span: f32| {
-            let r = next();
-            if r.is_multiple_of(11) {
-                specials[(r / 11) as usize % specials.len()]
-            } else {
-                (r % 100_000) as f32 / 100_000.0 * span - 5.0
-            }
-        };
+        let mut value = |span: f32| lane_value(next(), 11, &specials, span);
         let (mut kept, mut lost) = (0, 0);
         for _ in 0..200 {
             let mut lanes = Moves::default();
@@ -983,32 +993,12 @@ mod tests {
         let mut next = crate::test_rng::xorshift32(0x7a7e_f00d);
         let mut other = crate::test_rng::xorshift32(0xf00d_7a7e);
         let radius = [0.5f32; 3];
-        let p = StepParams {
-            gravity: Vec2::ZERO,
-            time_ratio: 1.0,
-            drag: 0.0,
-            max_speed: 8.0,
-            wall: WallSettings::default(),
-            radius: &radius,
-            gravity_scale: &[1.0; 3],
-            damping: &[0.0; 3],
-            margin: 0.25,
-            pic: 0.05,
-            width: 200.0,
-            height: 120.0,
-        };
+        let p = lane_params(&radius);
         let specials = [f32::NAN, f32::INFINITY, -f32::INFINITY, -1.0, 201.0, 121.0, -0.0, 1e30];
         let mut counts = [0usize; 4];
         let mut settled = 0;
         for round in 0..400 {
-            let mut value = |span: f32| {
-                let r = next();
-                if r.is_multiple_of(9) {
-                    specials[(r / 9) as usize % specials.len()]
-                } else {
-                    (r % 100_000) as f32 / 100_000.0 * span - 5.0
-                }
-            };
+            let mut value = |span: f32| lane_value(next(), 9, &specials, span);
             let mut t = LaneTables {
                 mass: [1.0; 64],
                 radius: [0.5; 64],
