@@ -13,9 +13,11 @@ pub(crate) struct Key(pub u32);
 pub(crate) const MAX_CELLS: usize = 1 << 14;
 
 impl Key {
-    #[cfg(test)]
-    pub fn new(cx0: usize, cy0: usize, wide: bool, tall: bool) -> Key {
-        Key(cx0 as u32 | (cy0 as u32) << 14 | (wide as u32) << 28 | (tall as u32) << 29)
+    /// The key of a range from cell (cx0, cy0), one cell wider and taller where `wide` and
+    /// `tall` say. In u32, not usize: through usize, lane loops of keys ran scalar.
+    #[inline(always)]
+    pub fn new(cx0: u32, cy0: u32, wide: bool, tall: bool) -> Key {
+        Key(cx0 | cy0 << 14 | u32::from(wide) << 28 | u32::from(tall) << 29)
     }
     #[inline(always)]
     pub fn cx0(self) -> usize {
@@ -69,8 +71,7 @@ impl GridShape {
         };
         let (cx0, cx1) = (fx(x - reach, self.gw), fx(x + reach, self.gw));
         let (cy0, cy1) = (fx(y - reach, self.gh), fx(y + reach, self.gh));
-        // Key::new's bits, in 32-bit lanes: through usize, lane loops of keys ran scalar.
-        Key(cx0 as u32 | (cy0 as u32) << 14 | u32::from(cx1 > cx0) << 28 | u32::from(cy1 > cy0) << 29)
+        Key::new(cx0 as u32, cy0 as u32, cx1 > cx0, cy1 > cy0)
     }
 }
 

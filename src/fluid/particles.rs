@@ -514,8 +514,13 @@ mod tests {
             };
             for key in &mut p.key {
                 let (cx, cy) = ((rnd() % gw as u32) as usize, (rnd() % gh as u32) as usize);
-                *key =
-                    Key::new(cx, cy, cx + 1 < gw && rnd().is_multiple_of(3), cy + 1 < gh && rnd().is_multiple_of(3)).0;
+                *key = Key::new(
+                    cx as u32,
+                    cy as u32,
+                    cx + 1 < gw && rnd().is_multiple_of(3),
+                    cy + 1 < gh && rnd().is_multiple_of(3),
+                )
+                .0;
             }
             let before = p.key.clone();
             let (mut scratch, mut buf) = (SortScratch::default(), Vec::new());

@@ -1183,8 +1183,7 @@ mod tests {
         let temp: Vec<f32> = (0..m).map(|_| f(900.0)).collect();
         let mut next = xorshift(0x0dd_ba11u32);
         let material: Vec<u8> = (0..m).map(|_| (next() % 3) as u8).collect();
-        let key: Vec<u32> =
-            (0..m).map(|_| Key::new((next() % 9) as usize, (next() % 9) as usize, false, true).0).collect();
+        let key: Vec<u32> = (0..m).map(|_| Key::new(next() % 9, next() % 9, false, true).0).collect();
         let id: Vec<u32> = (0..m as u32).map(|k| k * 7 + 1).collect();
         let p = PairParams {
             stiffness: 0.3,
@@ -1325,8 +1324,7 @@ mod tests {
             let bias: Vec<f32> = (0..n).map(|_| f(next(), 0.2)).collect();
             let one_material = round % 2 == 0;
             let material: Vec<u8> = (0..n).map(|_| if one_material { 1 } else { (next() % 3) as u8 }).collect();
-            let key: Vec<u32> =
-                (0..n).map(|_| Key::new((next() % 2) as usize, (next() % 2) as usize, false, false).0).collect();
+            let key: Vec<u32> = (0..n).map(|_| Key::new(next() % 2, next() % 2, false, false).0).collect();
             let id: Vec<u32> = (0..n as u32).collect();
             let temp: Vec<f32> = (0..n).map(|_| f(next(), 1000.0)).collect();
             let inp = Inputs {

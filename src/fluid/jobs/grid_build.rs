@@ -158,7 +158,7 @@ mod tests {
 
     /// A key at cell (cx, cy), wide and tall at random where the grid has room.
     fn key_at(cx: usize, cy: usize, (gw, gh): (usize, usize), rnd: &mut impl FnMut() -> usize) -> u32 {
-        Key::new(cx, cy, cx + 1 < gw && rnd().is_multiple_of(2), cy + 1 < gh && rnd().is_multiple_of(2)).0
+        Key::new(cx as u32, cy as u32, cx + 1 < gw && rnd().is_multiple_of(2), cy + 1 < gh && rnd().is_multiple_of(2)).0
     }
 
     /// The definition: per cell of rows `gy0..gy1` of a grid `gw` wide, the keys (by index, in
