@@ -134,14 +134,24 @@ fn terrain_known(id: u8) -> Result<(), FluidError> {
     }
 }
 
+/// The part of [`chance_draw`]'s hash input that the frame and the salt give (the id is xored
+/// into it).
+#[inline]
+pub(crate) fn draw_key(frame: u64, salt: u32) -> u64 {
+    frame.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ((salt as u64) << 40)
+}
+
+/// The multipliers of [`chance_draw`]'s finaliser (the update's AVX2 lanes take them too).
+pub(crate) const DRAW_MULTIPLIERS: [u64; 2] = [0xff51_afd7_ed55_8ccd, 0xc4ce_b9fe_1a85_ec53];
+
 /// A uniform draw in 0..1 from a particle id, a frame and a salt: the same whoever computes it.
 #[inline]
 pub(crate) fn chance_draw(id: u32, frame: u64, salt: u32) -> f32 {
-    let mut h = (id as u64) ^ frame.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ((salt as u64) << 40);
+    let mut h = (id as u64) ^ draw_key(frame, salt);
     h ^= h >> 33;
-    h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    h = h.wrapping_mul(DRAW_MULTIPLIERS[0]);
     h ^= h >> 33;
-    h = h.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
+    h = h.wrapping_mul(DRAW_MULTIPLIERS[1]);
     h ^= h >> 33;
     (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
 }

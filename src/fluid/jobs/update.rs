@@ -131,6 +131,9 @@ const LOST: u8 = 2;
 /// Not yet known: [`effects_one`] decides.
 const UNDECIDED: u8 = 3;
 
+/// The salt of a fading particle's draw (see `reactions::chance_draw`).
+const FADE_SALT: u32 = 0xFADE;
+
 /// A run's temperatures and touch masks where the stage keeps none.
 static NO_TEMPERATURES: [f32; RUN] = [0.0; RUN];
 static NO_TOUCHES: [u64; RUN] = [0; RUN];
@@ -596,7 +599,7 @@ fn effects_one(
     let mat = o.material[k] as usize;
     let pos = Vec2::new(o.x[k], o.y[k]);
     let id = fx.id[k];
-    if e.fade[mat] > 0.0 && chance_draw(id, e.frame, 0xFADE) < e.fade[mat] {
+    if e.fade[mat] > 0.0 && chance_draw(id, e.frame, FADE_SALT) < e.fade[mat] {
         return FADED;
     }
     let (np, nv) = if e.mobile[mat] {
@@ -681,7 +684,7 @@ fn first_fates(
         let (mobile, fade) = (tables.mobile[mt] != 0, tables.fade[mt]);
         let event = (tables.liquid[mt] != 0) & (mv.change[j] > th);
         let calm = !reactions | tables.calm.is_calm(mat[j] as usize, temps[j], touches[j]);
-        let faded = (fade > 0.0) & (chance_draw(ids[j], frame, 0xFADE) < fade);
+        let faded = (fade > 0.0) & (chance_draw(ids[j], frame, FADE_SALT) < fade);
         let moved = mobile & mv.clear[j] & !event & calm & usable(np, nv, p);
         // A solid with nothing to react to stays where it is, at rest.
         let settled = !mobile & calm;
@@ -728,7 +731,7 @@ unsafe fn first_fates_avx2(
     let (touch, open, below, above) = tables.calm.tables();
     let s = _mm256_set1_ps;
     let i = _mm256_set1_epi32;
-    let key = frame.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ((0xFADE_u64) << 40);
+    let key = reactions::draw_key(frame, FADE_SALT);
     // The low 64 bits of a · b, lane by lane, from 32-bit products.
     let mul64 = |a: __m256i, b: __m256i| {
         let lo = _mm256_mul_epu32(a, b);
@@ -738,8 +741,7 @@ unsafe fn first_fates_avx2(
         );
         _mm256_add_epi64(lo, _mm256_slli_epi64::<32>(cross))
     };
-    let (c1, c2) =
-        (_mm256_set1_epi64x(0xff51_afd7_ed55_8ccd_u64 as i64), _mm256_set1_epi64x(0xc4ce_b9fe_1a85_ec53_u64 as i64));
+    let [c1, c2] = reactions::DRAW_MULTIPLIERS.map(|c| _mm256_set1_epi64x(c as i64));
     // The low 32 bits of four 64-bit lanes, in the low half.
     let low_words = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
     let halves = |lo: __m256i, hi: __m256i| {
@@ -787,7 +789,7 @@ unsafe fn first_fates_avx2(
             } else {
                 i(-1)
             };
-            // `chance_draw(id, frame, 0xFADE)` in two halves of four 64-bit lanes.
+            // `chance_draw(id, frame, FADE_SALT)` in two halves of four 64-bit lanes.
             let draw = |k: usize| {
                 let id = _mm256_cvtepu32_epi64(_mm_loadu_si128(l.ids.as_ptr().add(j + 4 * k).cast()));
                 let mut h = _mm256_xor_si256(id, _mm256_set1_epi64x(key as i64));
