@@ -105,10 +105,33 @@ pub(crate) fn round_up(n: usize, m: usize) -> usize {
     n.div_ceil(m) * m
 }
 
+/// Known distances for the cells of a window outside `inner`: the field before an edit, whose
+/// values there the edit cannot change.
+pub(crate) struct Ring<'a> {
+    /// The rectangle the transform must compute; the window's cells around it are pinned.
+    pub inner: Rect,
+    /// The field's values (row-major, `width` per row).
+    pub values: &'a [f32],
+    pub width: usize,
+    /// Cell units per pixel.
+    pub scale: f32,
+    /// The field's saturation: a value this large pins "no path".
+    pub sat: f32,
+}
+
 /// Runs seed + sweeps over `win` (a rectangle of `wall`), leaving in the buffers (see
 /// [`Buffers::row`]) each pixel's chamfer distance to the nearest other-class pixel, in cell
 /// units. Seeds look at the whole map, so a window sees exactly the seeds a full compute sees.
-pub(crate) fn transform<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &mut Buffers<C>) {
+///
+/// With a `ring` (integer cells only), the cells of `win` outside `ring.inner` start from the
+/// ring's distances instead of the seeds. Then `win` need only reach the mask's radius
+/// ([`PAD`]) beyond `inner` for `inner` to come out exact, instead of the band's reach: a
+/// shortest path from a seed outside `win` into `inner` crosses the ring in steps of at most
+/// `PAD` px, so it passes a ring cell, whose pinned distance is the length of the path's part
+/// up to it (sub-paths of shortest paths are shortest), and every pinned value is a real
+/// distance, so none undercuts one. Only integer sums are exact in any order; f32 cells keep
+/// their textbook raster rounding only over the full reach.
+pub(crate) fn transform<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &mut Buffers<C>, ring: Option<&Ring>) {
     let (ww, wh) = (win.width(), win.height());
     b.stride = COLPAD + round_up(ww, CHUNK) + COLPAD;
     let shape = (b.stride, wh + 2 * PAD);
@@ -129,6 +152,10 @@ pub(crate) fn transform<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &
     }
     b.bits.compute(wall, win, &taps.steps);
     C::write_seeds(&b.bits, &taps.weights, ww, wh, d, b.stride);
+    if let Some(ring) = ring {
+        assert!(C::EXACT_SUMS, "a pinned ring needs exact sums");
+        pin_ring(ring, win, d, b.stride);
+    }
     let (f, h, t, st) = (&taps.forward[..], taps.horizontal, &mut b.tmp[..], b.stride);
     if C::EXACT_SUMS {
         // Integer cells run each shipped mask with its own tap count (a padding tap costs a
@@ -150,6 +177,37 @@ pub(crate) fn transform<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &
             _ => sweep_n::<C, 16>(d, st, ww, wh, f, h, t),
         }
     }
+}
+
+/// Writes the ring's distances (in cell units) into the window's cells outside `ring.inner`.
+fn pin_ring<C: Cell>(ring: &Ring, win: Rect, d: &mut [C], stride: usize) {
+    let inner = ring.inner;
+    let cell = |v: f32| ring_cell::<C>(v, ring.scale, ring.sat);
+    for y in win.y0..win.y1 {
+        let row = &mut d[(y - win.y0 + PAD) * stride + COLPAD..][..win.width()];
+        let values = &ring.values[y * ring.width + win.x0..y * ring.width + win.x1];
+        let inside = (inner.y0..inner.y1).contains(&y);
+        let (a, b) = if inside { (inner.x0 - win.x0, inner.x1 - win.x0) } else { (0, 0) };
+        for (c, &v) in row[..a].iter_mut().zip(&values[..a]) {
+            *c = cell(v);
+        }
+        let (row, values) = if inside { (&mut row[b..], &values[b..]) } else { (row, values) };
+        for (c, &v) in row.iter_mut().zip(values) {
+            *c = cell(v);
+        }
+    }
+}
+
+/// A stored field value back in cell units. The value is `units / scale - 0.5` (sign aside),
+/// rounded twice in f32: far closer than half a unit to the true sum for any distance a band
+/// allows, so rounding recovers the sum exactly. A saturated value gives "no path": every path
+/// through it is at least as long, so whatever it would reach saturates anyway.
+#[inline(always)]
+pub(crate) fn ring_cell<C: Cell>(value: f32, scale: f32, sat: f32) -> C {
+    let v = value.abs();
+    // Adding a half and truncating rounds the (positive) units without a call to `roundf`.
+    let units = ((v + 0.5) * scale + 0.5) as u32;
+    if v < sat { C::from_weight(units) } else { C::INF }
 }
 
 /// Seeds every window pixel (and the cells up to the next whole chunk) from the seed bits: the
@@ -258,6 +316,35 @@ fn taps_row<C: Cell, const N: usize>(d: &mut [C], r: usize, width: usize, offs: 
                 }
             }
             std::ptr::write_unaligned(at.cast(), v);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::signed_value;
+
+    #[test]
+    fn a_stored_value_gives_back_its_exact_cell_units() {
+        // Every shipped scale (Manhattan 1, 3-4 3, 5-7-11 5, 7x7 12), every sum from one pixel
+        // (no distance is shorter) to past the band, both signs: exact, no tolerance (the units
+        // are integers).
+        for scale in [1u32, 3, 5, 12] {
+            let inv = 1.0 / scale as f32;
+            for band in [1.5f32, 16.0, 2000.0] {
+                for units in scale..((band + 1.0) * scale as f32) as u32 {
+                    for wall in [false, true] {
+                        let v = signed_value(wall, units as f32 * inv, band);
+                        let back: u32 = ring_cell(v, scale as f32, band);
+                        if v.abs() < band {
+                            assert_eq!(back, units, "scale {scale} band {band} value {v}");
+                        } else {
+                            assert_eq!(back, u32::INF, "scale {scale} band {band}: {units} saturates");
+                        }
+                    }
+                }
+            }
         }
     }
 }

@@ -139,7 +139,7 @@ impl FieldEngine {
                 }
                 _ => exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact),
             },
-            _ => self.chamfer_region(wall, full, full, field),
+            _ => self.chamfer_region(wall, full, None, field),
         }
         self.base = Some((w, h));
     }
@@ -193,15 +193,18 @@ impl FieldEngine {
                 Ok(touched)
             }
             _ => {
-                let window = touched.expand(reach, w, h);
-                self.chamfer_region(wall, window, touched, field);
+                self.chamfer_region(wall, touched, Some(reach), field);
                 Ok(touched)
             }
         }
     }
 
-    /// Runs the chamfer kernel over `window` and writes the values of `out` (inside it).
-    fn chamfer_region(&mut self, wall: &WallMap, window: Rect, out: Rect, field: &mut DistanceField) {
+    /// Runs the chamfer kernel and writes the values of `out`. A full compute (`reach` None) runs
+    /// it over `out`. An update (`reach`: how far the band lets a distance reach) keeps the field
+    /// outside `out`, which the edit did not change: integer cells pin a ring of it around `out`
+    /// (see [`chamfer::Ring`]), so the kernel's window is `out` and the mask's radius; f32 cells
+    /// run over `out` and the whole reach.
+    fn chamfer_region(&mut self, wall: &WallMap, out: Rect, reach: Option<usize>, field: &mut DistanceField) {
         let (w, h) = (wall.width(), wall.height());
         let sat = self.settings.saturation(w, h);
         let algo = self.settings.algorithm;
@@ -211,8 +214,9 @@ impl FieldEngine {
             Algorithm::Chamfer5711 => &chamfer_5_7_11::MASK,
             Algorithm::Chamfer7x7 => &chamfer_7x7::MASK,
             _ => {
+                let window = reach.map_or(out, |r| out.expand(r, w, h));
                 let taps = self.scratch.tf.get_or_insert_with(euclid_3x3::taps);
-                chamfer::transform(wall, window, taps, &mut self.scratch.cf);
+                chamfer::transform(wall, window, taps, &mut self.scratch.cf, None);
                 write_region(wall, window, out, &self.scratch.cf, 1.0, sat, field);
                 return;
             }
@@ -224,13 +228,17 @@ impl FieldEngine {
             None => (w + h + 4) as f64 * mask.horizontal as f64,
         };
         let scale = mask.scale as f32;
+        let window = if reach.is_some() { out.expand(chamfer::PAD, w, h) } else { out };
+        // The ring's values are read before any of `out` is written (the ring lies outside it).
+        let ring = chamfer::Ring { inner: out, values: field.values(), width: w, scale, sat };
+        let ring = reach.map(|_| &ring);
         if longest_units < 65_000.0 {
             let taps = self.scratch.t16.get_or_insert_with(|| Taps::from_mask(mask));
-            chamfer::transform(wall, window, taps, &mut self.scratch.c16);
+            chamfer::transform(wall, window, taps, &mut self.scratch.c16, ring);
             write_region(wall, window, out, &self.scratch.c16, scale, sat, field);
         } else {
             let taps = self.scratch.t32.get_or_insert_with(|| Taps::from_mask(mask));
-            chamfer::transform(wall, window, taps, &mut self.scratch.c32);
+            chamfer::transform(wall, window, taps, &mut self.scratch.c32, ring);
             write_region(wall, window, out, &self.scratch.c32, scale, sat, field);
         }
     }
