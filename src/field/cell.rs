@@ -9,6 +9,8 @@ pub(crate) trait Cell: Copy + PartialEq + PartialOrd + Send + Sync + 'static {
     /// "No path": the identity of `min`.
     const INF: Self;
     fn from_weight(w: u32) -> Self;
+    /// A non-negative distance in cell units: rounded to the nearest integer for integer cells.
+    fn from_units(u: f32) -> Self;
     /// `self + w`, never wrapping past `INF`'s meaning.
     fn plus(self, w: Self) -> Self;
     fn min_of(self, other: Self) -> Self;
@@ -158,6 +160,11 @@ impl Cell for u16 {
         w.min(u16::MAX as u32 - 1) as u16
     }
     #[inline(always)]
+    fn from_units(u: f32) -> u16 {
+        // Adding a half and truncating rounds without a call to `roundf`.
+        Self::from_weight((u + 0.5) as u32)
+    }
+    #[inline(always)]
     fn plus(self, w: u16) -> u16 {
         self.saturating_add(w)
     }
@@ -218,6 +225,10 @@ impl Cell for u32 {
         w.min(U32_INF)
     }
     #[inline(always)]
+    fn from_units(u: f32) -> u32 {
+        Self::from_weight((u + 0.5) as u32)
+    }
+    #[inline(always)]
     fn plus(self, w: u32) -> u32 {
         // Both operands are <= 2^30, so the sum fits; clamp keeps "no path" absorbing.
         (self + w).min(U32_INF)
@@ -245,6 +256,10 @@ impl Cell for f32 {
     const EXACT_SUMS: bool = false;
     fn from_weight(w: u32) -> f32 {
         w as f32
+    }
+    #[inline(always)]
+    fn from_units(u: f32) -> f32 {
+        u
     }
     #[inline(always)]
     fn plus(self, w: f32) -> f32 {

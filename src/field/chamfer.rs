@@ -119,19 +119,39 @@ pub(crate) struct Ring<'a> {
     pub sat: f32,
 }
 
+/// The largest step of a mask (L∞, px): how far a window must reach beyond a pinned ring's
+/// inside for every tap of the inside to read the window.
+pub(crate) fn radius<C>(taps: &Taps<C>) -> usize {
+    taps.forward.iter().map(|&(dx, dy, _)| dx.unsigned_abs().max(dy.unsigned_abs()) as usize).fold(1, usize::max)
+}
+
 /// Runs seed + sweeps over `win` (a rectangle of `wall`), leaving in the buffers (see
 /// [`Buffers::row`]) each pixel's chamfer distance to the nearest other-class pixel, in cell
 /// units. Seeds look at the whole map, so a window sees exactly the seeds a full compute sees.
 ///
-/// With a `ring` (integer cells only), the cells of `win` outside `ring.inner` start from the
-/// ring's distances instead of the seeds. Then `win` need only reach the mask's radius
-/// ([`PAD`]) beyond `inner` for `inner` to come out exact, instead of the band's reach: a
-/// shortest path from a seed outside `win` into `inner` crosses the ring in steps of at most
-/// `PAD` px, so it passes a ring cell, whose pinned distance is the length of the path's part
-/// up to it (sub-paths of shortest paths are shortest), and every pinned value is a real
-/// distance, so none undercuts one. Only integer sums are exact in any order; f32 cells keep
-/// their textbook raster rounding only over the full reach.
-pub(crate) fn transform<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &mut Buffers<C>, ring: Option<&Ring>) {
+/// With a `ring`, the cells of `win` outside `ring.inner` start from known distances instead of
+/// the seeds. Then `win` need only reach the mask's [`radius`] beyond `inner` for `inner` to
+/// come out exactly as in a full compute, instead of the band's reach. Integer cells: a shortest
+/// path from a seed outside `win` into `inner` crosses the ring in steps no longer than the
+/// radius, so it passes a ring cell, whose pinned distance is the length of the path's part up
+/// to it (sub-paths of shortest paths are shortest), and every pinned value is a real distance,
+/// so none undercuts one. f32 cells keep the textbook raster sweep's rounding, which is not a
+/// shortest path: each pass's value at a pixel is the same minimum of the same f32 sums as in a
+/// full compute, as long as every neighbour it reads holds its full compute's value for that
+/// pass. So the ring holds the forward pass's values (kept in `fwd`, the map's plane of them)
+/// for the forward pass and the field's for the backward one. Saturated values pin "no path":
+/// whatever they reach saturates anyway (sums only grow).
+///
+/// With `fwd` (f32 cells), the forward pass's values of `ring.inner` (or of `win`, with no ring)
+/// are saved into it, for the next update.
+pub(crate) fn transform<C: Cell>(
+    wall: &WallMap,
+    win: Rect,
+    taps: &Taps<C>,
+    b: &mut Buffers<C>,
+    ring: Option<&Ring>,
+    fwd: Option<&mut [f32]>,
+) {
     let (ww, wh) = (win.width(), win.height());
     b.stride = COLPAD + round_up(ww, CHUNK) + COLPAD;
     let shape = (b.stride, wh + 2 * PAD);
@@ -152,40 +172,76 @@ pub(crate) fn transform<C: Cell>(wall: &WallMap, win: Rect, taps: &Taps<C>, b: &
     }
     b.bits.compute(wall, win, &taps.steps);
     C::write_seeds(&b.bits, &taps.weights, ww, wh, d, b.stride);
-    if let Some(ring) = ring {
-        assert!(C::EXACT_SUMS, "a pinned ring needs exact sums");
-        pin_ring(ring, win, d, b.stride);
+    let (st, t) = (b.stride, &mut b.tmp[..]);
+    assert!(C::EXACT_SUMS || ring.is_none() || fwd.is_some(), "an f32 ring needs the forward plane");
+    assert!(fwd.as_ref().is_none_or(|f| f.len() == wall.width() * wall.height()), "the forward plane is the map's");
+    if let Some(r) = ring {
+        match fwd.as_deref() {
+            Some(plane) if !C::EXACT_SUMS => {
+                // A stored forward value x is a distance as the field would store it, x - 0.5
+                // (exact in f32 for x >= 0.5, which every distance is).
+                pin_ring(r, win, plane, d, st, |x| ring_cell::<C>(x - 0.5, 1.0, r.sat));
+            }
+            _ => pin_ring(r, win, r.values, d, st, |v| ring_cell::<C>(v, r.scale, r.sat)),
+        }
     }
-    let (f, h, t, st) = (&taps.forward[..], taps.horizontal, &mut b.tmp[..], b.stride);
+    pass::<C>(d, st, ww, wh, taps, t, true);
+    if !C::EXACT_SUMS {
+        if let Some(plane) = fwd {
+            let save = ring.map_or(win, |r| r.inner);
+            let width = wall.width();
+            for y in save.y0..save.y1 {
+                let o = (y - win.y0 + PAD) * st + COLPAD + save.x0 - win.x0;
+                for (p, c) in plane[y * width + save.x0..y * width + save.x1].iter_mut().zip(&d[o..o + save.width()]) {
+                    *p = c.as_f32();
+                }
+            }
+        }
+        if let Some(r) = ring {
+            pin_ring(r, win, r.values, d, st, |v| ring_cell::<C>(v, r.scale, r.sat));
+        }
+    }
+    pass::<C>(d, st, ww, wh, taps, t, false);
+    if C::EXACT_SUMS {
+        // The chains run over whole chunks: the cells past the window's width (seeded "no path")
+        // only offer paths through pixels beside the window, never shorter than one inside it,
+        // and whole chunks let every window take the transposed chains.
+        C::chain_rows(d, PAD * st + COLPAD, st, wh, round_up(ww, CHUNK), taps.horizontal, t);
+    }
+}
+
+/// One vertical pass of [`sweeps`](pass_n) with the mask's tap count.
+fn pass<C: Cell>(d: &mut [C], st: usize, ww: usize, wh: usize, taps: &Taps<C>, t: &mut [C], down: bool) {
+    let (f, h) = (&taps.forward[..], taps.horizontal);
     if C::EXACT_SUMS {
         // Integer cells run each shipped mask with its own tap count (a padding tap costs a
         // load, an add and a min per chunk like a real one).
         match f.len() {
-            0 | 1 => sweep_n::<C, 1>(d, st, ww, wh, f, h, t),
-            2 | 3 => sweep_n::<C, 3>(d, st, ww, wh, f, h, t),
-            4..=7 => sweep_n::<C, 7>(d, st, ww, wh, f, h, t),
-            8..=15 => sweep_n::<C, 15>(d, st, ww, wh, f, h, t),
-            _ => sweep_n::<C, 16>(d, st, ww, wh, f, h, t),
+            0 | 1 => pass_n::<C, 1>(d, st, ww, wh, f, h, t, down),
+            2 | 3 => pass_n::<C, 3>(d, st, ww, wh, f, h, t, down),
+            4..=7 => pass_n::<C, 7>(d, st, ww, wh, f, h, t, down),
+            8..=15 => pass_n::<C, 15>(d, st, ww, wh, f, h, t, down),
+            _ => pass_n::<C, 16>(d, st, ww, wh, f, h, t, down),
         }
     } else {
         // f32 cells (Euclid 3×3, three taps) keep the padded counts: with exactly three, its
         // incremental update measured slower (r16 24.7 -> 26.9 us, Zen 2).
         match f.len() {
-            0 | 1 => sweep_n::<C, 1>(d, st, ww, wh, f, h, t),
-            2..=4 => sweep_n::<C, 4>(d, st, ww, wh, f, h, t),
-            5..=8 => sweep_n::<C, 8>(d, st, ww, wh, f, h, t),
-            _ => sweep_n::<C, 16>(d, st, ww, wh, f, h, t),
+            0 | 1 => pass_n::<C, 1>(d, st, ww, wh, f, h, t, down),
+            2..=4 => pass_n::<C, 4>(d, st, ww, wh, f, h, t, down),
+            5..=8 => pass_n::<C, 8>(d, st, ww, wh, f, h, t, down),
+            _ => pass_n::<C, 16>(d, st, ww, wh, f, h, t, down),
         }
     }
 }
 
-/// Writes the ring's distances (in cell units) into the window's cells outside `ring.inner`.
-fn pin_ring<C: Cell>(ring: &Ring, win: Rect, d: &mut [C], stride: usize) {
+/// Writes distances from `src` (row-major, `ring.width` per row), mapped to cells by `cell`,
+/// into the window's cells outside `ring.inner`.
+fn pin_ring<C: Cell>(ring: &Ring, win: Rect, src: &[f32], d: &mut [C], stride: usize, cell: impl Fn(f32) -> C) {
     let inner = ring.inner;
-    let cell = |v: f32| ring_cell::<C>(v, ring.scale, ring.sat);
     for y in win.y0..win.y1 {
         let row = &mut d[(y - win.y0 + PAD) * stride + COLPAD..][..win.width()];
-        let values = &ring.values[y * ring.width + win.x0..y * ring.width + win.x1];
+        let values = &src[y * ring.width + win.x0..y * ring.width + win.x1];
         let inside = (inner.y0..inner.y1).contains(&y);
         let (a, b) = if inside { (inner.x0 - win.x0, inner.x1 - win.x0) } else { (0, 0) };
         for (c, &v) in row[..a].iter_mut().zip(&values[..a]) {
@@ -200,14 +256,13 @@ fn pin_ring<C: Cell>(ring: &Ring, win: Rect, d: &mut [C], stride: usize) {
 
 /// A stored field value back in cell units. The value is `units / scale - 0.5` (sign aside),
 /// rounded twice in f32: far closer than half a unit to the true sum for any distance a band
-/// allows, so rounding recovers the sum exactly. A saturated value gives "no path": every path
+/// allows, so rounding recovers an integer sum exactly (f32 cells: scale 1, and `d - 0.5` is
+/// exact for every distance `d >= 0.5`, so adding the half back gives `d`). A saturated value gives "no path": every path
 /// through it is at least as long, so whatever it would reach saturates anyway.
 #[inline(always)]
 pub(crate) fn ring_cell<C: Cell>(value: f32, scale: f32, sat: f32) -> C {
     let v = value.abs();
-    // Adding a half and truncating rounds the (positive) units without a call to `roundf`.
-    let units = ((v + 0.5) * scale + 0.5) as u32;
-    if v < sat { C::from_weight(units) } else { C::INF }
+    if v < sat { C::from_units((v + 0.5) * scale) } else { C::INF }
 }
 
 /// Seeds every window pixel (and the cells up to the next whole chunk) from the seed bits: the
@@ -235,22 +290,23 @@ pub(crate) fn write_seeds<C: Cell>(bits: &SeedBits, weights: &[C], ww: usize, wh
     }
 }
 
-/// The sweeps. Integer cells: a downward pass with the taps from rows above, an upward pass with
-/// the mirrored taps, then the row chains — every row's chain independent of the others, so they
-/// overlap instead of waiting on each other. This order reaches every chamfer optimum: an optimal
-/// path uses the two mask steps that bracket its direction, and two such steps are never one
-/// downward and one upward (horizontal steps lie between), so the path can be taken as its
-/// downward moves, then its upward moves, then its horizontal ones, without leaving the
-/// rectangle spanned by its ends. Integer sums do not depend on the order, so this is exactly the
-/// textbook two-pass result. f32 cells keep the textbook raster order (chain inside each row), so
-/// that their rounding is the textbook's too.
+/// One vertical pass of the sweeps (`down`: from the top, with the taps from rows above; else
+/// from the bottom, with the mirrored taps). Integer cells: the downward pass, the upward pass,
+/// then the row chains ([`transform`] runs those) — every row's chain independent of the
+/// others, so they overlap instead of waiting on each other. This order reaches every chamfer
+/// optimum: an optimal path uses the two mask steps that bracket its direction, and two such
+/// steps are never one downward and one upward (horizontal steps lie between), so the path can
+/// be taken as its downward moves, then its upward moves, then its horizontal ones, without
+/// leaving the rectangle spanned by its ends. Integer sums do not depend on the order, so this
+/// is exactly the textbook two-pass result. f32 cells keep the textbook raster order (each
+/// row's chain right after its taps, in the pass), so that their rounding is the textbook's too.
 ///
 /// The taps are padded to `N` by taps of weight "no path", which change no minimum: a fixed tap
 /// count unrolls the tap loop (the shipped masks have 1, 3, 7 and 15 taps, each run with its own
 /// count, as a padding tap costs a load, an add and a min per chunk like a real one).
 #[allow(clippy::too_many_arguments)]
 #[multiversion(targets = "simd")]
-fn sweep_n<C: Cell, const N: usize>(
+fn pass_n<C: Cell, const N: usize>(
     d: &mut [C],
     stride: usize,
     ww: usize,
@@ -258,6 +314,7 @@ fn sweep_n<C: Cell, const N: usize>(
     forward: &[(i32, i32, C)],
     horizontal: C,
     tmp: &mut [C],
+    down: bool,
 ) {
     let raster = !C::EXACT_SUMS;
     let width = round_up(ww, CHUNK);
@@ -271,25 +328,22 @@ fn sweep_n<C: Cell, const N: usize>(
         ws[k] = w;
     }
     assert!(d.len() >= (wh + 2 * PAD) * stride, "cells inside the buffer");
-    for wy in 0..wh {
-        let r = (wy + PAD) * stride + COLPAD;
-        taps_row(d, r, width, &offs, &ws, 1);
-        if raster {
-            C::chain_forward(&mut d[r..r + ww], horizontal, tmp);
+    if down {
+        for wy in 0..wh {
+            let r = (wy + PAD) * stride + COLPAD;
+            taps_row(d, r, width, &offs, &ws, 1);
+            if raster {
+                C::chain_forward(&mut d[r..r + ww], horizontal, tmp);
+            }
         }
-    }
-    for wy in (0..wh).rev() {
-        let r = (wy + PAD) * stride + COLPAD;
-        taps_row(d, r, width, &offs, &ws, -1);
-        if raster {
-            C::chain_backward(&mut d[r..r + ww], horizontal, tmp);
+    } else {
+        for wy in (0..wh).rev() {
+            let r = (wy + PAD) * stride + COLPAD;
+            taps_row(d, r, width, &offs, &ws, -1);
+            if raster {
+                C::chain_backward(&mut d[r..r + ww], horizontal, tmp);
+            }
         }
-    }
-    if !raster {
-        // The chains run over whole chunks: the cells past the window's width (seeded "no path")
-        // only offer paths through pixels beside the window, never shorter than one inside it,
-        // and whole chunks let every window take the transposed chains.
-        C::chain_rows(d, PAD * stride + COLPAD, stride, wh, width, horizontal, tmp);
     }
 }
 

@@ -89,6 +89,9 @@ struct Scratch {
     t16: Option<Taps<u16>>,
     t32: Option<Taps<u32>>,
     tf: Option<Taps<f32>>,
+    /// Euclid 3×3 with a band: the forward pass's values of the last result, for the ring of its
+    /// next update (see `chamfer::transform`).
+    fwd: Vec<f32>,
     exact: exact::ExactScratch,
     jfa: Option<JfaRun>,
 }
@@ -200,23 +203,31 @@ impl FieldEngine {
     }
 
     /// Runs the chamfer kernel and writes the values of `out`. A full compute (`reach` None) runs
-    /// it over `out`. An update (`reach`: how far the band lets a distance reach) keeps the field
-    /// outside `out`, which the edit did not change: integer cells pin a ring of it around `out`
-    /// (see [`chamfer::Ring`]), so the kernel's window is `out` and the mask's radius; f32 cells
-    /// run over `out` and the whole reach.
+    /// it over `out`. An update (`reach` given) keeps the field outside `out`, which the edit did
+    /// not change, and pins a ring of it around `out` (see [`chamfer::Ring`]), so the kernel's
+    /// window is `out` and the mask's radius, not the whole reach.
     fn chamfer_region(&mut self, wall: &WallMap, out: Rect, reach: Option<usize>, field: &mut DistanceField) {
         let (w, h) = (wall.width(), wall.height());
         let sat = self.settings.saturation(w, h);
         let algo = self.settings.algorithm;
+        let update = reach.is_some();
         let mask: &Mask = match algo {
             Algorithm::Manhattan => &manhattan::MASK,
             Algorithm::Chamfer34 => &chamfer_3_4::MASK,
             Algorithm::Chamfer5711 => &chamfer_5_7_11::MASK,
             Algorithm::Chamfer7x7 => &chamfer_7x7::MASK,
             _ => {
-                let window = reach.map_or(out, |r| out.expand(r, w, h));
                 let taps = self.scratch.tf.get_or_insert_with(euclid_3x3::taps);
-                chamfer::transform(wall, window, taps, &mut self.scratch.cf, None);
+                // Only a banded field can be updated, so only it keeps the forward plane.
+                let fwd = &mut self.scratch.fwd;
+                if self.settings.band.is_some() && fwd.len() != w * h {
+                    fwd.clear();
+                    fwd.resize(w * h, f32::INFINITY);
+                }
+                let fwd = self.settings.band.map(|_| &mut fwd[..]);
+                let window = if update { out.expand(chamfer::radius(taps), w, h) } else { out };
+                let ring = chamfer::Ring { inner: out, values: field.values(), width: w, scale: 1.0, sat };
+                chamfer::transform(wall, window, taps, &mut self.scratch.cf, update.then_some(&ring), fwd);
                 write_region(wall, window, out, &self.scratch.cf, 1.0, sat, field);
                 return;
             }
@@ -228,17 +239,18 @@ impl FieldEngine {
             None => (w + h + 4) as f64 * mask.horizontal as f64,
         };
         let scale = mask.scale as f32;
-        let window = if reach.is_some() { out.expand(chamfer::PAD, w, h) } else { out };
         // The ring's values are read before any of `out` is written (the ring lies outside it).
         let ring = chamfer::Ring { inner: out, values: field.values(), width: w, scale, sat };
-        let ring = reach.map(|_| &ring);
+        let ring = update.then_some(&ring);
         if longest_units < 65_000.0 {
             let taps = self.scratch.t16.get_or_insert_with(|| Taps::from_mask(mask));
-            chamfer::transform(wall, window, taps, &mut self.scratch.c16, ring);
+            let window = if update { out.expand(chamfer::radius(taps), w, h) } else { out };
+            chamfer::transform(wall, window, taps, &mut self.scratch.c16, ring, None);
             write_region(wall, window, out, &self.scratch.c16, scale, sat, field);
         } else {
             let taps = self.scratch.t32.get_or_insert_with(|| Taps::from_mask(mask));
-            chamfer::transform(wall, window, taps, &mut self.scratch.c32, ring);
+            let window = if update { out.expand(chamfer::radius(taps), w, h) } else { out };
+            chamfer::transform(wall, window, taps, &mut self.scratch.c32, ring, None);
             write_region(wall, window, out, &self.scratch.c32, scale, sat, field);
         }
     }
