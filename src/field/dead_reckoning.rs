@@ -419,6 +419,15 @@ fn row_taps_range(
     }
 }
 
+/// Whether the row taps run as AVX2 chunks ([`super::dr_wave_avx2::tap_chunks`]): where AVX2 is
+/// present and AVX-512 is not (there the portable loop is compiled for AVX-512, as the row
+/// sweeps that run there were measured).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn avx2_taps() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && !std::arch::is_x86_feature_detected!("avx512f")
+}
+
 const IN_PLACE: u8 = 0;
 const FRESH: u8 = 1;
 const FROM: u8 = 2;
@@ -438,7 +447,37 @@ fn tap_pass<const MODE: u8>(
     let (cn, sd, sp) = (&cn[..w], &sd[..w], &sp[..w]);
     let (dd, dp) = (&mut dd[..w], &mut dp[..w]);
     let (id, ip) = if MODE == FROM { (&id[..w], &ip[..w]) } else { (id, ip) };
-    for i in 0..w {
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if avx2_taps() {
+        use super::dr_wave_avx2::{Best, tap_chunks};
+        let best = match MODE {
+            FRESH => Best::Fresh,
+            FROM => Best::From(id, ip),
+            _ => Best::InPlace,
+        };
+        // SAFETY: AVX2 is present (tested just above).
+        done = unsafe { tap_chunks(c, (cn, sd, sp), best, (&mut *dd, &mut *dp), (dx, wt, yi, ny, cutoff, x0)) };
+    }
+    tap_lanes::<MODE>(c, (cn, sd, sp), (id, ip), (dd, dp), (dx, wt, yi, ny, cutoff, x0), done);
+}
+
+/// [`tap_pass`]'s pixels from `from` on, one lane each (the compiler vectorises the loop).
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn tap_lanes<const MODE: u8>(
+    c: &[u8],
+    (cn, sd, sp): (&[u8], &[f32], &[u32]),
+    (id, ip): (&[f32], &[u32]),
+    (dd, dp): (&mut [f32], &mut [u32]),
+    (dx, wt, yi, ny, cutoff, x0): (i32, f32, i32, i32, f32, i32),
+    from: usize,
+) {
+    let w = c.len();
+    let (cn, sd, sp) = (&cn[..w], &sd[..w], &sp[..w]);
+    let (dd, dp) = (&mut dd[..w], &mut dp[..w]);
+    let (id, ip) = if MODE == FROM { (&id[..w], &ip[..w]) } else { (id, ip) };
+    for i in from..w {
         let (bd, bp) = match MODE {
             FRESH => (f32::INFINITY, NONE_P),
             FROM => (id[i], ip[i]),
@@ -668,6 +707,68 @@ mod tests {
                 for t in 0..len {
                     assert_eq!(next_flag(&f, t), (t..len).find(|&k| f[k] != 0), "next {f:?} from {t}");
                     assert_eq!(prev_flag(&f, t), (0..=t).rev().find(|&k| f[k] != 0), "prev {f:?} from {t}");
+                }
+            }
+        }
+    }
+
+    /// The AVX2 row taps against the portable lanes, bit for bit, in each mode: random rows of
+    /// classes (padding included), points and their distances (some "no point"), lengths 0 to 40
+    /// (tails included), with and without a cut-off. Skipped where the AVX2 taps would not run.
+    /// (The near-ties of real maps are the wavefront test's: on such a host its row sweeps take
+    /// these taps.)
+    #[test]
+    fn the_avx2_row_taps_give_the_portable_ones() {
+        #[cfg(target_arch = "x86_64")]
+        if avx2_taps() {
+            let mut rnd = crate::test_rng::xorshift32(0x2468_ace1);
+            for case in 0..400 {
+                let n = case % 41;
+                let mut row = |m: u32| (0..n).map(|_| rnd() % m).collect::<Vec<u32>>();
+                let c: Vec<u8> = row(2).iter().map(|&v| v as u8).collect();
+                let cn: Vec<u8> = row(7).iter().map(|&v| (v % 3) as u8).collect();
+                let mut pts = |_: ()| -> Vec<u32> {
+                    row(1 << 12).iter().map(|&v| pack(v as i32 % 60 - 10, (v >> 6) as i32 % 60 - 10)).collect()
+                };
+                let (sp, ip, p0) = (pts(()), pts(()), pts(()));
+                let cutoff = if case % 2 == 0 { f32::INFINITY } else { 6.5 };
+                let (dx, wt) = (case % 3 - 1, if case % 3 == 1 { 1.0 } else { S2 });
+                let (x0, yi, ny) = (5, 17, 16);
+                let tap = (dx, wt, yi, ny, cutoff, x0);
+                // States as the sweeps leave them: each distance is its point's from its pixel,
+                // now and then "no point".
+                let state = |p: &[u32], at: (i32, i32), k: usize| -> Vec<f32> {
+                    p.iter()
+                        .enumerate()
+                        .map(
+                            |(i, &q)| {
+                                if (i + k).is_multiple_of(9) { f32::INFINITY } else { dist(at.0 + i as i32, at.1, q) }
+                            },
+                        )
+                        .collect()
+                };
+                let (sd, id, d0) = (state(&sp, (x0 + dx, ny), 0), state(&ip, (x0, yi), 4), state(&p0, (x0, yi), 7));
+                for mode in [IN_PLACE, FRESH, FROM] {
+                    let (mut a, mut b) = ((d0.clone(), p0.clone()), (d0.clone(), p0.clone()));
+                    let src = (&cn[..], &sd[..], &sp[..]);
+                    let init = (&id[..], &ip[..]);
+                    match mode {
+                        IN_PLACE => {
+                            tap_pass::<IN_PLACE>(&c, src, init, (&mut a.0, &mut a.1), tap);
+                            tap_lanes::<IN_PLACE>(&c, src, init, (&mut b.0, &mut b.1), tap, 0);
+                        }
+                        FRESH => {
+                            tap_pass::<FRESH>(&c, src, init, (&mut a.0, &mut a.1), tap);
+                            tap_lanes::<FRESH>(&c, src, init, (&mut b.0, &mut b.1), tap, 0);
+                        }
+                        _ => {
+                            tap_pass::<FROM>(&c, src, init, (&mut a.0, &mut a.1), tap);
+                            tap_lanes::<FROM>(&c, src, init, (&mut b.0, &mut b.1), tap, 0);
+                        }
+                    }
+                    let bits =
+                        |v: &(Vec<f32>, Vec<u32>)| (v.0.iter().map(|d| d.to_bits()).collect::<Vec<_>>(), v.1.clone());
+                    assert_eq!(bits(&a), bits(&b), "case {case} mode {mode} n {n}");
                 }
             }
         }
