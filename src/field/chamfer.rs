@@ -210,7 +210,7 @@ pub(crate) fn transform<C: Cell>(
     }
 }
 
-/// One vertical pass of [`sweeps`](pass_n) with the mask's tap count.
+/// One vertical pass ([`pass_n`]) with the mask's own tap count.
 fn pass<C: Cell>(d: &mut [C], st: usize, ww: usize, wh: usize, taps: &Taps<C>, t: &mut [C], down: bool) {
     let (f, h) = (&taps.forward[..], taps.horizontal);
     if C::EXACT_SUMS {
@@ -257,8 +257,9 @@ fn pin_ring<C: Cell>(ring: &Ring, win: Rect, src: &[f32], d: &mut [C], stride: u
 /// A stored field value back in cell units. The value is `units / scale - 0.5` (sign aside),
 /// rounded twice in f32: far closer than half a unit to the true sum for any distance a band
 /// allows, so rounding recovers an integer sum exactly (f32 cells: scale 1, and `d - 0.5` is
-/// exact for every distance `d >= 0.5`, so adding the half back gives `d`). A saturated value gives "no path": every path
-/// through it is at least as long, so whatever it would reach saturates anyway.
+/// exact for every distance `d >= 0.5`, so adding the half back gives `d`). A saturated value
+/// gives "no path": every path through it is at least as long, so whatever it would reach
+/// saturates anyway.
 #[inline(always)]
 pub(crate) fn ring_cell<C: Cell>(value: f32, scale: f32, sat: f32) -> C {
     let v = value.abs();

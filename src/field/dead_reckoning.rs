@@ -433,7 +433,9 @@ const FRESH: u8 = 1;
 const FROM: u8 = 2;
 
 /// One tap over a row. `MODE` says where each pixel's best so far is: in `out` itself, "no
-/// point", or `init`.
+/// point", or `init`. With AVX2 (and no AVX-512) the row's whole chunks of eight go through
+/// [`super::dr_wave_avx2::tap_chunks`], which skips the square roots of a chunk that takes
+/// nothing; the rest, one lane each.
 #[inline(always)]
 #[allow(clippy::type_complexity)]
 fn tap_pass<const MODE: u8>(
@@ -443,10 +445,6 @@ fn tap_pass<const MODE: u8>(
     (dd, dp): (&mut [f32], &mut [u32]),
     (dx, wt, yi, ny, cutoff, x0): (i32, f32, i32, i32, f32, i32),
 ) {
-    let w = c.len();
-    let (cn, sd, sp) = (&cn[..w], &sd[..w], &sp[..w]);
-    let (dd, dp) = (&mut dd[..w], &mut dp[..w]);
-    let (id, ip) = if MODE == FROM { (&id[..w], &ip[..w]) } else { (id, ip) };
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if avx2_taps() {

@@ -142,7 +142,7 @@ impl FieldEngine {
                 }
                 _ => exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact),
             },
-            _ => self.chamfer_region(wall, full, None, field),
+            _ => self.chamfer_region(wall, full, false, field),
         }
         self.base = Some((w, h));
     }
@@ -196,21 +196,21 @@ impl FieldEngine {
                 Ok(touched)
             }
             _ => {
-                self.chamfer_region(wall, touched, Some(reach), field);
+                self.chamfer_region(wall, touched, true, field);
                 Ok(touched)
             }
         }
     }
 
-    /// Runs the chamfer kernel and writes the values of `out`. A full compute (`reach` None) runs
-    /// it over `out`. An update (`reach` given) keeps the field outside `out`, which the edit did
-    /// not change, and pins a ring of it around `out` (see [`chamfer::Ring`]), so the kernel's
-    /// window is `out` and the mask's radius, not the whole reach.
-    fn chamfer_region(&mut self, wall: &WallMap, out: Rect, reach: Option<usize>, field: &mut DistanceField) {
+    /// Runs the chamfer kernel and writes the values of `out`. A full compute runs it over `out`.
+    /// An `update` (`out`: the edit grown by the band's reach) keeps the field outside `out`,
+    /// which the edit did not change, and pins a ring of it around `out` (see
+    /// [`chamfer::Ring`]), so the kernel's window is `out` and the mask's radius, not the reach
+    /// once more.
+    fn chamfer_region(&mut self, wall: &WallMap, out: Rect, update: bool, field: &mut DistanceField) {
         let (w, h) = (wall.width(), wall.height());
         let sat = self.settings.saturation(w, h);
         let algo = self.settings.algorithm;
-        let update = reach.is_some();
         let mask: &Mask = match algo {
             Algorithm::Manhattan => &manhattan::MASK,
             Algorithm::Chamfer34 => &chamfer_3_4::MASK,
