@@ -216,7 +216,7 @@ impl DrState {
         let (w, h) = (self.w, self.h);
         #[cfg(target_arch = "x86_64")]
         {
-            let wave = !std::arch::is_x86_feature_detected!("avx512f");
+            let wave = avx2_kernels();
             #[cfg(test)]
             let wave = self.force_wave.unwrap_or(wave);
             if wave && std::arch::is_x86_feature_detected!("avx2") {
@@ -419,12 +419,12 @@ fn row_taps_range(
     }
 }
 
-/// Whether the row taps run as AVX2 chunks ([`super::dr_wave_avx2::tap_chunks`]): where AVX2 is
-/// present and AVX-512 is not (there the portable loop is compiled for AVX-512, as the row
-/// sweeps that run there were measured).
+/// Whether the AVX2 kernels run (`dr_wave_avx2`: the wavefront sweeps and the row taps'
+/// chunks): where AVX2 is present and AVX-512 is not (there the portable row sweeps, compiled for
+/// AVX-512, were measured; the AVX2 kernels were not).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn avx2_taps() -> bool {
+fn avx2_kernels() -> bool {
     std::arch::is_x86_feature_detected!("avx2") && !std::arch::is_x86_feature_detected!("avx512f")
 }
 
@@ -447,7 +447,7 @@ fn tap_pass<const MODE: u8>(
 ) {
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
-    if avx2_taps() {
+    if avx2_kernels() {
         use super::dr_wave_avx2::{Best, tap_chunks};
         let best = match MODE {
             FRESH => Best::Fresh,
@@ -718,7 +718,7 @@ mod tests {
     #[test]
     fn the_avx2_row_taps_give_the_portable_ones() {
         #[cfg(target_arch = "x86_64")]
-        if avx2_taps() {
+        if avx2_kernels() {
             let mut rnd = crate::test_rng::xorshift32(0x2468_ace1);
             for case in 0..400 {
                 let n = case % 41;
