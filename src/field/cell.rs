@@ -22,6 +22,22 @@ pub(crate) trait Cell: Copy + PartialEq + PartialOrd + Send + Sync + 'static {
     fn write_seeds(bits: &SeedBits, weights: &[Self], ww: usize, wh: usize, d: &mut [Self], stride: usize) {
         super::chamfer::write_seeds(bits, weights, ww, wh, d, stride)
     }
+    /// One raster pass (f32 cells, see `chamfer::pass_n`) by a faster kernel where one fits the
+    /// mask and the CPU; false if the caller must run `pass_n` instead. Window row `wy` starts at
+    /// `d[first + wy * stride]`.
+    #[allow(clippy::too_many_arguments)]
+    fn raster_pass(
+        _d: &mut [Self],
+        _first: usize,
+        _stride: usize,
+        _size: (usize, usize),
+        _forward: &[(i32, i32, Self)],
+        _horizontal: Self,
+        _down: bool,
+        _tmp: &mut [Self],
+    ) -> bool {
+        false
+    }
     /// `row[x] = min(row[x], row[x-1] + h)` left to right (the forward sweep's row chain).
     fn chain_forward(row: &mut [Self], h: Self, tmp: &mut [Self]);
     /// `row[x] = min(row[x], row[x+1] + h)` right to left.
@@ -272,6 +288,35 @@ impl Cell for f32 {
     #[inline(always)]
     fn as_f32(self) -> f32 {
         self
+    }
+    fn raster_pass(
+        d: &mut [f32],
+        first: usize,
+        stride: usize,
+        size: (usize, usize),
+        forward: &[(i32, i32, f32)],
+        horizontal: f32,
+        down: bool,
+        tmp: &mut [f32],
+    ) -> bool {
+        // A band's wavefront takes 45 steps more than the window is wide: on narrower windows
+        // (an incremental update's, about 70 px) the textbook pass was faster. Measured on Zen 5,
+        // full computes: 64² 4.5 against 5.1 us, 96² 10.0 against 10.4, 128² 15.1 against 14.7,
+        // 192² 33.7 against 30.0.
+        #[cfg(target_arch = "x86_64")]
+        if let &[(-1, -1, diag), (0, -1, axial), (1, -1, diag2)] = forward
+            && diag == diag2
+            && axial == horizontal
+            && size.0 >= 128
+            && tmp.len() >= super::euclid_wave_avx512::scratch_len(size.0)
+            && std::arch::is_x86_feature_detected!("avx512f")
+        {
+            // SAFETY: the feature was detected at run time.
+            unsafe { super::euclid_wave_avx512::pass(d, first, stride, size, axial, diag, down, tmp) };
+            return true;
+        }
+        let _ = (d, first, stride, size, forward, horizontal, down, tmp);
+        false
     }
     fn chain_forward(row: &mut [f32], h: f32, _tmp: &mut [f32]) {
         let mut prev = f32::INFINITY;

@@ -85,11 +85,22 @@ pub(crate) struct Buffers<C> {
     shape: (usize, usize),
     tmp: Vec<C>,
     bits: SeedBits,
+    /// Run the textbook passes ([`pass_n`]) even where a faster kernel fits (`Cell::raster_pass`):
+    /// what the tests hold those kernels to.
+    textbook: bool,
 }
 
 impl<C> Default for Buffers<C> {
     fn default() -> Self {
-        Buffers { d: Vec::new(), stride: 0, off: 0, shape: (0, 0), tmp: Vec::new(), bits: SeedBits::default() }
+        Buffers {
+            d: Vec::new(),
+            stride: 0,
+            off: 0,
+            shape: (0, 0),
+            tmp: Vec::new(),
+            bits: SeedBits::default(),
+            textbook: false,
+        }
     }
 }
 
@@ -172,7 +183,7 @@ pub(crate) fn transform<C: Cell>(
     }
     b.bits.compute(wall, win, &taps.steps);
     C::write_seeds(&b.bits, &taps.weights, ww, wh, d, b.stride);
-    let (st, t) = (b.stride, &mut b.tmp[..]);
+    let (st, t, textbook) = (b.stride, &mut b.tmp[..], b.textbook);
     assert!(C::EXACT_SUMS || ring.is_none() || fwd.is_some(), "an f32 ring needs the forward plane");
     assert!(fwd.as_ref().is_none_or(|f| f.len() == wall.width() * wall.height()), "the forward plane is the map's");
     if let Some(r) = ring {
@@ -185,7 +196,7 @@ pub(crate) fn transform<C: Cell>(
             _ => pin_ring(r, win, r.values, d, st, |v| ring_cell::<C>(v, r.scale, r.sat)),
         }
     }
-    pass::<C>(d, st, ww, wh, taps, t, true);
+    pass::<C>(d, st, ww, wh, taps, t, true, textbook);
     if !C::EXACT_SUMS {
         if let Some(plane) = fwd {
             let save = ring.map_or(win, |r| r.inner);
@@ -201,7 +212,7 @@ pub(crate) fn transform<C: Cell>(
             pin_ring(r, win, r.values, d, st, |v| ring_cell::<C>(v, r.scale, r.sat));
         }
     }
-    pass::<C>(d, st, ww, wh, taps, t, false);
+    pass::<C>(d, st, ww, wh, taps, t, false, textbook);
     if C::EXACT_SUMS {
         // The chains run over whole chunks: the cells past the window's width (seeded "no path")
         // only offer paths through pixels beside the window, never shorter than one inside it,
@@ -210,8 +221,19 @@ pub(crate) fn transform<C: Cell>(
     }
 }
 
-/// One vertical pass ([`pass_n`]) with the mask's own tap count.
-fn pass<C: Cell>(d: &mut [C], st: usize, ww: usize, wh: usize, taps: &Taps<C>, t: &mut [C], down: bool) {
+/// One vertical pass ([`pass_n`]) with the mask's own tap count, or f32 cells' faster raster
+/// kernel where one fits (unless `textbook`).
+#[allow(clippy::too_many_arguments)]
+fn pass<C: Cell>(
+    d: &mut [C],
+    st: usize,
+    ww: usize,
+    wh: usize,
+    taps: &Taps<C>,
+    t: &mut [C],
+    down: bool,
+    textbook: bool,
+) {
     let (f, h) = (&taps.forward[..], taps.horizontal);
     if C::EXACT_SUMS {
         // Integer cells run each shipped mask with its own tap count (a padding tap costs a
@@ -223,7 +245,7 @@ fn pass<C: Cell>(d: &mut [C], st: usize, ww: usize, wh: usize, taps: &Taps<C>, t
             8..=15 => pass_n::<C, 15>(d, st, ww, wh, f, h, t, down),
             _ => pass_n::<C, 16>(d, st, ww, wh, f, h, t, down),
         }
-    } else {
+    } else if textbook || !C::raster_pass(d, PAD * st + COLPAD, st, (ww, wh), f, h, down, t) {
         // f32 cells (Euclid 3×3, three taps) keep the padded counts: with exactly three, its
         // incremental update measured slower (r16 24.7 -> 26.9 us, Zen 2).
         match f.len() {
@@ -379,6 +401,80 @@ fn taps_row<C: Cell, const N: usize>(d: &mut [C], r: usize, width: usize, offs: 
 mod tests {
     use super::*;
     use crate::field::signed_value;
+
+    /// The wavefront kernel for Euclid 3×3 against the textbook raster passes, bit for bit: full
+    /// maps, windows of many shapes (the seeds from the whole map), and windows with a ring pinned
+    /// from the real banded field and forward plane, as an update runs them. Every window is at
+    /// least 128 px wide, as the kernel's are (narrower ones take the textbook pass); heights of
+    /// 1 to 256 rows give whole and partial bands.
+    #[test]
+    fn the_euclid_wavefront_gives_the_textbook_passes() {
+        use crate::terrain::cave::cave;
+        let taps = crate::field::euclid_3x3::taps();
+        let mut maps = vec![cave(256, 1).expect("cave"), cave(160, 7).expect("cave")];
+        let mut rnd = crate::test_rng::xorshift32(0x9e37_79b9);
+        let mut below = |n: usize| rnd() as usize % n;
+        for &(w, h) in &[(128, 1), (129, 2), (130, 17), (200, 33), (300, 37), (133, 129)] {
+            let cells = (0..w * h).map(|_| (below(100) < 35) as u8).collect();
+            maps.push(WallMap::from_cells(w, h, cells).expect("map"));
+        }
+        let run = |wall: &WallMap, win: Rect, ring: Option<&Ring>, fwd: Option<&[f32]>, textbook: bool| {
+            let mut b = Buffers::<f32> { textbook, ..Default::default() };
+            let mut plane = fwd.map(|f| f.to_vec());
+            transform(wall, win, &taps, &mut b, ring, plane.as_deref_mut());
+            let cells: Vec<u32> =
+                (0..win.height()).flat_map(|y| b.row(y, win.width()).to_vec()).map(f32::to_bits).collect();
+            (cells, plane.map(|p| p.iter().map(|v| v.to_bits()).collect::<Vec<_>>()))
+        };
+        for wall in &maps {
+            let (w, h) = (wall.width(), wall.height());
+            let full = wall.bounds();
+            assert_eq!(run(wall, full, None, None, false), run(wall, full, None, None, true), "{w}x{h} full");
+            // The banded field and its forward plane, as an update finds them.
+            let sat = 16.0f32;
+            let mut fwd = vec![f32::INFINITY; w * h];
+            let mut b = Buffers::<f32> { textbook: true, ..Default::default() };
+            transform(wall, full, &taps, &mut b, None, Some(&mut fwd));
+            let mut values = vec![0.0f32; w * h];
+            for y in 0..h {
+                for (v, &c) in values[y * w..(y + 1) * w].iter_mut().zip(b.row(y, w)) {
+                    *v = if c - 0.5 < sat { c - 0.5 } else { sat };
+                }
+            }
+            for _ in 0..12 {
+                let (x0, y0) = (below(w - 127), below(h));
+                let (x1, y1) = (x0 + 128 + below(w - x0 - 127), y0 + 1 + below(h - y0));
+                let win = Rect::new(x0, y0, x1, y1);
+                assert_eq!(run(wall, win, None, None, false), run(wall, win, None, None, true), "{w}x{h} {win:?}");
+                let inner = Rect::new(
+                    (x0 + 1).min(x1),
+                    (y0 + 1).min(y1),
+                    x1.saturating_sub(1).max(x0 + 1).min(x1),
+                    y1.saturating_sub(1).max(y0 + 1).min(y1),
+                );
+                let ring = Ring { inner, values: &values, width: w, scale: 1.0, sat };
+                // With a ring, what an update keeps: the inner cells as the field stores them,
+                // clamped at the band (the ring's own cells differ where the textbook pass lets
+                // forward sums beside the window reach them after they are pinned for the
+                // backward pass: only cells at or past the band), and the forward plane.
+                let kept = |(cells, plane): (Vec<u32>, Option<Vec<u32>>)| {
+                    let mut v = Vec::new();
+                    for y in inner.y0..inner.y1 {
+                        for x in inner.x0..inner.x1 {
+                            let c = f32::from_bits(cells[(y - win.y0) * win.width() + x - win.x0]);
+                            v.push(if c - 0.5 < sat { c - 0.5 } else { sat }.to_bits());
+                        }
+                    }
+                    (v, plane)
+                };
+                assert_eq!(
+                    kept(run(wall, win, Some(&ring), Some(&fwd), false)),
+                    kept(run(wall, win, Some(&ring), Some(&fwd), true)),
+                    "{w}x{h} {win:?} ring {inner:?}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn a_stored_value_gives_back_its_exact_cell_units() {

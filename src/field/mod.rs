@@ -15,6 +15,7 @@ mod distance_field;
 mod dr_wave_avx2;
 mod error;
 mod euclid_3x3;
+mod euclid_wave_avx512;
 mod exact;
 mod jfa;
 mod manhattan;
