@@ -39,7 +39,7 @@ fn dist2(q: u32, p: u32) -> i32 {
 }
 
 /// A jump-flooding computation that can be run a few passes at a time. Points are packed
-/// ([`pack`]), one plane, so that a pass is vectorised across each row.
+/// (`pack`), one plane, so that a pass is vectorised across each row.
 pub struct JfaRun {
     w: usize,
     h: usize,

@@ -1,6 +1,6 @@
 //! Reaction rules: what happens when materials meet or pass a temperature. Plain data a stage can
 //! extend, validated against the material table, and the per-particle decision the update job
-//! takes with them. Owns no particle state; the update job applies what [`decide`] says.
+//! takes with them. Owns no particle state; the update job applies what `decide` says.
 
 use crate::fluid::error::{FluidError, in_range};
 use crate::fluid::materials::{self, MaterialTable};
