@@ -9,7 +9,7 @@ use caldera::field::{Algorithm, DistanceField, FieldEngine, FieldSettings};
 use caldera::terrain::{cave, material};
 use serde_json::{Value, json};
 
-use super::timing::{Budget, machine, measure, measure_part, percentile};
+use super::timing::{Budget, machine, measure_alternating, measure_part, percentile};
 use super::{BenchArgs, plot};
 
 /// Error of a field against the exact one.
@@ -59,40 +59,50 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     let one = pool(1)?;
     let two = pool(2)?;
     let mut rows: Vec<Value> = Vec::new();
-    let mut med256 = std::collections::HashMap::new();
-    for size in [256usize, 512] {
+    // Each algorithm's two sizes are timed in alternation, so that the ratio of their medians
+    // comes from one stretch of time; the rows still list every 256² one first.
+    let sizes = [256usize, 512];
+    let mut walls = Vec::new();
+    let mut exacts = Vec::new();
+    for size in sizes {
         let wall = cave::cave(size, 1)?;
-        let exact = caldera::field::compute(&wall, FieldSettings::full(Algorithm::Exact))?;
-        let mut settings: Vec<(String, FieldSettings)> =
-            Algorithm::ALL.iter().map(|&al| (al.name().to_string(), FieldSettings::full(al))).collect();
-        settings.push(("exact band 16 (collision)".into(), FieldSettings::collision()));
-        for (label, s) in settings {
-            let mut engine = FieldEngine::new(s)?;
-            let mut field = engine.compute(&wall);
-            let t1 = one.install(|| measure(budget, || engine.compute_into(&wall, &mut field)));
-            let is_jfa = matches!(s.algorithm, Algorithm::Jfa | Algorithm::JfaPlus1 | Algorithm::OnePlusJfa);
-            let t2 = if is_jfa {
-                Some(two.install(|| measure(budget, || engine.compute_into(&wall, &mut field))))
-            } else {
-                None
-            };
+        exacts.push(caldera::field::compute(&wall, FieldSettings::full(Algorithm::Exact))?);
+        walls.push(wall);
+    }
+    let mut settings: Vec<(String, FieldSettings)> =
+        Algorithm::ALL.iter().map(|&al| (al.name().to_string(), FieldSettings::full(al))).collect();
+    settings.push(("exact band 16 (collision)".into(), FieldSettings::collision()));
+    let mut by_size: [Vec<Value>; 2] = [Vec::new(), Vec::new()];
+    for (label, s) in settings {
+        let (mut e0, mut e1) = (FieldEngine::new(s)?, FieldEngine::new(s)?);
+        let (w0, w1) = (&walls[0], &walls[1]);
+        let (mut f0, mut f1) = (e0.compute(w0), e1.compute(w1));
+        let (t0, t1) = one
+            .install(|| measure_alternating(budget, || e0.compute_into(w0, &mut f0), || e1.compute_into(w1, &mut f1)));
+        let is_jfa = matches!(s.algorithm, Algorithm::Jfa | Algorithm::JfaPlus1 | Algorithm::OnePlusJfa);
+        let two_threads = if is_jfa {
+            let (a, b) = two.install(|| {
+                measure_alternating(budget, || e0.compute_into(w0, &mut f0), || e1.compute_into(w1, &mut f1))
+            });
+            [Some(a.median()), Some(b.median())]
+        } else {
+            [None, None]
+        };
+        let medians = [t0.median(), t1.median()];
+        for (i, (size, t)) in sizes.into_iter().zip([t0, t1]).enumerate() {
+            let field = if i == 0 { &f0 } else { &f1 };
             // The banded collision field is compared on its own terms: against exact clamped alike.
-            let reference = s.band.map_or_else(|| exact.clone(), |b| exact.clamped(b));
-            let e = errors(&field, &reference);
-            let median = t1.median();
-            if size == 256 {
-                med256.insert(label.clone(), median);
-            }
-            let ratio = if size == 512 { med256.get(&label).map(|m| median / m) } else { None };
-            rows.push(json!({
+            let reference = s.band.map_or_else(|| exacts[i].clone(), |b| exacts[i].clamped(b));
+            let e = errors(field, &reference);
+            by_size[i].push(json!({
                 "what": "full",
                 "algorithm": label,
                 "size_px": size,
-                "median_us": median,
-                "p95_us": t1.p95(),
-                "runs": t1.runs(),
-                "median_2_threads_us": t2.as_ref().map(|t| t.median()),
-                "ratio_to_256": ratio,
+                "median_us": medians[i],
+                "p95_us": t.p95(),
+                "runs": t.runs(),
+                "median_2_threads_us": two_threads[i],
+                "ratio_to_256": (i == 1).then(|| medians[1] / medians[0]),
                 "max_err_px": e.max,
                 "mean_err_px": e.mean,
                 "p99_err_px": e.p99,
@@ -103,6 +113,9 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             }));
         }
     }
+    let [small, large] = by_size;
+    rows.extend(small);
+    rows.extend(large);
     // Incremental: a brush painted and taken back again at the same spot, over and over.
     let wall0 = cave::cave(256, 1)?;
     for algo in Algorithm::ALL.into_iter().filter(|a| a.supports_incremental()) {

@@ -60,6 +60,39 @@ pub fn measure<T>(budget: Budget, mut f: impl FnMut() -> T) -> Samples {
     })
 }
 
+/// Times `f` and `g` in alternation, so that the two sets of samples span the same stretch of
+/// time: a ratio of their medians then does not move with the spells of a shared machine between
+/// two measurements taken apart. Each round calls `f` [`BLOCK`] + 1 times, then `g` as often, and
+/// keeps all but the first call of each run: those find the other's data in the caches, and the
+/// figures are of warm calls, as [`measure`]'s are.
+pub fn measure_alternating<T, U>(
+    budget: Budget,
+    mut f: impl FnMut() -> T,
+    mut g: impl FnMut() -> U,
+) -> (Samples, Samples) {
+    const BLOCK: usize = 3;
+    let time = |h: &mut dyn FnMut()| {
+        let t = Instant::now();
+        h();
+        t.elapsed().as_secs_f64() * 1e6
+    };
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    let (mut f, mut g) = (move || drop(std::hint::black_box(f())), move || drop(std::hint::black_box(g())));
+    let start = Instant::now();
+    // Twice a single measurement's time, since each round runs both.
+    while a.len() + BLOCK <= budget.max_runs && (a.len() < budget.min_runs || start.elapsed() < 2 * budget.min_time) {
+        for (h, v) in [(&mut f as &mut dyn FnMut(), &mut a), (&mut g, &mut b)] {
+            time(h);
+            for _ in 0..BLOCK {
+                v.push(time(h));
+            }
+        }
+    }
+    a.sort_by(|x, y| x.total_cmp(y));
+    b.sort_by(|x, y| x.total_cmp(y));
+    (Samples(a), Samples(b))
+}
+
 /// Repeats `f`, which times the part of its work that counts and returns that duration (so that
 /// set-up work between measurements stays out of the figures).
 pub fn measure_part(budget: Budget, mut f: impl FnMut() -> Duration) -> Samples {
