@@ -62,8 +62,8 @@ pub fn measure<T>(budget: Budget, mut f: impl FnMut() -> T) -> Samples {
 
 /// Times `f` and `g` in alternation, so that the two sets of samples span the same stretch of
 /// time: a ratio of their medians then does not move with the spells of a shared machine between
-/// two measurements taken apart. Each round calls `f` [`BLOCK`] + 1 times, then `g` as often, and
-/// keeps all but the first call of each run: those find the other's data in the caches, and the
+/// two measurements taken apart. Each round calls `f` four times, then `g` four times, and keeps
+/// all but the first call of each: that one runs with the other's data in the caches, and the
 /// figures are of warm calls, as [`measure`]'s are.
 pub fn measure_alternating<T, U>(
     budget: Budget,
