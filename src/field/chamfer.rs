@@ -446,12 +446,8 @@ mod tests {
                 let (x1, y1) = (x0 + 128 + below(w - x0 - 127), y0 + 1 + below(h - y0));
                 let win = Rect::new(x0, y0, x1, y1);
                 assert_eq!(run(wall, win, None, None, false), run(wall, win, None, None, true), "{w}x{h} {win:?}");
-                let inner = Rect::new(
-                    (x0 + 1).min(x1),
-                    (y0 + 1).min(y1),
-                    x1.saturating_sub(1).max(x0 + 1).min(x1),
-                    y1.saturating_sub(1).max(y0 + 1).min(y1),
-                );
+                // The window less a ring of one pixel (none left inside a window one row high).
+                let inner = Rect::new(x0 + 1, y0 + 1, x1 - 1, (y1 - 1).max(y0 + 1));
                 let ring = Ring { inner, values: &values, width: w, scale: 1.0, sat };
                 // With a ring, what an update keeps: the inner cells as the field stores them,
                 // clamped at the band (the ring's own cells differ where the textbook pass lets

@@ -94,7 +94,9 @@ pub(super) unsafe fn pass(
     let inf = _mm512_set1_ps(f32::INFINITY);
     let (wa, wd) = (_mm512_set1_ps(axial), _mm512_set1_ps(diag));
     // Lane r's pixel at step 0: -LAG · r.
-    let lag = _mm512_setr_epi32(0, -3, -6, -9, -12, -15, -18, -21, -24, -27, -30, -33, -36, -39, -42, -45);
+    let lags: [i32; L] = std::array::from_fn(|r| -((LAG * r) as i32));
+    // SAFETY: `lags` holds 16 i32, one unaligned 512-bit load.
+    let lag = unsafe { _mm512_loadu_si512(lags.as_ptr().cast()) };
     let wwv = _mm512_set1_epi32(ww as i32);
     // Row r of a band sits at entries LAG · r.. of its skewed row, "no path" around it: the
     // margins keep that (see below), so they are filled once.
@@ -105,12 +107,12 @@ pub(super) unsafe fn pass(
         // order, "no path" outside the window.
         carry.fill(f32::INFINITY);
         if b0 > 0 {
-            copy_in(&d[row_at(b0 - 1)..][..ww], &mut carry[1..1 + ww], down);
+            pass_order(&d[row_at(b0 - 1)..][..ww], &mut carry[1..1 + ww], down);
         }
         for r in 0..L {
             let row = &mut rows[r * n + LAG * r..r * n + LAG * r + ww];
             if r < lanes {
-                copy_in(&d[row_at(b0 + r)..][..ww], row, down);
+                pass_order(&d[row_at(b0 + r)..][..ww], row, down);
             } else {
                 // Rows past the window (the last band's): nothing reads their results.
                 row.fill(f32::INFINITY);
@@ -171,30 +173,18 @@ pub(super) unsafe fn pass(
         }
         for r in 0..lanes {
             let at = row_at(b0 + r);
-            copy_out(&rows[r * n + LAG * r..r * n + LAG * r + ww], &mut d[at..at + ww], down);
+            pass_order(&rows[r * n + LAG * r..r * n + LAG * r + ww], &mut d[at..at + ww], down);
         }
     }
 }
 
-/// A window row into pass order (reversed for the backward pass).
+/// A window row into pass order, or back (reversed for the backward pass: its own inverse).
 #[inline(always)]
-fn copy_in(src: &[f32], dst: &mut [f32], down: bool) {
+fn pass_order(src: &[f32], dst: &mut [f32], down: bool) {
     if down {
         dst.copy_from_slice(src);
     } else {
         for (o, &v) in dst.iter_mut().zip(src.iter().rev()) {
-            *o = v;
-        }
-    }
-}
-
-/// Pass order back into a window row.
-#[inline(always)]
-fn copy_out(src: &[f32], dst: &mut [f32], down: bool) {
-    if down {
-        dst.copy_from_slice(src);
-    } else {
-        for (o, &v) in dst.iter_mut().rev().zip(src) {
             *o = v;
         }
     }
