@@ -162,7 +162,9 @@ pub(crate) fn sqrt_d2(q: u32) -> f32 {
 }
 
 /// One offset `j` of [`search_adaptive`] for a chunk: `ww`/`wf` are the chunk's columns from
-/// `max_reach` to its left to `max_reach` past its right end.
+/// `max_reach` to its left to `max_reach` past its right end. The two sides share `j²`, and a
+/// saturating add keeps order, so the nearer side plus `j²` is the smaller of the two sums: one
+/// add, not two, for the same bits.
 #[inline(always)]
 fn offset(a: &mut [u16; 32], m: &[u16; 32], ww: &[u16], wf: &[u16], max_reach: usize, j: usize) {
     const C: usize = 32;
@@ -172,20 +174,68 @@ fn offset(a: &mut [u16; 32], m: &[u16; 32], ww: &[u16], wf: &[u16], max_reach: u
     for i in 0..C {
         let lv = (lf[i] & m[i]) | (lw[i] & !m[i]);
         let rv = (rf[i] & m[i]) | (rw[i] & !m[i]);
-        a[i] = a[i].min(lv.saturating_add(sq)).min(rv.saturating_add(sq));
+        a[i] = a[i].min(lv.min(rv).saturating_add(sq));
     }
 }
 
-/// [`offset`] for a chunk whose pixels are all of one class, so that all take plane `g`: the
-/// same values without the per-lane choice of plane.
+/// Offsets a chunk searches between two checks of the stopping rule ([`search_adaptive`]).
+const STEP: usize = 4;
+/// Columns one side of a [`STEP`] of offsets reads for a chunk of 32.
+const STEP_SPAN: usize = 32 + STEP - 1;
+
+/// Each offset's square, saturated at [`FAR`] as [`offset`] takes it: read, not multiplied, in
+/// the hot steps.
+const SQUARES: [u16; 256] = {
+    let mut t = [0u16; 256];
+    let mut j = 0;
+    while j < 256 {
+        t[j] = if j * j >= FAR as usize { FAR } else { (j * j) as u16 };
+        j += 1;
+    }
+    t
+};
+
+/// The two sides' columns for offsets `j0 .. j0 + STEP` of a chunk (see [`offset`]): left
+/// `[0]` = the column of offset `j0 + STEP - 1`, right `[0]` that of `j0`. Fixed-size windows, so
+/// that the unrolled offsets index them without a check each.
 #[inline(always)]
-fn offset_one(a: &mut [u16; 32], g: &[u16], max_reach: usize, j: usize) {
-    const C: usize = 32;
-    let sq = (j * j).min(FAR as usize) as u16;
-    let (l, r) = (max_reach - j, max_reach + j);
-    let (lg, rg) = (&g[l..l + C], &g[r..r + C]);
-    for i in 0..C {
-        a[i] = a[i].min(lg[i].saturating_add(sq)).min(rg[i].saturating_add(sq));
+fn step_windows(g: &[u16], max_reach: usize, j0: usize) -> (&[u16; STEP_SPAN], &[u16; STEP_SPAN]) {
+    let l0 = max_reach + 1 - j0 - STEP;
+    let lw = g[l0..l0 + STEP_SPAN].try_into().expect("a window of STEP_SPAN");
+    let rw = g[max_reach + j0..max_reach + j0 + STEP_SPAN].try_into().expect("a window of STEP_SPAN");
+    (lw, rw)
+}
+
+/// [`offset`] for offsets `j0 .. j0 + STEP` (all within `max_reach`) of a chunk whose pixels are
+/// all of one class, so that all take plane `g`: the same values without the per-lane choice of
+/// plane.
+#[inline(always)]
+fn step_one(a: &mut [u16; 32], g: &[u16], max_reach: usize, j0: usize) {
+    let (lw, rw) = step_windows(g, max_reach, j0);
+    for t in 0..STEP {
+        // j0 + t <= max_reach (the windows' slicing checks it) < 256 (asserted by the search):
+        // the mask drops no bit.
+        let sq = SQUARES[(j0 + t) & 255];
+        let (l, r) = (&lw[STEP - 1 - t..STEP - 1 - t + 32], &rw[t..t + 32]);
+        for i in 0..32 {
+            a[i] = a[i].min(l[i].min(r[i]).saturating_add(sq));
+        }
+    }
+}
+
+/// [`offset`] for offsets `j0 .. j0 + STEP` (all within `max_reach`): the same values.
+#[inline(always)]
+fn step_two(a: &mut [u16; 32], m: &[u16; 32], ww: &[u16], wf: &[u16], max_reach: usize, j0: usize) {
+    let ((lww, rww), (lwf, rwf)) = (step_windows(ww, max_reach, j0), step_windows(wf, max_reach, j0));
+    for t in 0..STEP {
+        let sq = SQUARES[(j0 + t) & 255];
+        let o = STEP - 1 - t;
+        let (lw, rw, lf, rf) = (&lww[o..o + 32], &rww[t..t + 32], &lwf[o..o + 32], &rwf[t..t + 32]);
+        for i in 0..32 {
+            let lv = (lf[i] & m[i]) | (lw[i] & !m[i]);
+            let rv = (rf[i] & m[i]) | (rw[i] & !m[i]);
+            a[i] = a[i].min(lv.min(rv).saturating_add(sq));
+        }
     }
 }
 
@@ -208,8 +258,8 @@ fn search_adaptive<const ONE_PLANE: bool>(
     none: u16,
 ) -> bool {
     const C: usize = 32;
-    /// Offsets searched between two checks of the stopping rule.
-    const STEP: usize = 4;
+    // The steps read offsets' squares from the table.
+    assert!(max_reach < SQUARES.len(), "a search reaches at most 255 px");
     let n = best.len();
     let whole = n - n % C;
     let mut found = true;
@@ -240,13 +290,9 @@ fn search_adaptive<const ONE_PLANE: bool>(
             if j1 - j0 == STEP {
                 // A fixed count, so that the offsets unroll.
                 if let Some(g) = one {
-                    for t in 0..STEP {
-                        offset_one(&mut a, g, max_reach, j0 + t);
-                    }
+                    step_one(&mut a, g, max_reach, j0);
                 } else {
-                    for t in 0..STEP {
-                        offset(&mut a, &m, ww, wf, max_reach, j0 + t);
-                    }
+                    step_two(&mut a, &m, ww, wf, max_reach, j0);
                 }
             } else {
                 for j in j0..j1 {
