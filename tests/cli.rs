@@ -76,6 +76,17 @@ fn bench_field_quick_json_has_rows_with_units() {
     // 11 settings × 2 sizes of full computes, 7 incremental algorithms × 2 brushes.
     assert_eq!(rows.iter().filter(|r| r["what"] == "full").count(), 22);
     assert_eq!(rows.iter().filter(|r| r["what"] == "incremental").count(), 14);
+    // How exact scales on the 256² cave tiled 2 × 2, beside its 256² time.
+    let scaling: Vec<_> = rows.iter().filter(|r| r["what"] == "scaling").collect();
+    assert_eq!(scaling.len(), 1);
+    assert_eq!((scaling[0]["algorithm"].as_str(), scaling[0]["size_px"].as_u64()), (Some("exact"), Some(512)));
+    assert!(scaling[0]["median_256_us"].as_f64().unwrap() > 0.0 && scaling[0]["ratio_to_256"].as_f64().unwrap() > 0.0);
+    // The JFA family's 512² rows carry their two-thread ratio too; no other row has one.
+    for r in rows.iter().filter(|r| r["what"] == "full") {
+        let jfa = r["algorithm"].as_str().unwrap().contains("jfa");
+        let want = jfa && r["size_px"] == 512;
+        assert_eq!(r["ratio_2_threads_to_256"].as_f64().is_some(), want, "{r}");
+    }
     for r in &rows {
         assert!(r["median_us"].as_f64().unwrap() > 0.0, "{r}");
     }

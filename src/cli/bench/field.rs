@@ -103,6 +103,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
                 "runs": t.runs(),
                 "median_2_threads_us": two_threads[i],
                 "ratio_to_256": (i == 1).then(|| medians[1] / medians[0]),
+                "ratio_2_threads_to_256": two_threads[1].zip(two_threads[0]).filter(|_| i == 1).map(|(b, a)| b / a),
                 "max_err_px": e.max,
                 "mean_err_px": e.mean,
                 "p99_err_px": e.p99,
@@ -116,6 +117,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     let [small, large] = by_size;
     rows.extend(small);
     rows.extend(large);
+    rows.push(exact_scaling(budget, &one, &walls[0])?);
     // Incremental: a brush painted and taken back again at the same spot, over and over.
     let wall0 = cave::cave(256, 1)?;
     for algo in Algorithm::ALL.into_iter().filter(|a| a.supports_incremental()) {
@@ -168,6 +170,37 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// How `exact` scales with the pixels alone: the 256² cave against a 512² map of four copies of
+/// it (the same distances), timed in alternation. The bench's own 512² cave has spaces twice as
+/// wide, and the exact row search's cost grows with the distances it must look across; this row
+/// tells that part from the pixel count.
+fn exact_scaling(budget: Budget, one: &rayon::ThreadPool, small: &caldera::terrain::WallMap) -> anyhow::Result<Value> {
+    let (w, h) = (small.width(), small.height());
+    let mut cells = Vec::with_capacity(4 * w * h);
+    for y in 0..2 * h {
+        for _ in 0..2 {
+            cells.extend_from_slice(small.row(y % h));
+        }
+    }
+    let tiled = caldera::terrain::WallMap::from_cells(2 * w, 2 * h, cells)?;
+    let s = FieldSettings::full(Algorithm::Exact);
+    let (mut e0, mut e1) = (FieldEngine::new(s)?, FieldEngine::new(s)?);
+    let (mut f0, mut f1) = (e0.compute(small), e1.compute(&tiled));
+    let (t0, t1) = one.install(|| {
+        measure_alternating(budget, || e0.compute_into(small, &mut f0), || e1.compute_into(&tiled, &mut f1))
+    });
+    Ok(json!({
+        "what": "scaling",
+        "algorithm": "exact",
+        "map": "the 256² cave tiled 2 × 2",
+        "size_px": 2 * w,
+        "median_us": t1.median(),
+        "median_256_us": t0.median(),
+        "ratio_to_256": t1.median() / t0.median(),
+        "runs": t1.runs(),
+    }))
+}
+
 fn num(v: &Value, k: &str) -> String {
     match v.get(k).and_then(|x| x.as_f64()) {
         Some(x) if x.abs() >= 100.0 => format!("{x:.0}"),
@@ -183,12 +216,13 @@ fn print_tables(report: &Value) {
     );
     println!("errors in px against exact (band2 = pixels with |exact| <= 2 px, where particles collide)");
     println!(
-        "{:<26} {:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7}",
+        "{:<26} {:>5} {:>10} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7}",
         "algorithm",
         "size",
         "median_us",
         "2thr_us",
         "x256",
+        "x256_2thr",
         "max",
         "mean",
         "p99",
@@ -200,12 +234,13 @@ fn print_tables(report: &Value) {
     let rows = report["rows"].as_array().cloned().unwrap_or_default();
     for r in rows.iter().filter(|r| r["what"] == "full") {
         println!(
-            "{:<26} {:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7}",
+            "{:<26} {:>5} {:>10} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7}",
             r["algorithm"].as_str().unwrap_or(""),
             r["size_px"],
             num(r, "median_us"),
             num(r, "median_2_threads_us"),
             num(r, "ratio_to_256"),
+            num(r, "ratio_2_threads_to_256"),
             num(r, "max_err_px"),
             num(r, "mean_err_px"),
             num(r, "p99_err_px"),
@@ -213,6 +248,17 @@ fn print_tables(report: &Value) {
             num(r, "band2_mean_err_px"),
             num(r, "band2_p99_err_px"),
             num(r, "wrong_sign_share"),
+        );
+    }
+    for r in rows.iter().filter(|r| r["what"] == "scaling") {
+        println!(
+            "{} on {} ({}²): {} us against {} us at 256², x256 {} (the same distances, 4 × the pixels)",
+            r["algorithm"].as_str().unwrap_or(""),
+            r["map"].as_str().unwrap_or(""),
+            r["size_px"],
+            num(r, "median_us"),
+            num(r, "median_256_us"),
+            num(r, "ratio_to_256"),
         );
     }
     println!();
