@@ -1,6 +1,7 @@
 //! `caldera bench field`: what accuracy costs in time. Every algorithm on a deterministic cave at
 //! 256² and 512²: median time of a full compute, errors against `exact` (everywhere and inside the
-//! collision band |d| <= 2 px), wrong signs; then incremental brush updates.
+//! collision band |d| <= 2 px), wrong signs; `exact` on the 256² cave tiled 2 × 2 (the same
+//! distances on four times the pixels); then incremental brush updates.
 
 use std::process::ExitCode;
 use std::time::Instant;
