@@ -223,7 +223,9 @@ fn step_one(a: &mut [u16; 32], g: &[u16], max_reach: usize, j0: usize) {
     }
 }
 
-/// [`offset`] for offsets `j0 .. j0 + STEP` (all within `max_reach`): the same values.
+/// [`offset`] for offsets `j0 .. j0 + STEP` (all within `max_reach`): the same values. Its lane
+/// formula is `offset`'s, spelled again: one helper for both, taking the sides as slices or as
+/// arrays, measured 12–25 % slower on the banded field (alternated, Zen 5).
 #[inline(always)]
 fn step_two(a: &mut [u16; 32], m: &[u16; 32], ww: &[u16], wf: &[u16], max_reach: usize, j0: usize) {
     let ((lww, rww), (lwf, rwf)) = (step_windows(ww, max_reach, j0), step_windows(wf, max_reach, j0));

@@ -90,6 +90,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             [None, None]
         };
         let medians = [t0.median(), t1.median()];
+        let ratio_2_threads = two_threads[1].zip(two_threads[0]).map(|(b, a)| b / a);
         for (i, (size, t)) in sizes.into_iter().zip([t0, t1]).enumerate() {
             let field = if i == 0 { &f0 } else { &f1 };
             // The banded collision field is compared on its own terms: against exact clamped alike.
@@ -104,7 +105,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
                 "runs": t.runs(),
                 "median_2_threads_us": two_threads[i],
                 "ratio_to_256": (i == 1).then(|| medians[1] / medians[0]),
-                "ratio_2_threads_to_256": two_threads[1].zip(two_threads[0]).filter(|_| i == 1).map(|(b, a)| b / a),
+                "ratio_2_threads_to_256": ratio_2_threads.filter(|_| i == 1),
                 "max_err_px": e.max,
                 "mean_err_px": e.mean,
                 "p99_err_px": e.p99,
