@@ -81,6 +81,13 @@ fn bench_field_quick_json_has_rows_with_units() {
     assert_eq!(scaling.len(), 1);
     assert_eq!((scaling[0]["algorithm"].as_str(), scaling[0]["size_px"].as_u64()), (Some("exact"), Some(512)));
     assert!(scaling[0]["median_256_us"].as_f64().unwrap() > 0.0 && scaling[0]["ratio_to_256"].as_f64().unwrap() > 0.0);
+    // Exact by the envelope on every row, linear in the pixels, on both caves.
+    let linear: Vec<_> = rows.iter().filter(|r| r["what"] == "linear").collect();
+    assert_eq!(linear.len(), 1);
+    assert_eq!((linear[0]["algorithm"].as_str(), linear[0]["size_px"].as_u64()), (Some("exact"), Some(512)));
+    for k in ["median_us", "median_256_us", "ratio_to_256"] {
+        assert!(linear[0][k].as_f64().unwrap() > 0.0, "{k}: {}", linear[0]);
+    }
     // The JFA family's 512² rows carry their two-thread ratio too; no other row has one.
     for r in rows.iter().filter(|r| r["what"] == "full") {
         let jfa = r["algorithm"].as_str().unwrap().contains("jfa");

@@ -16,6 +16,17 @@ fn full(wall: &WallMap, algo: Algorithm) -> DistanceField {
 /// hundred px is below 1e-4.
 const EXACT_TOL: f64 = 1e-4;
 
+/// The full exact field computed with Felzenszwalb–Huttenlocher on every row must give the row
+/// search's bits (the two are the same function; the search is the fast path).
+fn assert_linear_same_bits(wall: &WallMap, f: &DistanceField) {
+    let mut lin = DistanceField::filled(0, 0, 0.0, 0.0);
+    FieldEngine::new(FieldSettings::full(Algorithm::Exact)).unwrap().compute_exact_linear_into(wall, &mut lin);
+    assert_eq!((lin.width(), lin.height(), lin.saturation()), (f.width(), f.height(), f.saturation()));
+    for (i, (&a, &b)) in lin.values().iter().zip(f.values()).enumerate() {
+        assert_eq!(a.to_bits(), b.to_bits(), "pixel {} {}: linear {a}, search {b}", i % wall.width(), i / wall.width());
+    }
+}
+
 fn assert_exact(wall: &WallMap, f: &DistanceField) {
     let r = brute_force(wall, f.saturation() as f64);
     for (i, (&a, &b)) in f.values().iter().zip(&r).enumerate() {
@@ -354,7 +365,9 @@ proptest! {
 
     #[test]
     fn exact_equals_brute_force(wall in arb_map(24)) {
-        assert_exact(&wall, &full(&wall, Algorithm::Exact));
+        let f = full(&wall, Algorithm::Exact);
+        assert_exact(&wall, &f);
+        assert_linear_same_bits(&wall, &f);
         for band in [1.5f32, 4.0] {
             let f = compute(&wall, FieldSettings::new(Algorithm::Exact, Some(band)).unwrap()).unwrap();
             assert_exact(&wall, &f);
@@ -363,7 +376,9 @@ proptest! {
 
     #[test]
     fn exact_equals_brute_force_on_wide_maps(wall in arb_wide_blobs()) {
-        assert_exact(&wall, &full(&wall, Algorithm::Exact));
+        let f = full(&wall, Algorithm::Exact);
+        assert_exact(&wall, &f);
+        assert_linear_same_bits(&wall, &f);
         let f = compute(&wall, FieldSettings::new(Algorithm::Exact, Some(4.0)).unwrap()).unwrap();
         assert_exact(&wall, &f);
     }

@@ -55,8 +55,10 @@ const FAR: u16 = u16::MAX;
 /// pixel's column, each chunk of 32 pixels going only as far as its own farthest pixel needs
 /// ([`search_adaptive`]). Rows with a pixel that finds nothing within [`MAX_ROW_REACH`] take
 /// Felzenszwalb–Huttenlocher instead. Both give the exact integer squared distance, so the mix
-/// changes no bit.
-pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactScratch) {
+/// changes no bit. With `linear`, every row takes Felzenszwalb–Huttenlocher: the same bits in time
+/// linear in the pixels, whatever the distances, but several times slower (see
+/// [`super::FieldEngine::compute_exact_linear_into`]).
+pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactScratch, linear: bool) {
     let (w, h) = (wall.width(), wall.height());
     // The column pass writes every element: only a new size needs the buffer (re)made.
     if s.g_other.len() != w * h {
@@ -77,13 +79,13 @@ pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactS
     s.gf16.clear();
     s.gf16.resize(w + 2 * pad, FAR);
     s.best.resize(w, FAR);
-    envelope_rows(wall, pad, s, out, sat);
+    envelope_rows(wall, pad, s, out, sat, linear);
 }
 
 /// The per-row work of [`envelope`], in one function so that the vectorised helpers inline into
 /// one instruction-set version (no dispatch per segment).
 #[multiversion(targets = "simd")]
-fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch, out: &mut [f32], sat: f32) {
+fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch, out: &mut [f32], sat: f32, linear: bool) {
     let (w, h) = (wall.width(), wall.height());
     for y in 0..h {
         let row = wall.row(y);
@@ -91,7 +93,8 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch, out: &mut [f3
         square_planes(g, row, &mut s.gw16[pad..pad + w], &mut s.gf16[pad..pad + w]);
         // Each chunk of the row searches outwards (writing every pixel's best) until no pixel of
         // it can still improve.
-        let fallback = !search_adaptive::<true>(&s.gw16, &s.gf16, row, pad, &mut s.best[..w], MAX_ROW_REACH, FAR);
+        let fallback =
+            linear || !search_adaptive::<true>(&s.gw16, &s.gf16, row, pad, &mut s.best[..w], MAX_ROW_REACH, FAR);
         let vals = &mut out[y * w..(y + 1) * w];
         if fallback {
             let d2 = &mut s.d2[..w];

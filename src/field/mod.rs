@@ -141,11 +141,26 @@ impl FieldEngine {
                 Some(b) if exact::reach(b) <= exact::MAX_BANDED_REACH => {
                     exact::banded(wall, full, exact::reach(b), field.values_mut(), sat, &mut self.scratch.exact)
                 }
-                _ => exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact),
+                _ => exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact, false),
             },
             _ => self.chamfer_region(wall, full, false, field),
         }
         self.base = Some((w, h));
+    }
+
+    /// The full, unbanded [`Algorithm::Exact`] field with Felzenszwalb–Huttenlocher on every row
+    /// instead of the row search, whatever this engine's settings: the same bits, in time linear
+    /// in the pixels however far apart the walls are, but several times slower on caldera's maps.
+    /// For `bench field`'s line on how exact scales; [`FieldEngine::compute_into`] is the one to
+    /// use.
+    #[doc(hidden)]
+    pub fn compute_exact_linear_into(&mut self, wall: &WallMap, field: &mut DistanceField) {
+        let (w, h) = (wall.width(), wall.height());
+        let sat = FieldSettings::full(Algorithm::Exact).saturation(w, h);
+        field.reset(w, h, sat);
+        exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact, true);
+        // Not this engine's own result: an update must not start from it.
+        self.base = None;
     }
 
     /// Refreshes `field` after the cells inside `dirty` changed in `wall`. `field` must be this
@@ -191,7 +206,7 @@ impl FieldEngine {
                     exact::banded(wall, touched, reach, field.values_mut(), sat, &mut self.scratch.exact);
                 } else {
                     // A band this wide reaches most of a stage anyway; recompute in full.
-                    exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact);
+                    exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact, false);
                     return Ok(wall.bounds());
                 }
                 Ok(touched)

@@ -1,7 +1,8 @@
 //! `caldera bench field`: what accuracy costs in time. Every algorithm on a deterministic cave at
 //! 256² and 512²: median time of a full compute, errors against `exact` (everywhere and inside the
 //! collision band |d| <= 2 px), wrong signs; `exact` on the 256² cave tiled 2 × 2 (the same
-//! distances on four times the pixels); then incremental brush updates.
+//! distances on four times the pixels); `exact` by Felzenszwalb–Huttenlocher on every row (linear
+//! in the pixels) on both caves; then incremental brush updates.
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -120,6 +121,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     rows.extend(small);
     rows.extend(large);
     rows.push(exact_scaling(budget, &one, &walls[0])?);
+    rows.push(exact_linear(budget, &one, &walls, &exacts)?);
     // Incremental: a brush painted and taken back again at the same spot, over and over.
     let wall0 = cave::cave(256, 1)?;
     for algo in Algorithm::ALL.into_iter().filter(|a| a.supports_incremental()) {
@@ -211,6 +213,46 @@ fn num(v: &Value, k: &str) -> String {
     }
 }
 
+/// `exact` by Felzenszwalb–Huttenlocher on every row, linear in the pixels, on the table's two
+/// caves, timed in alternation: what a linear method costs against the row search, whose ratio
+/// grows with the distances. It must give the search's bits.
+fn exact_linear(
+    budget: Budget,
+    one: &rayon::ThreadPool,
+    walls: &[caldera::terrain::WallMap],
+    exacts: &[DistanceField],
+) -> anyhow::Result<Value> {
+    let ([w0, w1, ..], [x0, x1, ..]) = (walls, exacts) else {
+        anyhow::bail!("the linear exact line needs the two caves");
+    };
+    let s = FieldSettings::full(Algorithm::Exact);
+    let (mut e0, mut e1) = (FieldEngine::new(s)?, FieldEngine::new(s)?);
+    let (mut f0, mut f1) = (DistanceField::filled(0, 0, 0.0, 0.0), DistanceField::filled(0, 0, 0.0, 0.0));
+    e0.compute_exact_linear_into(w0, &mut f0);
+    e1.compute_exact_linear_into(w1, &mut f1);
+    for (f, x) in [(&f0, x0), (&f1, x1)] {
+        let same = f.values().iter().zip(x.values()).all(|(a, b)| a.to_bits() == b.to_bits());
+        anyhow::ensure!(same, "exact by the envelope on every row differs from exact at {}²", f.width());
+    }
+    let (t0, t1) = one.install(|| {
+        measure_alternating(
+            budget,
+            || e0.compute_exact_linear_into(w0, &mut f0),
+            || e1.compute_exact_linear_into(w1, &mut f1),
+        )
+    });
+    Ok(json!({
+        "what": "linear",
+        "algorithm": "exact",
+        "method": "Felzenszwalb–Huttenlocher on every row",
+        "size_px": w1.width(),
+        "median_us": t1.median(),
+        "median_256_us": t0.median(),
+        "ratio_to_256": t1.median() / t0.median(),
+        "runs": t1.runs(),
+    }))
+}
+
 fn print_tables(report: &Value) {
     println!(
         "caldera bench field — cave(size, seed 1), medians, one thread unless noted; {}",
@@ -260,6 +302,17 @@ fn print_tables(report: &Value) {
             r["size_px"],
             num(r, "median_us"),
             num(r, "median_256_us"),
+            num(r, "ratio_to_256"),
+        );
+    }
+    for r in rows.iter().filter(|r| r["what"] == "linear") {
+        println!(
+            "{} by {} (linear in the pixels, the same bits): {} us at 256², {} us at {}², x256 {}",
+            r["algorithm"].as_str().unwrap_or(""),
+            r["method"].as_str().unwrap_or(""),
+            num(r, "median_256_us"),
+            num(r, "median_us"),
+            r["size_px"],
             num(r, "ratio_to_256"),
         );
     }
