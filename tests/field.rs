@@ -16,7 +16,7 @@ fn full(wall: &WallMap, algo: Algorithm) -> DistanceField {
 /// hundred px is below 1e-4.
 const EXACT_TOL: f64 = 1e-4;
 
-/// The full exact field computed with Felzenszwalb–Huttenlocher on every row must give the row
+/// The full exact field computed with the lower envelope on every row must give the row
 /// search's bits (the two are the same function; the search is the fast path).
 fn assert_linear_same_bits(wall: &WallMap, f: &DistanceField) {
     let mut lin = DistanceField::filled(0, 0, 0.0, 0.0);
@@ -187,7 +187,7 @@ fn band_clamps_values() {
 
 #[test]
 fn banded_exact_equals_clamped_envelope() {
-    // The windowed search (band) and Felzenszwalb–Huttenlocher (no band) agree bit for bit inside
+    // The windowed search (band) and the full field (no band) agree bit for bit inside
     // the band, and both clamp the same outside it.
     let wall = caldera::terrain::cave::cave(128, 3).unwrap();
     for band in [1.0f32, 2.5, 7.0, 16.0, 40.0] {
@@ -477,7 +477,7 @@ proptest! {
 #[test]
 fn exact_rows_beyond_the_search_reach_use_the_envelope() {
     // A 600-px-wide strip with rock only at its left end: pixels more than 255 px away are
-    // answered by the Felzenszwalb–Huttenlocher fallback, the rest by the row search.
+    // answered by the lower envelope (Meijster's) instead, the rest by the row search.
     let wall = map_where(600, 3, |x, _| x == 0);
     assert_exact(&wall, &full(&wall, Algorithm::Exact));
     let wall = map_where(3, 600, |_, y| y == 599);

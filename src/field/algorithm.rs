@@ -26,7 +26,8 @@ pub enum Algorithm {
     JfaPlus1,
     /// One step-1 pass, then jump flooding.
     OnePlusJfa,
-    /// Exact Euclidean distance (Felzenszwalb–Huttenlocher; a windowed exact search inside a band).
+    /// Exact Euclidean distance (a vectorised exact row search, with Meijster's linear envelope for
+    /// rows it cannot settle within 255 px; the search alone, windowed, inside a band).
     Exact,
 }
 

@@ -2,7 +2,7 @@
 //! pass gives each pixel's vertical distance to the other class; a row search then takes the
 //! minimum of dx² + dy² outwards from each column, vectorised over chunks of 32 pixels, each chunk
 //! stopping once no farther column can offer less. Unbanded, rows where that would reach beyond
-//! 255 px take Felzenszwalb–Huttenlocher (the lower envelope of parabolas); inside a band of R px
+//! 255 px take Meijster's lower envelope of parabolas (linear, integer-exact); inside a band of R px
 //! the search stops at the band, which makes it local, so it also serves the incremental update.
 //! All give the exact squared distance wherever it is inside the band, so they agree bit for bit.
 
@@ -25,8 +25,9 @@ pub(crate) struct ExactScratch {
     g_wall: Vec<u32>,
     g_free: Vec<u32>,
     d2: Vec<u32>,
-    v: Vec<usize>,
-    z: Vec<f64>,
+    /// The envelope's stack: each kept parabola's column and the first pixel it owns.
+    ms: Vec<u32>,
+    mt: Vec<u32>,
     gw16: Vec<u16>,
     cls: Vec<u8>,
     gf16: Vec<u16>,
@@ -54,8 +55,8 @@ const FAR: u16 = u16::MAX;
 /// Full field, no band or a wide one. Per row: a vectorised exact search outwards from each
 /// pixel's column, each chunk of 32 pixels going only as far as its own farthest pixel needs
 /// ([`search_adaptive`]). Rows with a pixel that finds nothing within [`MAX_ROW_REACH`] take
-/// Felzenszwalb–Huttenlocher instead. Both give the exact integer squared distance, so the mix
-/// changes no bit. With `linear`, every row takes Felzenszwalb–Huttenlocher: the same bits in time
+/// the envelope ([`row_meijster`]) instead. Both give the exact integer squared distance, so the
+/// mix changes no bit. With `linear`, every row takes the envelope: the same bits in time
 /// linear in the pixels, whatever the distances, but several times slower (see
 /// [`super::FieldEngine::compute_exact_linear_into`]).
 pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactScratch, linear: bool) {
@@ -71,8 +72,8 @@ pub(crate) fn envelope(wall: &WallMap, out: &mut [f32], sat: f32, s: &mut ExactS
     // One row of squared distances: each row is turned into values as soon as it is done.
     s.d2.clear();
     s.d2.resize(w, NONE);
-    s.v.resize(w, 0);
-    s.z.resize(w + 1, 0.0);
+    s.ms.resize(w, 0);
+    s.mt.resize(w, 0);
     let pad = MAX_ROW_REACH;
     s.gw16.clear();
     s.gw16.resize(w + 2 * pad, FAR);
@@ -104,8 +105,8 @@ fn envelope_rows(wall: &WallMap, pad: usize, s: &mut ExactScratch, out: &mut [f3
                 (*a, *b) = if c != 0 { (0, v) } else { (v, 0) };
             }
             // Free pixels measure to walls, wall pixels to free space.
-            row_envelope(gw, row, false, d2, &mut s.v, &mut s.z);
-            row_envelope(gf, row, true, d2, &mut s.v, &mut s.z);
+            row_meijster(gw, row, false, d2, &mut s.ms, &mut s.mt);
+            row_meijster(gf, row, true, d2, &mut s.ms, &mut s.mt);
             to_values(row, d2, sat, vals);
         } else {
             to_values_u16(row, &s.best[..w], sat, vals);
@@ -368,52 +369,62 @@ fn column_pass(wall: &WallMap, g: &mut [u16]) {
     }
 }
 
-/// One row of Felzenszwalb–Huttenlocher: the lower envelope of the parabolas `(x - q)² + g(q)²`
-/// over the columns q where `g` is defined, evaluated at the pixels whose class is `want_wall`.
-// `q` indexes g and is also the parabola's abscissa.
+/// One row of the lower envelope of the parabolas `(x - q)² + g(q)²` over the columns q where
+/// `g` is defined, in Meijster, Roerdink and Hesselink's integer form (2000): a stack of parabolas
+/// `s`, each with the first pixel `t` it owns. A parabola is dropped by comparing two integer
+/// heights, and one integer divide places each kept one, so every step is exact; with sides at
+/// most `MAX_SIDE` (8192) every value fits an i32. Written to `d2` at the pixels whose class is
+/// `want_wall`; if no column has a pixel of the class, the row is left as it is (`NONE`).
 #[allow(clippy::needless_range_loop)]
-fn row_envelope(g: &[u32], row: &[u8], want_wall: bool, d2: &mut [u32], v: &mut [usize], z: &mut [f64]) {
+fn row_meijster(g: &[u32], row: &[u8], want_wall: bool, d2: &mut [u32], s: &mut [u32], t: &mut [u32]) {
     let n = g.len();
-    let f = |q: usize| -> f64 { (g[q] as f64) * (g[q] as f64) };
-    let mut k: usize = 0;
-    let mut any = false;
-    for q in 0..n {
-        if g[q] == NONE {
-            continue;
-        }
-        if !any {
-            v[0] = q;
-            z[0] = f64::NEG_INFINITY;
-            z[1] = f64::INFINITY;
-            any = true;
-            continue;
-        }
-        let fq = f(q) + (q * q) as f64;
-        let intersect =
-            |q: usize, fq: f64, p: usize| (fq - (f(p) + (p * p) as f64)) / (2.0 * q as f64 - 2.0 * p as f64);
-        // z[0] is -inf, so the loop always stops at k = 0 at the latest.
-        let mut s = intersect(q, fq, v[k]);
-        while s <= z[k] {
-            k -= 1;
-            s = intersect(q, fq, v[k]);
-        }
-        k += 1;
-        v[k] = q;
-        z[k] = s;
-        z[k + 1] = f64::INFINITY;
-    }
-    if !any {
+    let Some(first) = g.iter().position(|&v| v != NONE) else {
         return;
-    }
-    let mut k = 0;
-    for x in 0..n {
-        while z[k + 1] < x as f64 {
-            k += 1;
+    };
+    let f = |x: i32, q: i32, hq: i32| -> i32 { (x - q) * (x - q) + hq };
+    // The stack's top (its parabola, the first pixel it owns, its height) stays in registers.
+    let mut k: usize = 0;
+    s[0] = first as u32;
+    t[0] = 0;
+    let (mut sq, mut tq, mut hq) = (first as i32, 0i32, (g[first] * g[first]) as i32);
+    for u in first + 1..n {
+        let gu = g[u];
+        if gu == NONE {
+            continue;
         }
+        let (ui, hu) = (u as i32, (gu * gu) as i32);
+        loop {
+            // Does u beat the top from the top's first pixel on? Then the top owns nothing.
+            if f(tq, sq, hq) <= f(tq, ui, hu) {
+                // The first pixel where u is strictly below the top: one past the floor of where
+                // they cross, which is at or right of tq (so the numerator is not negative).
+                let w = 1 + (ui * ui - sq * sq + hu - hq) / (2 * (ui - sq));
+                if w < n as i32 {
+                    k += 1;
+                    s[k] = u as u32;
+                    t[k] = w as u32;
+                    (sq, tq, hq) = (ui, w, hu);
+                }
+                break;
+            }
+            if k == 0 {
+                s[0] = u as u32;
+                (sq, hq) = (ui, hu);
+                break;
+            }
+            k -= 1;
+            (sq, tq) = (s[k] as i32, t[k] as i32);
+            hq = (g[sq as usize] * g[sq as usize]) as i32;
+        }
+    }
+    for x in (0..n).rev() {
         if (row[x] != 0) == want_wall {
-            let dx = x.abs_diff(v[k]) as u64;
-            let gv = g[v[k]] as u64;
-            d2[x] = (dx * dx + gv * gv).min(NONE as u64 - 1) as u32;
+            d2[x] = f(x as i32, sq, hq) as u32;
+        }
+        if x as i32 == tq && k > 0 {
+            k -= 1;
+            (sq, tq) = (s[k] as i32, t[k] as i32);
+            hq = (g[sq as usize] * g[sq as usize]) as i32;
         }
     }
 }

@@ -148,7 +148,7 @@ impl FieldEngine {
         self.base = Some((w, h));
     }
 
-    /// The full, unbanded [`Algorithm::Exact`] field with Felzenszwalb–Huttenlocher on every row
+    /// The full, unbanded [`Algorithm::Exact`] field with Meijster's lower envelope on every row
     /// instead of the row search, whatever this engine's settings: the same bits, in time linear
     /// in the pixels however far apart the walls are, but several times slower on caldera's maps.
     /// For `bench field`'s line on how exact scales; [`FieldEngine::compute_into`] is the one to

@@ -1,7 +1,7 @@
 //! `caldera bench field`: what accuracy costs in time. Every algorithm on a deterministic cave at
 //! 256² and 512²: median time of a full compute, errors against `exact` (everywhere and inside the
 //! collision band |d| <= 2 px), wrong signs; `exact` on the 256² cave tiled 2 × 2 (the same
-//! distances on four times the pixels); `exact` by Felzenszwalb–Huttenlocher on every row (linear
+//! distances on four times the pixels); `exact` by Meijster's lower envelope on every row (linear
 //! in the pixels) on both caves; then incremental brush updates.
 
 use std::process::ExitCode;
@@ -213,7 +213,7 @@ fn num(v: &Value, k: &str) -> String {
     }
 }
 
-/// `exact` by Felzenszwalb–Huttenlocher on every row, linear in the pixels, on the table's two
+/// `exact` by Meijster's lower envelope on every row, linear in the pixels, on the table's two
 /// caves, timed in alternation: what a linear method costs against the row search, whose ratio
 /// grows with the distances. It must give the search's bits.
 fn exact_linear(
@@ -244,7 +244,7 @@ fn exact_linear(
     Ok(json!({
         "what": "linear",
         "algorithm": "exact",
-        "method": "Felzenszwalb–Huttenlocher on every row",
+        "method": "Meijster's lower envelope on every row",
         "size_px": w1.width(),
         "median_us": t1.median(),
         "median_256_us": t0.median(),
