@@ -137,6 +137,7 @@ impl JfaRun {
         self.next
             .par_chunks_mut(w)
             .enumerate()
+            .with_min_len(16)
             .for_each_init(Vec::new, |best, (y, out)| pass_row(cls, cur, w, h, y, k, out, best));
         std::mem::swap(&mut self.cur, &mut self.next);
     }
@@ -392,12 +393,49 @@ unsafe fn row_avx2(cls: &[u8], cur: &[u32], (w, h): (usize, usize), y: usize, k:
     unsafe {
         let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let own_row = _mm256_set1_epi32(yi << 16);
+        // For chunks whose neighbours in each column direction are all inside the row or all
+        // outside (all but a few at the row's ends), the directions that are inside, in their
+        // order, with each one's index offset and offer constant made once per row: indexed by
+        // (left inside) | (right inside) << 1.
+        let mut whole = [[(0isize, _mm256_setzero_si256()); 8]; 4];
+        let mut counts = [0usize; 4];
+        for (sides, (list, count)) in whole.iter_mut().zip(&mut counts).enumerate() {
+            for &(ny, dx) in dirs {
+                let dxi = match dx {
+                    0 if sides & 1 == 0 => continue,
+                    2 if sides & 2 == 0 => continue,
+                    0 => -ki,
+                    1 => 0,
+                    _ => ki,
+                };
+                let rel = (ny as isize - y as isize) * w as isize + dxi as isize;
+                list[*count] = (rel, _mm256_set1_epi32(((ny as i32) << 16) + dxi));
+                *count += 1;
+            }
+        }
         let mut x0 = 0;
         while x0 < w {
             let live = (w - x0).min(8);
             let xs = _mm256_add_epi32(_mm256_set1_epi32(x0 as i32), iota);
             let me_pos = _mm256_add_epi32(xs, own_row);
             let at = y * w + x0;
+            let left = (x0 >= k, x0 + 8 <= k);
+            let right = (x0 + 8 + k <= w, x0 + k >= w);
+            if live == 8 && (left.0 || left.1) && (right.0 || right.1) {
+                let sides = left.0 as usize | (right.0 as usize) << 1;
+                let list = &whole[sides][..counts[sides]];
+                let o = match list.len() {
+                    8 => whole_chunk::<8>(cls, cur, at, xs, me_pos, list),
+                    5 => whole_chunk::<5>(cls, cur, at, xs, me_pos, list),
+                    3 => whole_chunk::<3>(cls, cur, at, xs, me_pos, list),
+                    2 => whole_chunk::<2>(cls, cur, at, xs, me_pos, list),
+                    1 => whole_chunk::<1>(cls, cur, at, xs, me_pos, list),
+                    _ => whole_chunk::<0>(cls, cur, at, xs, me_pos, list),
+                };
+                _mm256_storeu_si256(out.as_mut_ptr().add(x0).cast(), o);
+                x0 += 8;
+                continue;
+            }
             let (me, mut o) = if live == 8 {
                 (
                     _mm256_cvtepu8_epi32(_mm_loadl_epi64(cls.as_ptr().add(at).cast())),
@@ -454,6 +492,45 @@ unsafe fn row_avx2(cls: &[u8], cur: &[u32], (w, h): (usize, usize), y: usize, k:
             }
             x0 += 8;
         }
+    }
+}
+
+/// One chunk of [`row_avx2`] (8 pixels from index `at`) whose `N` directions' neighbours
+/// (index offsets and offer constants in `dirs`, in the fixed order) all lie inside the map: no
+/// lane masks, and the best distance kept by a min (a strict improvement is the smaller value, a
+/// tie leaves it unchanged), the point by the strict compare, as in [`offers`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn whole_chunk<const N: usize>(
+    cls: &[u8],
+    cur: &[u32],
+    at: usize,
+    xs: std::arch::x86_64::__m256i,
+    me_pos: std::arch::x86_64::__m256i,
+    dirs: &[(isize, std::arch::x86_64::__m256i)],
+) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    let dirs: &[(isize, __m256i); N] = dirs.try_into().expect("the chunk's direction count");
+    // SAFETY: AVX2 is checked by the caller, which also checked that the 8 pixels from `at` and
+    // each direction's 8 neighbours lie inside the map (the slices hold the whole map).
+    unsafe {
+        let me = _mm256_cvtepu8_epi32(_mm_loadl_epi64(cls.as_ptr().add(at).cast()));
+        let mut o = _mm256_loadu_si256(cur.as_ptr().add(at).cast());
+        let diff = _mm256_sub_epi16(o, me_pos);
+        let mut b = _mm256_madd_epi16(diff, diff);
+        for &(rel, offer) in dirs {
+            let n = (at as isize + rel) as usize;
+            let nc = _mm256_cvtepu8_epi32(_mm_loadl_epi64(cls.as_ptr().add(n).cast()));
+            let nr = _mm256_loadu_si256(cur.as_ptr().add(n).cast());
+            let same = _mm256_cmpeq_epi32(nc, me);
+            let q = _mm256_blendv_epi8(_mm256_add_epi32(xs, offer), nr, same);
+            let diff = _mm256_sub_epi16(q, me_pos);
+            let d2 = _mm256_madd_epi16(diff, diff);
+            let better = _mm256_cmpgt_epi32(b, d2);
+            b = _mm256_min_epi32(b, d2);
+            o = _mm256_blendv_epi8(o, q, better);
+        }
+        o
     }
 }
 
