@@ -160,9 +160,9 @@ fn padding() -> Offer {
     }
 }
 
-/// The dead-reckoning test and take of one candidate for eight pixels (x, y) of classes `c`,
-/// best so far (bd, bp): `dist` and the test as `dead_reckoning::offer`, `tap_pass` and `take`
-/// do them. `me` is the neighbour's own point (what it offers when it is of the other class),
+/// The dead-reckoning test and take of one candidate for eight pixels `xy` (packed as points are)
+/// of classes `c`, best so far (bd, bp): `dist` and the test as `dead_reckoning::offer`,
+/// `tap_pass` and `take` do them. `me` is the neighbour's own point (what it offers when it is of the other class),
 /// `wt` its weight. `CUT`: test the cut-off (a full field's is infinite, which every distance
 /// passes).
 #[inline]
@@ -170,7 +170,7 @@ fn padding() -> Offer {
 fn consider<const CUT: bool>(
     (bd, bp): (&mut __m256, &mut __m256i),
     o: &Offer,
-    (x, y, c): (__m256i, __m256i, __m256i),
+    (xy, c): (__m256i, __m256i),
     (me, wt): (__m256i, f32),
     cutoff: __m256,
 ) {
@@ -185,10 +185,12 @@ fn consider<const CUT: bool>(
     if _mm256_movemask_ps(test) == 0 {
         return;
     }
-    let px = _mm256_srai_epi32::<16>(_mm256_slli_epi32::<16>(q));
-    let py = _mm256_srai_epi32::<16>(q);
-    let (ex, ey) = (_mm256_sub_epi32(x, px), _mm256_sub_epi32(y, py));
-    let sq = _mm256_add_epi32(_mm256_mullo_epi32(ex, ex), _mm256_mullo_epi32(ey, ey));
+    // dx² + dy² on the packed points, as two 16-bit differences and one multiply-add: the
+    // square root's input sooner than by unpacking (a chain through it bounds the wavefront's
+    // step). The same integer as `dist`'s wherever a take can use it: a taken point lies in the
+    // map (at most `MAX_SIDE` across), so each difference fits an i16, and the sum is below 2³¹.
+    let diff = _mm256_sub_epi16(xy, q);
+    let sq = _mm256_madd_epi16(diff, diff);
     let e = _mm256_sqrt_ps(_mm256_cvtepi32_ps(sq));
     let take = if CUT { _mm256_and_ps(test, _mm256_cmp_ps::<_CMP_LE_OQ>(e, cutoff)) } else { test };
     *bd = _mm256_blendv_ps(*bd, e, take);
@@ -342,7 +344,7 @@ impl Wave {
                 }
             };
             let cur = last.shifted(feed(t as isize), FORWARD);
-            let px = (x, y, c);
+            let px = (_mm256_or_si256(_mm256_and_si256(x, _mm256_set1_epi32(0xFFFF)), row), c);
             // The adjacent row's three, left to right, then the one beside.
             let at = points(x, row_adjacent);
             let taps = if FORWARD { [&back2, &back1, &cur] } else { [&cur, &back1, &back2] };
@@ -400,7 +402,7 @@ pub(super) fn tap_chunks(
         assert!(d.len() >= n && p.len() >= n, "rows hold the chunks");
     }
     let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    let y = _mm256_set1_epi32(yi);
+    let own = _mm256_set1_epi32(((yi as u32) << 16) as i32);
     let row = _mm256_set1_epi32(((ny as u32) << 16) as i32);
     let low = _mm256_set1_epi32(0xFFFF);
     let cutoff = _mm256_set1_ps(cutoff);
@@ -423,7 +425,8 @@ pub(super) fn tap_chunks(
             };
             let x = _mm256_add_epi32(_mm256_set1_epi32(x0 + i0 as i32), lanes);
             let me = _mm256_or_si256(_mm256_and_si256(_mm256_add_epi32(x, _mm256_set1_epi32(dx)), low), row);
-            consider::<true>((&mut bd, &mut bp), &o, (x, y, bytes(c)), (me, wt), cutoff);
+            let xy = _mm256_or_si256(_mm256_and_si256(x, low), own);
+            consider::<true>((&mut bd, &mut bp), &o, (xy, bytes(c)), (me, wt), cutoff);
             _mm256_storeu_ps(dd.as_mut_ptr().add(i0), bd);
             _mm256_storeu_si256(dp.as_mut_ptr().add(i0).cast(), bp);
         }
