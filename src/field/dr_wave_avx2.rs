@@ -162,9 +162,9 @@ fn padding() -> Offer {
 
 /// The dead-reckoning test and take of one candidate for eight pixels `xy` (packed as points are)
 /// of classes `c`, best so far (bd, bp): `dist` and the test as `dead_reckoning::offer`,
-/// `tap_pass` and `take` do them. `me` is the neighbour's own point (what it offers when it is of the other class),
-/// `wt` its weight. `CUT`: test the cut-off (a full field's is infinite, which every distance
-/// passes).
+/// `tap_pass` and `take` do them. `me` is the neighbour's own point (what it offers when it is
+/// of the other class), `wt` its weight. `CUT`: test the cut-off (a full field's is infinite,
+/// which every distance passes).
 #[inline]
 #[target_feature(enable = "avx2")]
 fn consider<const CUT: bool>(
