@@ -197,13 +197,19 @@ fn consider<const CUT: bool>(
     *bp = _mm256_blendv_epi8(*bp, q, _mm256_castps_si256(take));
 }
 
-/// The packed points of the pixels at x - 1, x and x + 1 with packed row part `row` (`pack`'s
-/// layout: x in the low half).
+/// The packed points of the pixels at columns `x` with packed row part `row` (`pack`'s layout: x
+/// in the low half).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn packed(x: __m256i, row: __m256i) -> __m256i {
+    _mm256_or_si256(_mm256_and_si256(x, _mm256_set1_epi32(0xFFFF)), row)
+}
+
+/// The packed points of the pixels at x - 1, x and x + 1 with packed row part `row`.
 #[inline]
 #[target_feature(enable = "avx2")]
 fn points(x: __m256i, row: __m256i) -> [__m256i; 3] {
-    let low = _mm256_set1_epi32(0xFFFF);
-    let at = |dx: i32| _mm256_or_si256(_mm256_and_si256(_mm256_add_epi32(x, _mm256_set1_epi32(dx)), low), row);
+    let at = |dx: i32| packed(_mm256_add_epi32(x, _mm256_set1_epi32(dx)), row);
     [at(-1), at(0), at(1)]
 }
 
@@ -344,7 +350,7 @@ impl Wave {
                 }
             };
             let cur = last.shifted(feed(t as isize), FORWARD);
-            let px = (_mm256_or_si256(_mm256_and_si256(x, _mm256_set1_epi32(0xFFFF)), row), c);
+            let px = (packed(x, row), c);
             // The adjacent row's three, left to right, then the one beside.
             let at = points(x, row_adjacent);
             let taps = if FORWARD { [&back2, &back1, &cur] } else { [&cur, &back1, &back2] };
@@ -352,7 +358,7 @@ impl Wave {
                 consider::<CUT>((&mut bd, &mut bp), tap, px, (at, wt), cutoff);
             }
             let beside = if FORWARD { at[0] } else { at[2] };
-            let beside = _mm256_or_si256(_mm256_and_si256(beside, _mm256_set1_epi32(0xFFFF)), row);
+            let beside = packed(beside, row);
             consider::<CUT>((&mut bd, &mut bp), &last, px, (beside, 1.0), cutoff);
             // A lane without a pixel offers what the padding offers.
             let none = _mm256_cmpeq_epi32(c, pad.c);
@@ -404,7 +410,6 @@ pub(super) fn tap_chunks(
     let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     let own = _mm256_set1_epi32(((yi as u32) << 16) as i32);
     let row = _mm256_set1_epi32(((ny as u32) << 16) as i32);
-    let low = _mm256_set1_epi32(0xFFFF);
     let cutoff = _mm256_set1_ps(cutoff);
     let pad = padding();
     for i0 in (0..n).step_by(L) {
@@ -424,9 +429,8 @@ pub(super) fn tap_chunks(
                 Best::InPlace => (_mm256_loadu_ps(dd.as_ptr().add(i0)), _mm256_loadu_si256(dp.as_ptr().add(i0).cast())),
             };
             let x = _mm256_add_epi32(_mm256_set1_epi32(x0 + i0 as i32), lanes);
-            let me = _mm256_or_si256(_mm256_and_si256(_mm256_add_epi32(x, _mm256_set1_epi32(dx)), low), row);
-            let xy = _mm256_or_si256(_mm256_and_si256(x, low), own);
-            consider::<true>((&mut bd, &mut bp), &o, (xy, bytes(c)), (me, wt), cutoff);
+            let me = packed(_mm256_add_epi32(x, _mm256_set1_epi32(dx)), row);
+            consider::<true>((&mut bd, &mut bp), &o, (packed(x, own), bytes(c)), (me, wt), cutoff);
             _mm256_storeu_ps(dd.as_mut_ptr().add(i0), bd);
             _mm256_storeu_si256(dp.as_mut_ptr().add(i0).cast(), bp);
         }
