@@ -241,9 +241,9 @@ impl DrState {
     pub fn update(&mut self, wall: &WallMap, dirty: Rect, values: &mut [f32], sat: f32) -> Rect {
         let (w, h) = (self.w, self.h);
         for y in dirty.y0..dirty.y1 {
-            for x in dirty.x0..dirty.x1 {
-                let i = self.idx(x, y);
-                self.cls[i] = (wall.get(x, y) != 0) as u8;
+            let i = self.idx(dirty.x0, y);
+            for (o, &c) in self.cls[i..i + dirty.width()].iter_mut().zip(&wall.row(y)[dirty.x0..dirty.x1]) {
+                *o = (c != 0) as u8;
             }
         }
         // A pixel's step reads its own class and its neighbours': one pixel around the edit.
@@ -265,6 +265,10 @@ impl DrState {
                 lo = lo.min(a.saturating_sub(1));
                 hi = hi.max((b + 1).min(w));
             }
+            // Whole chunks keep every pixel in the row taps' vector kernel; re-sweeping a pixel
+            // whose inputs did not change gives back its own state (a step is a function of its
+            // inputs), so a wider range changes nothing else.
+            let (lo, hi) = if lo < hi { whole_chunks(lo, hi, w) } else { (lo, hi) };
             let mut changed = if lo < hi { self.resweep(y, lo, hi, true) } else { None };
             // A change at the range's end reaches the next pixel through the row's chain.
             let mut x = hi;
@@ -310,6 +314,8 @@ impl DrState {
                 }
                 continue;
             }
+            // As forward: whole chunks for the row taps.
+            let (lo, hi) = whole_chunks(lo, hi, w);
             let mut changed = self.resweep(y, lo, hi, false);
             let mut x = lo;
             while x > 0 && changed.is_some_and(|(a, _)| a == x) {
@@ -336,6 +342,12 @@ impl DrState {
         }
         out
     }
+}
+
+/// `lo..hi` widened to a whole number of the row taps' chunks of eight, inside `0..w`.
+fn whole_chunks(lo: usize, hi: usize, w: usize) -> (usize, usize) {
+    let n = (hi - lo).div_ceil(8) * 8;
+    if lo + n <= w { (lo, lo + n) } else { (w.saturating_sub(n), w) }
 }
 
 /// One padded row (w + 2 entries) of a plane, borrowed.
@@ -406,17 +418,62 @@ fn row_taps_range(
     let (dst, src) = split_rows(p, pw, cur, adj);
     let (yi, ny) = (y as i32, y as i32 + dy as i32);
     let r = cur * pw + 1 + x0;
-    for (k, (dx, wt)) in [(-1isize, S2), (0, 1.0), (1, S2)].into_iter().enumerate() {
-        let n0 = (1 + dx) as usize + x0;
-        let offer = (&cadj[n0..n0 + n], &src.d[n0..n0 + n], &src.p[n0..n0 + n]);
-        let out = (&mut dst.d[1 + x0..1 + x1], &mut dst.p[1 + x0..1 + x1]);
-        let tap = (dx as i32, wt, yi, ny, cutoff, x0 as i32);
-        match (k, start) {
-            (0, Start::Fresh) => tap_pass::<FRESH>(c, offer, (&[], &[]), out, tap),
-            (0, Start::From(q)) => tap_pass::<FROM>(c, offer, (&q.d[r..r + n], &q.p[r..r + n]), out, tap),
-            _ => tap_pass::<IN_PLACE>(c, offer, (&[], &[]), out, tap),
+    let adj = (&cadj[x0..x0 + n + 2], &src.d[x0..x0 + n + 2], &src.p[x0..x0 + n + 2]);
+    let init = match start {
+        Start::Fresh => None,
+        Start::From(q) => Some((&q.d[r..r + n], &q.p[r..r + n])),
+    };
+    let out = (&mut dst.d[1 + x0..1 + x1], &mut dst.p[1 + x0..1 + x1]);
+    row_taps3(c, adj, init, out, (yi, ny, cutoff, x0 as i32), simd_taps());
+}
+
+/// The three taps of a row's pixels `c` (x0.., row yi), each pixel's left, straight and right
+/// neighbour in the adjacent row ny in that order, from `adj` (classes, distances, points of that
+/// row from the left neighbour of the first pixel on: two more than the pixels); each pixel's
+/// best so far starts at `init`, or at "no point". With `simd` (see [`simd_taps`]) the whole
+/// chunks of eight go through [`super::dr_wave_avx2::taps3_chunks`], all three taps of a chunk in
+/// registers, which skips the square roots of a tap that takes nothing; the rest (and every pixel
+/// without `simd`), one lane each, a tap at a time. The same steps either way, so the same bits.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn row_taps3(
+    c: &[u8],
+    (cn, sd, sp): (&[u8], &[f32], &[u32]),
+    init: Option<(&[f32], &[u32])>,
+    (dd, dp): (&mut [f32], &mut [u32]),
+    (yi, ny, cutoff, x0): (i32, i32, f32, i32),
+    simd: bool,
+) {
+    let n = c.len();
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if simd {
+        use super::dr_wave_avx2::{Best, taps3_chunks};
+        let best = init.map_or(Best::Fresh, |(d, p)| Best::From(d, p));
+        // SAFETY: `simd` only where AVX2 is present (`simd_taps`).
+        done = unsafe { taps3_chunks(c, (cn, sd, sp), best, (&mut *dd, &mut *dp), (yi, ny, cutoff, x0)) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = simd;
+    for (k, (dx, wt)) in [(-1i32, S2), (0, 1.0), (1, S2)].into_iter().enumerate() {
+        let offer = (&cn[k..k + n], &sd[k..k + n], &sp[k..k + n]);
+        let out = (&mut dd[..n], &mut dp[..n]);
+        let tap = (dx, wt, yi, ny, cutoff, x0);
+        match (k, init) {
+            (0, None) => tap_lanes::<FRESH>(c, offer, (&[], &[]), out, tap, done),
+            (0, Some(i)) => tap_lanes::<FROM>(c, offer, i, out, tap, done),
+            _ => tap_lanes::<IN_PLACE>(c, offer, (&[], &[]), out, tap, done),
         }
     }
+}
+
+/// Whether the row taps take [`super::dr_wave_avx2::taps3_chunks`]: where its kernels run.
+#[inline(always)]
+fn simd_taps() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return avx2_kernels();
+    #[cfg(not(target_arch = "x86_64"))]
+    return false;
 }
 
 /// Whether the AVX2 kernels run (`dr_wave_avx2`: the wavefront sweeps and the row taps'
@@ -432,35 +489,8 @@ const IN_PLACE: u8 = 0;
 const FRESH: u8 = 1;
 const FROM: u8 = 2;
 
-/// One tap over a row. `MODE` says where each pixel's best so far is: in `out` itself, "no
-/// point", or `init`. With AVX2 (and no AVX-512) the row's whole chunks of eight go through
-/// [`super::dr_wave_avx2::tap_chunks`], which skips the square roots of a chunk that takes
-/// nothing; the rest, one lane each.
-#[inline(always)]
-#[allow(clippy::type_complexity)]
-fn tap_pass<const MODE: u8>(
-    c: &[u8],
-    (cn, sd, sp): (&[u8], &[f32], &[u32]),
-    (id, ip): (&[f32], &[u32]),
-    (dd, dp): (&mut [f32], &mut [u32]),
-    (dx, wt, yi, ny, cutoff, x0): (i32, f32, i32, i32, f32, i32),
-) {
-    let mut done = 0;
-    #[cfg(target_arch = "x86_64")]
-    if avx2_kernels() {
-        use super::dr_wave_avx2::{Best, tap_chunks};
-        let best = match MODE {
-            FRESH => Best::Fresh,
-            FROM => Best::From(id, ip),
-            _ => Best::InPlace,
-        };
-        // SAFETY: AVX2 is present (tested just above).
-        done = unsafe { tap_chunks(c, (cn, sd, sp), best, (&mut *dd, &mut *dp), (dx, wt, yi, ny, cutoff, x0)) };
-    }
-    tap_lanes::<MODE>(c, (cn, sd, sp), (id, ip), (dd, dp), (dx, wt, yi, ny, cutoff, x0), done);
-}
-
-/// [`tap_pass`]'s pixels from `from` on, one lane each (the compiler vectorises the loop).
+/// One tap over a row's pixels from `from` on, one lane each (the compiler vectorises the loop).
+/// `MODE` says where each pixel's best so far is: in `out` itself, "no point", or `init`.
 #[inline(always)]
 #[allow(clippy::type_complexity)]
 fn tap_lanes<const MODE: u8>(
@@ -710,64 +740,49 @@ mod tests {
         }
     }
 
-    /// The AVX2 row taps against the portable lanes, bit for bit, in each mode: random rows of
-    /// classes (padding included), points and their distances (some "no point"), lengths 0 to 40
-    /// (tails included), with and without a cut-off. Skipped where the AVX2 taps would not run.
-    /// (The near-ties of real maps are the wavefront test's: on such a host its row sweeps take
-    /// these taps.)
+    /// The AVX2 row taps against the portable lanes, bit for bit, from "no point" and from a
+    /// given state: random rows of classes (padding included), points and their distances (some
+    /// "no point"), lengths 0 to 40 (tails included), with and without a cut-off. Skipped where
+    /// the AVX2 taps would not run. (The near-ties of real maps are the wavefront test's: on such
+    /// a host its row sweeps take these taps.)
     #[test]
     fn the_avx2_row_taps_give_the_portable_ones() {
-        #[cfg(target_arch = "x86_64")]
-        if avx2_kernels() {
-            let mut rnd = crate::test_rng::xorshift32(0x2468_ace1);
-            for case in 0..400 {
-                let n = case % 41;
-                let mut row = |m: u32| (0..n).map(|_| rnd() % m).collect::<Vec<u32>>();
-                let c: Vec<u8> = row(2).iter().map(|&v| v as u8).collect();
-                let cn: Vec<u8> = row(7).iter().map(|&v| (v % 3) as u8).collect();
-                let mut pts = |_: ()| -> Vec<u32> {
-                    row(1 << 12).iter().map(|&v| pack(v as i32 % 60 - 10, (v >> 6) as i32 % 60 - 10)).collect()
+        if !simd_taps() {
+            eprintln!("the AVX2 row taps do not run here");
+            return;
+        }
+        let mut rnd = crate::test_rng::xorshift32(0x2468_ace1);
+        for case in 0..400 {
+            let n = case % 41;
+            let mut row = |m: u32, n: usize| (0..n).map(|_| rnd() % m).collect::<Vec<u32>>();
+            let c: Vec<u8> = row(2, n).iter().map(|&v| v as u8).collect();
+            let cn: Vec<u8> = row(7, n + 2).iter().map(|&v| (v % 3) as u8).collect();
+            let mut pts = |n: usize| -> Vec<u32> {
+                row(1 << 12, n).iter().map(|&v| pack(v as i32 % 60 - 10, (v >> 6) as i32 % 60 - 10)).collect()
+            };
+            let (sp, ip, p0) = (pts(n + 2), pts(n), pts(n));
+            let cutoff = if case % 2 == 0 { f32::INFINITY } else { 6.5 };
+            let (x0, yi, ny) = (5, 17, 16 + 2 * (case as i32 % 2));
+            // States as the sweeps leave them: each distance is its point's from its pixel, now
+            // and then "no point".
+            let state = |p: &[u32], at: (i32, i32), k: usize| -> Vec<f32> {
+                p.iter()
+                    .enumerate()
+                    .map(
+                        |(i, &q)| {
+                            if (i + k).is_multiple_of(9) { f32::INFINITY } else { dist(at.0 + i as i32, at.1, q) }
+                        },
+                    )
+                    .collect()
+            };
+            let (sd, id, d0) = (state(&sp, (x0 - 1, ny), 0), state(&ip, (x0, yi), 4), state(&p0, (x0, yi), 7));
+            for init in [None, Some((&id[..], &ip[..]))] {
+                let run = |simd: bool| {
+                    let (mut d, mut p) = (d0.clone(), p0.clone());
+                    row_taps3(&c, (&cn, &sd, &sp), init, (&mut d, &mut p), (yi, ny, cutoff, x0), simd);
+                    (d.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), p)
                 };
-                let (sp, ip, p0) = (pts(()), pts(()), pts(()));
-                let cutoff = if case % 2 == 0 { f32::INFINITY } else { 6.5 };
-                let (dx, wt) = (case % 3 - 1, if case % 3 == 1 { 1.0 } else { S2 });
-                let (x0, yi, ny) = (5, 17, 16);
-                let tap = (dx, wt, yi, ny, cutoff, x0);
-                // States as the sweeps leave them: each distance is its point's from its pixel,
-                // now and then "no point".
-                let state = |p: &[u32], at: (i32, i32), k: usize| -> Vec<f32> {
-                    p.iter()
-                        .enumerate()
-                        .map(
-                            |(i, &q)| {
-                                if (i + k).is_multiple_of(9) { f32::INFINITY } else { dist(at.0 + i as i32, at.1, q) }
-                            },
-                        )
-                        .collect()
-                };
-                let (sd, id, d0) = (state(&sp, (x0 + dx, ny), 0), state(&ip, (x0, yi), 4), state(&p0, (x0, yi), 7));
-                for mode in [IN_PLACE, FRESH, FROM] {
-                    let (mut a, mut b) = ((d0.clone(), p0.clone()), (d0.clone(), p0.clone()));
-                    let src = (&cn[..], &sd[..], &sp[..]);
-                    let init = (&id[..], &ip[..]);
-                    match mode {
-                        IN_PLACE => {
-                            tap_pass::<IN_PLACE>(&c, src, init, (&mut a.0, &mut a.1), tap);
-                            tap_lanes::<IN_PLACE>(&c, src, init, (&mut b.0, &mut b.1), tap, 0);
-                        }
-                        FRESH => {
-                            tap_pass::<FRESH>(&c, src, init, (&mut a.0, &mut a.1), tap);
-                            tap_lanes::<FRESH>(&c, src, init, (&mut b.0, &mut b.1), tap, 0);
-                        }
-                        _ => {
-                            tap_pass::<FROM>(&c, src, init, (&mut a.0, &mut a.1), tap);
-                            tap_lanes::<FROM>(&c, src, init, (&mut b.0, &mut b.1), tap, 0);
-                        }
-                    }
-                    let bits =
-                        |v: &(Vec<f32>, Vec<u32>)| (v.0.iter().map(|d| d.to_bits()).collect::<Vec<_>>(), v.1.clone());
-                    assert_eq!(bits(&a), bits(&b), "case {case} mode {mode} n {n}");
-                }
+                assert_eq!(run(true), run(false), "case {case} n {n} from {}", init.is_some());
             }
         }
     }

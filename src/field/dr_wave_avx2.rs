@@ -6,8 +6,8 @@
 //! operations), for eight pixels in registers, with no serial chain through memory. The same steps
 //! on the same inputs as `dead_reckoning`'s row sweeps, so the same bits (a unit test there holds
 //! them to it). Reads the classes, writes the forward and the final planes; the band buffers are
-//! its own. Also the row sweeps' taps ([`tap_chunks`]), eight pixels of a row at a time, with the
-//! same step. Only called after `is_x86_feature_detected!("avx2")`.
+//! its own. Also the row sweeps' three taps ([`taps3_chunks`]), eight pixels of a row at a time,
+//! with the same step. Only called after `is_x86_feature_detected!("avx2")`.
 
 #![cfg(target_arch = "x86_64")]
 
@@ -162,7 +162,7 @@ fn padding() -> Offer {
 
 /// The dead-reckoning test and take of one candidate for eight pixels `xy` (packed as points are)
 /// of classes `c`, best so far (bd, bp): `dist` and the test as `dead_reckoning::offer`,
-/// `tap_pass` and `take` do them. `me` is the neighbour's own point (what it offers when it is
+/// `row_taps3` and `take` do them. `me` is the neighbour's own point (what it offers when it is
 /// of the other class), `wt` its weight. `CUT`: test the cut-off (a full field's is infinite,
 /// which every distance passes).
 #[inline]
@@ -376,34 +376,36 @@ impl Wave {
     }
 }
 
-/// Where a row tap finds each pixel's best so far (`dead_reckoning::tap_pass`'s modes).
+/// Where the row taps find each pixel's best so far.
 #[derive(Clone, Copy)]
 pub(super) enum Best<'a> {
-    /// In the output itself.
-    InPlace,
     /// "No point".
     Fresh,
     /// In these (distances, points).
     From(&'a [f32], &'a [u32]),
 }
 
-/// `dead_reckoning::tap_pass` over the row's whole chunks of eight pixels: each pixel (x0 + i,
-/// yi) of class `c[i]` considers its neighbour's offer (class `cn[i]`, distance `sd[i]`, point
-/// `sp[i]`; itself at (x0 + i + dx, ny) when of the other class) with weight `wt`, by the
-/// wavefront's step ([`consider`]: the same operations, so the same bits), which skips the square
-/// roots of a chunk where no pixel's test passes. Returns how many pixels it did (the rest are the
+/// `dead_reckoning::row_taps3` over the row's whole chunks of eight pixels: each pixel (x0 + i,
+/// yi) of class `c[i]` considers its three neighbours in row ny (left, straight, right, weights
+/// √2, 1, √2, in that order; entry i + k of `cn`, `sd`, `sp` for the k-th, which start at the left
+/// neighbour of the first pixel and hold two entries more than the row; each neighbour itself
+/// when of the other class) by the wavefront's step ([`consider`]: the same operations, so the same
+/// bits), which skips the square roots of a tap where no pixel's test passes. A chunk's best stays
+/// in registers through its three taps (a tap at a time over the row, each loading and storing
+/// it, measured 19 % slower on an update). Returns how many pixels it did (the rest are the
 /// caller's).
 #[allow(clippy::type_complexity)]
 #[target_feature(enable = "avx2")]
-pub(super) fn tap_chunks(
+pub(super) fn taps3_chunks(
     c: &[u8],
     (cn, sd, sp): (&[u8], &[f32], &[u32]),
     best: Best<'_>,
     (dd, dp): (&mut [f32], &mut [u32]),
-    (dx, wt, yi, ny, cutoff, x0): (i32, f32, i32, i32, f32, i32),
+    (yi, ny, cutoff, x0): (i32, i32, f32, i32),
 ) -> usize {
     let n = c.len() / L * L;
-    assert!(cn.len() >= n && sd.len() >= n && sp.len() >= n && dd.len() >= n && dp.len() >= n, "rows hold the chunks");
+    assert!(cn.len() >= n + 2 && sd.len() >= n + 2 && sp.len() >= n + 2, "the adjacent row holds the taps");
+    assert!(dd.len() >= n && dp.len() >= n, "rows hold the chunks");
     if let Best::From(d, p) = best {
         assert!(d.len() >= n && p.len() >= n, "rows hold the chunks");
     }
@@ -413,24 +415,26 @@ pub(super) fn tap_chunks(
     let cutoff = _mm256_set1_ps(cutoff);
     let pad = padding();
     for i0 in (0..n).step_by(L) {
-        // SAFETY: i0 + 8 <= n, which every slice read or written holds (asserted above).
+        // SAFETY: i0 + 8 <= n, which every slice written holds, and i0 + 2 + 8 <= n + 2, which
+        // the adjacent row's hold (asserted above).
         unsafe {
-            let bytes = |v: &[u8]| _mm256_cvtepu8_epi32(_mm_loadl_epi64(v.as_ptr().add(i0).cast()));
-            let o = Offer {
-                d: _mm256_loadu_ps(sd.as_ptr().add(i0)),
-                p: _mm256_loadu_si256(sp.as_ptr().add(i0).cast()),
-                c: bytes(cn),
-            };
+            let bytes = |v: &[u8], i: usize| _mm256_cvtepu8_epi32(_mm_loadl_epi64(v.as_ptr().add(i).cast()));
             let (mut bd, mut bp) = match best {
                 Best::Fresh => (pad.d, pad.p),
                 Best::From(d, p) => {
                     (_mm256_loadu_ps(d.as_ptr().add(i0)), _mm256_loadu_si256(p.as_ptr().add(i0).cast()))
                 }
-                Best::InPlace => (_mm256_loadu_ps(dd.as_ptr().add(i0)), _mm256_loadu_si256(dp.as_ptr().add(i0).cast())),
             };
             let x = _mm256_add_epi32(_mm256_set1_epi32(x0 + i0 as i32), lanes);
-            let me = packed(_mm256_add_epi32(x, _mm256_set1_epi32(dx)), row);
-            consider::<true>((&mut bd, &mut bp), &o, (packed(x, own), bytes(c)), (me, wt), cutoff);
+            let px = (packed(x, own), bytes(c, i0));
+            for (k, (me, wt)) in points(x, row).into_iter().zip([S2, 1.0, S2]).enumerate() {
+                let o = Offer {
+                    d: _mm256_loadu_ps(sd.as_ptr().add(i0 + k)),
+                    p: _mm256_loadu_si256(sp.as_ptr().add(i0 + k).cast()),
+                    c: bytes(cn, i0 + k),
+                };
+                consider::<true>((&mut bd, &mut bp), &o, px, (me, wt), cutoff);
+            }
             _mm256_storeu_ps(dd.as_mut_ptr().add(i0), bd);
             _mm256_storeu_si256(dp.as_mut_ptr().add(i0).cast(), bp);
         }
