@@ -227,6 +227,8 @@ impl DrState {
                     w,
                     h,
                     cutoff: self.cutoff,
+                    // Only an update reads the forward plane, and only a banded field is updated.
+                    keep_forward: self.cutoff.is_finite(),
                 };
                 // SAFETY: AVX2 is present (tested just above).
                 unsafe { self.wave.sweeps(&mut planes) };
@@ -239,6 +241,7 @@ impl DrState {
 
     /// Re-sweeps after the cells in `dirty` changed; returns the rectangle of rewritten values.
     pub fn update(&mut self, wall: &WallMap, dirty: Rect, values: &mut [f32], sat: f32) -> Rect {
+        assert!(self.cutoff.is_finite(), "only a banded field keeps the forward plane an update reads");
         let (w, h) = (self.w, self.h);
         for y in dirty.y0..dirty.y1 {
             let i = self.idx(dirty.x0, y);
@@ -809,11 +812,26 @@ mod tests {
                 let mut rows = DrState { force_wave: Some(false), ..Default::default() };
                 rows.compute(wall, band, &mut vb, 99.0);
                 let what = format!("{}×{} band {band:?}", wall.width(), wall.height());
-                for (a, b) in [(&wave.fwd, &rows.fwd), (&wave.fin, &rows.fin)] {
-                    assert_eq!(a.p, b.p, "points, {what}");
-                    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                    assert_eq!(bits(&a.d), bits(&b.d), "distances, {what}");
+                // Without a band the wavefront keeps only each band's last forward row and first
+                // row of final points (all an unbanded field's sweeps read); an update, which
+                // needs a band, reads the rest.
+                let (w, h) = (wall.width(), wall.height());
+                let kept = |y: usize| band.is_some() || (y + 1).is_multiple_of(8) || y + 1 == h;
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                for y in (0..h).filter(|&y| kept(y)) {
+                    let r = (y + 1) * (w + 2) + 1..(y + 1) * (w + 2) + 1 + w;
+                    assert_eq!(wave.fwd.p[r.clone()], rows.fwd.p[r.clone()], "forward points, row {y}, {what}");
+                    assert_eq!(
+                        bits(&wave.fwd.d[r.clone()]),
+                        bits(&rows.fwd.d[r]),
+                        "forward distances, row {y}, {what}"
+                    );
                 }
+                for y in (0..h).filter(|&y| band.is_some() || y.is_multiple_of(8)) {
+                    let r = (y + 1) * (w + 2) + 1..(y + 1) * (w + 2) + 1 + w;
+                    assert_eq!(wave.fin.p[r.clone()], rows.fin.p[r], "final points, row {y}, {what}");
+                }
+                assert_eq!(bits(&wave.fin.d), bits(&rows.fin.d), "distances, {what}");
                 assert_eq!(va, vb, "values, {what}");
             }
         }

@@ -100,7 +100,10 @@ fn unskew(src: &[u32], rows: &mut [u32], rw: usize) {
 
 /// What the sweeps read and write: the padded class plane and the forward and final planes (each
 /// `(w + 2) × (h + 2)`, the padding holding "no point" and never written), the map's size and the
-/// band's cut-off.
+/// band's cut-off. Without `keep_forward` only each band's last row of the forward plane and
+/// first row of the final plane's points are written (what the next band reads), which spares
+/// three transposes in four where nothing reads their results after the sweeps (only an update
+/// does, and only a banded field is updated).
 pub(super) struct Planes<'a> {
     pub cls: &'a [u8],
     pub fwd: (&'a mut [f32], &'a mut [u32]),
@@ -108,6 +111,7 @@ pub(super) struct Planes<'a> {
     pub w: usize,
     pub h: usize,
     pub cutoff: f32,
+    pub keep_forward: bool,
 }
 
 /// What a neighbour offers a step: its (distance, point, class), eight lanes.
@@ -234,7 +238,11 @@ impl Wave {
             } else {
                 self.sweep::<true, false>(pl, y0, at.start);
             }
-            self.unskew_rows(pl, y0, at, true);
+            if pl.keep_forward {
+                self.unskew_rows(pl, y0, at, true, true);
+            } else {
+                self.edge_row(pl, y0, at.start, true);
+            }
         }
         for (b, y0) in (0..pl.h).step_by(L).enumerate().rev() {
             let at = b * band..(b + 1) * band;
@@ -243,7 +251,12 @@ impl Wave {
             } else {
                 self.sweep::<false, false>(pl, y0, at.start);
             }
-            self.unskew_rows(pl, y0, at, false);
+            // The final distances make the field; its points only the band above reads (its
+            // first row), and an update.
+            self.unskew_rows(pl, y0, at.clone(), false, pl.keep_forward);
+            if !pl.keep_forward {
+                self.edge_row(pl, y0, at.start, false);
+            }
         }
     }
 
@@ -270,9 +283,26 @@ impl Wave {
         skew(&self.rows, rw, &mut self.cls[at]);
     }
 
-    /// The band's results (skewed) into its rows of the forward (or the final) plane.
+    /// The band's results (skewed, from entry `o` on) for the row the next band's sweep reads:
+    /// forward its last row, into the forward plane, backward its first, into the final plane.
+    fn edge_row(&self, pl: &mut Planes<'_>, y0: usize, o: usize, forward: bool) {
+        let (w, pw) = (pl.w, pl.w + 2);
+        let r = if forward { L.min(pl.h - y0) - 1 } else { 0 };
+        let j = (y0 + r + 1) * pw + 1;
+        let plane = if forward { &mut pl.fwd } else { &mut pl.fin };
+        let (d, p) = (&mut plane.0[j..j + w], &mut plane.1[j..j + w]);
+        // Pixel x of lane r is step x + LAG · r's entry r.
+        let (sd, sp) = (&self.d[o + LAG * r * L + r..], &self.p[o + LAG * r * L + r..]);
+        for (x, (d, p)) in d.iter_mut().zip(p.iter_mut()).enumerate() {
+            *d = f32::from_bits(sd[x * L]);
+            *p = sp[x * L];
+        }
+    }
+
+    /// The band's results (skewed) into its rows of the forward (or the final) plane: the
+    /// distances, and the points with `points`.
     #[target_feature(enable = "avx2")]
-    fn unskew_rows(&mut self, pl: &mut Planes<'_>, y0: usize, at: std::ops::Range<usize>, forward: bool) {
+    fn unskew_rows(&mut self, pl: &mut Planes<'_>, y0: usize, at: std::ops::Range<usize>, forward: bool, points: bool) {
         let (w, pw, rw) = (pl.w, pl.w + 2, Self::row_width(pl.w));
         let (d, p) = if forward { (&mut *pl.fwd.0, &mut *pl.fwd.1) } else { (&mut *pl.fin.0, &mut *pl.fin.1) };
         self.rows.resize(L * rw, 0);
@@ -283,6 +313,9 @@ impl Wave {
             for (o, &b) in d[j * pw + 1..j * pw + 1 + w].iter_mut().zip(src) {
                 *o = f32::from_bits(b);
             }
+        }
+        if !points {
+            return;
         }
         unskew(&self.p[at], &mut self.rows, rw);
         for r in 0..L.min(pl.h - y0) {
