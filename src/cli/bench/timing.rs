@@ -62,15 +62,21 @@ pub fn measure<T>(budget: Budget, mut f: impl FnMut() -> T) -> Samples {
 
 /// Times `f` and `g` in alternation, so that the two sets of samples span the same stretch of
 /// time: a ratio of their medians then does not move with the spells of a shared machine between
-/// two measurements taken apart. Each round calls `f` four times, then `g` four times, and keeps
-/// all but the first call of each: that one runs with the other's data in the caches, and the
-/// figures are of warm calls, as [`measure`]'s are.
+/// two measurements taken apart. Each round calls `f` `WARM` + `BLOCK` times, then `g` as
+/// often, and keeps the last `BLOCK` calls of each: the first ones run with the other's state
+/// in the caches and the branch predictor, and the figures are of warm calls, as [`measure`]'s
+/// are.
 pub fn measure_alternating<T, U>(
     budget: Budget,
     mut f: impl FnMut() -> T,
     mut g: impl FnMut() -> U,
 ) -> (Samples, Samples) {
-    const BLOCK: usize = 3;
+    const BLOCK: usize = 4;
+    // Dead reckoning's wavefront branches on its data: after four 512² computes, its 256² calls
+    // took (medians by call, Zen 3) 429, 379, 354, 335, 325, 324, 318, 315, 315, 313 us, where
+    // back to back they take 290-305 (the branch-free chamfers: the same from the first call).
+    // One call of warm-up left that kernel 15 % slow; five leave it within 3 %.
+    const WARM: usize = 5;
     let time = |h: &mut dyn FnMut()| {
         let t = Instant::now();
         h();
@@ -82,7 +88,9 @@ pub fn measure_alternating<T, U>(
     // Twice a single measurement's time, since each round runs both.
     while a.len() + BLOCK <= budget.max_runs && (a.len() < budget.min_runs || start.elapsed() < 2 * budget.min_time) {
         for (h, v) in [(&mut f as &mut dyn FnMut(), &mut a), (&mut g, &mut b)] {
-            time(h);
+            for _ in 0..WARM {
+                time(h);
+            }
             for _ in 0..BLOCK {
                 v.push(time(h));
             }
