@@ -291,14 +291,22 @@ fn write_region<C: cell::Cell>(
     for y in out.y0..out.y1 {
         let class = &wall.row(y)[out.x0..out.x1];
         let cells = &b.row(y - window.y0, window.width())[out.x0 - window.x0..out.x1 - window.x0];
-        convert_row(cells, class, &mut values[y * w + out.x0..y * w + out.x1], inv, sat);
+        let out = &mut values[y * w + out.x0..y * w + out.x1];
+        // A unit scale (Manhattan, Euclid 3×3) multiplies by one, which gives back the same
+        // bits: the loop without the multiply.
+        if inv == 1.0 {
+            convert_row::<C, true>(cells, class, out, inv, sat)
+        } else {
+            convert_row::<C, false>(cells, class, out, inv, sat)
+        }
     }
 }
 
 #[multiversion::multiversion(targets = "simd")]
-fn convert_row<C: cell::Cell>(cells: &[C], class: &[u8], out: &mut [f32], inv_scale: f32, sat: f32) {
+fn convert_row<C: cell::Cell, const UNIT: bool>(cells: &[C], class: &[u8], out: &mut [f32], inv_scale: f32, sat: f32) {
     for ((o, &c), &k) in out.iter_mut().zip(cells).zip(class) {
-        *o = signed_value(k != 0, c.as_f32() * inv_scale, sat);
+        let d = if UNIT { c.as_f32() } else { c.as_f32() * inv_scale };
+        *o = signed_value(k != 0, d, sat);
     }
 }
 

@@ -25,13 +25,27 @@ fn lane_bits() -> __m256i {
 /// The CPU must support AVX2.
 #[target_feature(enable = "avx2")]
 pub unsafe fn write_seeds_u16(bits: &SeedBits, weights: &[u16], ww: usize, wh: usize, d: &mut [u16], stride: usize) {
+    // The shipped masks have 1 (Manhattan), 2 (3-4), 3 (5-7-11) and 5 (7×7) weights: a fixed
+    // count keeps the fill vectors in registers and unrolls the loop over them.
+    match weights.len() {
+        1 => seeds_n::<1>(bits, weights, ww, wh, d, stride),
+        2 => seeds_n::<2>(bits, weights, ww, wh, d, stride),
+        3 => seeds_n::<3>(bits, weights, ww, wh, d, stride),
+        5 => seeds_n::<5>(bits, weights, ww, wh, d, stride),
+        _ => seeds_n::<8>(bits, weights, ww, wh, d, stride),
+    }
+}
+
+/// [`write_seeds_u16`] for at most `CATS` weights (unused ones fill nothing).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn seeds_n<const CATS: usize>(bits: &SeedBits, weights: &[u16], ww: usize, wh: usize, d: &mut [u16], stride: usize) {
     const { assert!(CHUNK == 32) };
-    const MAX_CATS: usize = 8;
-    assert!(weights.len() <= MAX_CATS, "at most {MAX_CATS} step weights");
+    assert!(weights.len() <= CATS, "at most {CATS} step weights");
     let width = round_up(ww, CHUNK);
     let nw = ww.div_ceil(64);
     let inf = _mm256_set1_epi16(-1);
-    let mut fills = [inf; MAX_CATS];
+    let mut fills = [inf; CATS];
     for (f, &w) in fills.iter_mut().zip(weights) {
         *f = _mm256_set1_epi16(w as i16);
     }
@@ -43,13 +57,19 @@ pub unsafe fn write_seeds_u16(bits: &SeedBits, weights: &[u16], ww: usize, wh: u
     for wy in 0..wh {
         let row = &mut d[(wy + PAD) * stride + COLPAD..][..width];
         let p = row.as_mut_ptr();
+        let mut words: [&[u64]; CATS] = [&[]; CATS];
+        for (c, w) in words.iter_mut().enumerate().take(cats) {
+            *w = bits.row(c, wy);
+        }
+        // `k` also places the word's pixels in the row.
+        #[allow(clippy::needless_range_loop)]
         for k in 0..nw {
             let rest = ww - 64 * k;
             let keep = if rest >= 64 { !0u64 } else { (1u64 << rest) - 1 };
             let mut q = [inf; 4];
             // Dearest first, so the cheapest step's weight is the one left.
-            for c in (0..cats).rev() {
-                let m = _mm256_set1_epi64x((bits.word(c, wy, k) & keep) as i64);
+            for c in (0..CATS).rev().filter(|&c| c < cats) {
+                let m = _mm256_set1_epi64x((words[c][k] & keep) as i64);
                 for (j, v) in q.iter_mut().enumerate() {
                     // Bits 16j.. of the word in every lane: one byte shuffle of the word
                     // broadcast once (a broadcast per vector from a scalar shift cost three).

@@ -128,6 +128,13 @@ impl SeedBits {
         }
     }
 
+    /// The words of category `cat` in window row `wy` (`nw` of them).
+    #[inline(always)]
+    pub fn row(&self, cat: usize, wy: usize) -> &[u64] {
+        let o = (cat * self.wh + wy) * (self.nw + 2) + 1;
+        &self.cats[o..o + self.nw]
+    }
+
     /// Word `k` of category `cat` in window row `wy`.
     #[inline(always)]
     pub fn word(&self, cat: usize, wy: usize, k: usize) -> u64 {
