@@ -84,9 +84,9 @@ impl SeedBits {
                 };
             }
         }
+        // Slot PAD (dx = 0) would be a copy of `wall` and `free`: steps and pixels read those.
         let mut used = [false; SLOTS];
-        used[PAD] = true;
-        for &(dx, _) in cats.iter().flatten() {
+        for &(dx, _) in cats.iter().flatten().filter(|s| s.0 != 0) {
             used[(dx + PAD as i32) as usize] = true;
         }
         // The planes keep the row layout of `wall` (margin words included), so each shift and
@@ -102,10 +102,20 @@ impl SeedBits {
         }
         let n = wh * rw;
         fit(&mut self.cats, cats.len() * n);
-        let p = &self.wall_at[PAD * plane + PAD * rw..][..n];
+        let p = &self.wall[PAD * rw..][..n];
+        // Where a step's shifted planes are (the unshifted ones for dx = 0), and its row offset.
+        let (wall_at, free_at) = (&self.wall_at, &self.free_at);
+        let planes = |dx: i32| {
+            if dx == 0 {
+                (&self.wall[..], &self.free[..])
+            } else {
+                let o = (dx + PAD as i32) as usize * plane;
+                (&wall_at[o..o + plane], &free_at[o..o + plane])
+            }
+        };
         for (c, steps) in cats.iter().enumerate() {
             let out = &mut self.cats[c * n..(c + 1) * n];
-            let at = |&(dx, dy): &(i32, i32)| (dx + PAD as i32) as usize * plane + ((PAD as i32 + dy) as usize) * rw;
+            let at = |&(_, dy): &(i32, i32)| ((PAD as i32 + dy) as usize) * rw;
             // Four steps a pass (every shipped mask's categories hold a multiple of four), so
             // that `out` and `p` are read once for four steps, not once for each; the first pass
             // writes `out` rather than adding to it.
@@ -113,8 +123,8 @@ impl SeedBits {
             let mut first = true;
             for q in quads.by_ref() {
                 let o: [usize; 4] = std::array::from_fn(|k| at(&q[k]));
-                let walls = o.map(|o| &self.wall_at[o..o + n]);
-                let frees = o.map(|o| &self.free_at[o..o + n]);
+                let walls: [&[u64]; 4] = std::array::from_fn(|k| &planes(q[k].0).0[o[k]..o[k] + n]);
+                let frees: [&[u64]; 4] = std::array::from_fn(|k| &planes(q[k].0).1[o[k]..o[k] + n]);
                 accumulate4(out, p, walls, frees, first);
                 first = false;
             }
@@ -122,8 +132,8 @@ impl SeedBits {
                 out.fill(0);
             }
             for step in quads.remainder() {
-                let o = at(step);
-                accumulate(out, p, &self.wall_at[o..o + n], &self.free_at[o..o + n]);
+                let (o, (wq, fq)) = (at(step), planes(step.0));
+                accumulate(out, p, &wq[o..o + n], &fq[o..o + n]);
             }
         }
     }
@@ -193,13 +203,21 @@ fn map_bits(src: &[u8], q_lo: i64, wide: ByteBits, wall: &mut [u64], free: &mut 
     let map_nw = src.len().div_ceil(64) as i64;
     let n = wall.len() as i64;
     let (a, b) = (q_lo.max(0), (q_lo + n).min(map_nw));
-    wall.fill(0);
-    free.fill(0);
     if a >= b {
+        wall.fill(0);
+        free.fill(0);
         return;
     }
     let bytes = &src[(a * 64) as usize..];
     let (lo, hi) = ((a - q_lo) as usize, (b - q_lo) as usize);
+    // Only the words outside the map are zeroed (a word or two a row: a loop, not a call to
+    // `memset` for the whole row); the rest are written below.
+    for plane in [&mut *wall, &mut *free] {
+        let (head, tail) = plane.split_at_mut(hi);
+        for w in head[..lo].iter_mut().chain(tail) {
+            *w = 0;
+        }
+    }
     let (out, fout) = (&mut wall[lo..hi], &mut free[lo..hi]);
     let full = out.len().min(bytes.len() / 64);
     let (words, fwords) = (&mut out[..full], &mut fout[..full]);
