@@ -91,6 +91,22 @@ fn seeds_n<const CATS: usize>(bits: &SeedBits, weights: &[u16], ww: usize, wh: u
     }
 }
 
+/// [`byte_bits_u64`] for consecutive rows of `64 · nw` bytes each, into rows of `rw` words
+/// (`nw + 2`): row r's words at `1..=nw` of its row, and its first and last word (the 64 px
+/// beside a window as wide as the map) zero.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[target_feature(enable = "avx2")]
+pub unsafe fn byte_bits_rows(bytes: &[u8], nw: usize, wall: &mut [u64], free: &mut [u64], rw: usize) {
+    assert!(rw == nw + 2 && wall.len() == free.len() && bytes.len() / (64 * nw) == wall.len() / rw, "whole rows");
+    for ((c, w), f) in bytes.chunks_exact(64 * nw).zip(wall.chunks_exact_mut(rw)).zip(free.chunks_exact_mut(rw)) {
+        (w[0], w[nw + 1], f[0], f[nw + 1]) = (0, 0, 0, 0);
+        // SAFETY: the caller's promise.
+        unsafe { byte_bits_u64(c, &mut w[1..=nw], &mut f[1..=nw]) };
+    }
+}
+
 /// `wall[i]` = bit j set where `bytes[64·i + j] != 0`; `free[i]` its complement.
 ///
 /// # Safety

@@ -59,12 +59,33 @@ impl SeedBits {
         fit(&mut self.map_wall, nq);
         fit(&mut self.map_free, nq);
         let wide = ByteBits::detect();
+        // A window as wide as a map of whole words (a full compute): the map's rows give the
+        // window's words as they are, all rows in one call (a call and its bookkeeping a row
+        // cost more than a row's four words).
+        #[cfg(target_arch = "x86_64")]
+        let whole = wide == ByteBits::Avx2 && x0 == 0 && ww == wall.width() && ww.is_multiple_of(64);
+        #[cfg(not(target_arch = "x86_64"))]
+        let whole = false;
+        #[cfg(target_arch = "x86_64")]
+        if whole {
+            let in_map = |cy: usize| (0..h).contains(&(win.y0 as i64 + cy as i64 - PAD as i64));
+            let first = (0..rows).find(|&cy| in_map(cy)).unwrap_or(rows);
+            let n = (first..rows).take_while(|&cy| in_map(cy)).count();
+            let y0 = win.y0 + first - PAD;
+            let bytes = &wall.cells()[y0 * ww..(y0 + n) * ww];
+            let (wr, fr) = (&mut self.wall[first * rw..(first + n) * rw], &mut self.free[first * rw..(first + n) * rw]);
+            // SAFETY: `Avx2` is detected only where the CPU has AVX2.
+            unsafe { super::seed_avx2::byte_bits_rows(bytes, nw, wr, fr, rw) };
+        }
         for cy in 0..rows {
             let y = win.y0 as i64 + cy as i64 - PAD as i64;
             let (wr, fr) = (&mut self.wall[cy * rw..(cy + 1) * rw], &mut self.free[cy * rw..(cy + 1) * rw]);
             if y < 0 || y >= h {
                 wr.fill(0);
                 fr.fill(0);
+                continue;
+            }
+            if whole {
                 continue;
             }
             if x0 % 64 == 0 {
@@ -293,4 +314,55 @@ fn range_bits(lo: i64, hi: i64) -> u64 {
     }
     let upto = |n: i64| if n >= 64 { !0u64 } else { (1u64 << n) - 1 };
     upto(hi) & !upto(lo)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The seed bits against their definition, pixel by pixel: a bit of category c is set where
+    /// one of c's steps lands inside the map on a pixel of the other class. Maps as wide as whole
+    /// words (whose full windows take the all-rows path) and others, full windows and random
+    /// ones, steps up to PAD across, a category that is not a multiple of four steps.
+    #[test]
+    fn seed_bits_follow_their_definition() {
+        let cats: Vec<Vec<(i32, i32)>> = vec![
+            vec![(-1, 0), (1, 0), (0, -1), (0, 1)],
+            vec![(-1, -1), (1, -1), (-1, 1), (1, 1)],
+            vec![(3, -1), (-2, 2), (0, -3)],
+        ];
+        let mut rnd = crate::test_rng::xorshift32(0x5eed_b175);
+        let mut bits = SeedBits::default();
+        for (w, h) in [(64, 1), (64, 5), (128, 7), (192, 64), (70, 9), (130, 3)] {
+            for density in [1, 6, 11] {
+                let cells: Vec<u8> = (0..w * h).map(|_| (rnd() % 12 < density) as u8 * 3).collect();
+                let wall = WallMap::from_cells(w, h, cells).expect("map");
+                let mut wins = vec![wall.bounds()];
+                for _ in 0..4 {
+                    let (x0, y0) = (rnd() as usize % w, rnd() as usize % h);
+                    let (x1, y1) = (x0 + 1 + rnd() as usize % (w - x0), y0 + 1 + rnd() as usize % (h - y0));
+                    wins.push(Rect::new(x0, y0, x1, y1));
+                }
+                for win in wins {
+                    bits.compute(&wall, win, &cats);
+                    for (c, steps) in cats.iter().enumerate() {
+                        for y in win.y0..win.y1 {
+                            for x in win.x0..win.x1 {
+                                let me = wall.get(x, y) != 0;
+                                let want = steps.iter().any(|&(dx, dy)| {
+                                    let (nx, ny) = (x as i64 + dx as i64, y as i64 + dy as i64);
+                                    (0..w as i64).contains(&nx)
+                                        && (0..h as i64).contains(&ny)
+                                        && (wall.get(nx as usize, ny as usize) != 0) != me
+                                });
+                                let (i, j) = (x - win.x0, y - win.y0);
+                                let got = (bits.word(c, j, i / 64) >> (i % 64)) & 1 == 1;
+                                assert_eq!(got, want, "{w}x{h} density {density} {win:?} category {c} pixel {x},{y}");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
