@@ -424,9 +424,9 @@ pub(super) enum Best<'a> {
 /// neighbour of the first pixel and hold two entries more than the row; each neighbour itself
 /// when of the other class) by the wavefront's step ([`consider`]: the same operations, so the same
 /// bits), which skips the square roots of a tap where no pixel's test passes. A chunk's best stays
-/// in registers through its three taps (a tap at a time over the row, each loading and storing
-/// it, measured 19 % slower on an update). Returns how many pixels it did (the rest are the
-/// caller's).
+/// in registers through its three taps (run a tap at a time over the row, each loading and
+/// storing it, a 16-px brush's update took 28.4 µs against 23.0). Returns how many pixels it did
+/// (the rest are the caller's).
 #[allow(clippy::type_complexity)]
 #[target_feature(enable = "avx2")]
 pub(super) fn taps3_chunks(
