@@ -451,10 +451,10 @@ fn row_taps3(
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if simd {
-        use super::dr_wave_avx2::{Best, taps3_chunks};
-        let best = init.map_or(Best::Fresh, |(d, p)| Best::From(d, p));
         // SAFETY: `simd` only where AVX2 is present (`simd_taps`).
-        done = unsafe { taps3_chunks(c, (cn, sd, sp), best, (&mut *dd, &mut *dp), (yi, ny, cutoff, x0)) };
+        done = unsafe {
+            super::dr_wave_avx2::taps3_chunks(c, (cn, sd, sp), init, (&mut *dd, &mut *dp), (yi, ny, cutoff, x0))
+        };
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = simd;

@@ -409,21 +409,13 @@ impl Wave {
     }
 }
 
-/// Where the row taps find each pixel's best so far.
-#[derive(Clone, Copy)]
-pub(super) enum Best<'a> {
-    /// "No point".
-    Fresh,
-    /// In these (distances, points).
-    From(&'a [f32], &'a [u32]),
-}
-
 /// `dead_reckoning::row_taps3` over the row's whole chunks of eight pixels: each pixel (x0 + i,
 /// yi) of class `c[i]` considers its three neighbours in row ny (left, straight, right, weights
 /// √2, 1, √2, in that order; entry i + k of `cn`, `sd`, `sp` for the k-th, which start at the left
 /// neighbour of the first pixel and hold two entries more than the row; each neighbour itself
 /// when of the other class) by the wavefront's step ([`consider`]: the same operations, so the same
-/// bits), which skips the square roots of a tap where no pixel's test passes. A chunk's best stays
+/// bits), which skips the square roots of a tap where no pixel's test passes. Each pixel's best
+/// so far starts at `init` (distances, points), or at "no point" without it. A chunk's best stays
 /// in registers through its three taps (run a tap at a time over the row, each loading and
 /// storing it, a 16-px brush's update took 28.4 µs against 23.0). Returns how many pixels it did
 /// (the rest are the caller's).
@@ -432,14 +424,14 @@ pub(super) enum Best<'a> {
 pub(super) fn taps3_chunks(
     c: &[u8],
     (cn, sd, sp): (&[u8], &[f32], &[u32]),
-    best: Best<'_>,
+    init: Option<(&[f32], &[u32])>,
     (dd, dp): (&mut [f32], &mut [u32]),
     (yi, ny, cutoff, x0): (i32, i32, f32, i32),
 ) -> usize {
     let n = c.len() / L * L;
     assert!(cn.len() >= n + 2 && sd.len() >= n + 2 && sp.len() >= n + 2, "the adjacent row holds the taps");
     assert!(dd.len() >= n && dp.len() >= n, "rows hold the chunks");
-    if let Best::From(d, p) = best {
+    if let Some((d, p)) = init {
         assert!(d.len() >= n && p.len() >= n, "rows hold the chunks");
     }
     let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
@@ -452,11 +444,9 @@ pub(super) fn taps3_chunks(
         // the adjacent row's hold (asserted above).
         unsafe {
             let bytes = |v: &[u8], i: usize| _mm256_cvtepu8_epi32(_mm_loadl_epi64(v.as_ptr().add(i).cast()));
-            let (mut bd, mut bp) = match best {
-                Best::Fresh => (pad.d, pad.p),
-                Best::From(d, p) => {
-                    (_mm256_loadu_ps(d.as_ptr().add(i0)), _mm256_loadu_si256(p.as_ptr().add(i0).cast()))
-                }
+            let (mut bd, mut bp) = match init {
+                None => (pad.d, pad.p),
+                Some((d, p)) => (_mm256_loadu_ps(d.as_ptr().add(i0)), _mm256_loadu_si256(p.as_ptr().add(i0).cast())),
             };
             let x = _mm256_add_epi32(_mm256_set1_epi32(x0 + i0 as i32), lanes);
             let px = (packed(x, own), bytes(c, i0));
