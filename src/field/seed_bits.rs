@@ -169,7 +169,7 @@ impl SeedBits {
     /// Word `k` of category `cat` in window row `wy`.
     #[inline(always)]
     pub fn word(&self, cat: usize, wy: usize, k: usize) -> u64 {
-        self.cats[(cat * self.wh + wy) * (self.nw + 2) + 1 + k]
+        self.row(cat, wy)[k]
     }
 }
 
