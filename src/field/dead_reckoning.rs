@@ -201,7 +201,9 @@ impl DrState {
         self.fin.fit(n);
         self.fwd_changed.clear();
         self.fwd_changed.resize(h, (0, 0));
-        self.sweeps();
+        if self.sweeps(values, sat) {
+            return;
+        }
         for y in 0..h {
             let r = (y + 1) * pw + 1;
             write_values(&self.cls[r..r + w], &self.fin.d[r..r + w], &mut values[y * w..(y + 1) * w], sat);
@@ -212,7 +214,8 @@ impl DrState {
     /// row (the same steps, so the same bits). With AVX-512 the row sweeps stay: measured there
     /// they took 267 µs at 256², and the wavefront was measured only on an AVX2 host (Zen 2,
     /// 783-880 µs row by row, 535 µs as a wavefront).
-    fn sweeps(&mut self) {
+    /// True when the sweeps wrote `values` themselves (else they are the final plane's).
+    fn sweeps(&mut self, values: &mut [f32], sat: f32) -> bool {
         let (w, h) = (self.w, self.h);
         #[cfg(target_arch = "x86_64")]
         {
@@ -229,14 +232,17 @@ impl DrState {
                     cutoff: self.cutoff,
                     // Only an update reads the forward plane, and only a banded field is updated.
                     keep_forward: self.cutoff.is_finite(),
+                    values,
+                    sat,
                 };
                 // SAFETY: AVX2 is present (tested just above).
                 unsafe { self.wave.sweeps(&mut planes) };
-                return;
+                return !planes.keep_forward;
             }
         }
         sweep_forward(&self.cls, &mut self.fwd, w, h, self.cutoff, &mut self.flags);
         sweep_backward(&self.cls, &self.fwd, &mut self.fin, w, h, self.cutoff, &mut self.flags);
+        false
     }
 
     /// Re-sweeps after the cells in `dirty` changed; returns the rectangle of rewritten values.
@@ -827,12 +833,14 @@ mod tests {
                         "forward distances, row {y}, {what}"
                     );
                 }
+                // The final plane likewise: unbanded, the final distances go straight into the
+                // values, and the plane keeps each band's first row (what the band above reads).
                 for y in (0..h).filter(|&y| band.is_some() || y.is_multiple_of(8)) {
                     let r = (y + 1) * (w + 2) + 1..(y + 1) * (w + 2) + 1 + w;
-                    assert_eq!(wave.fin.p[r.clone()], rows.fin.p[r], "final points, row {y}, {what}");
+                    assert_eq!(wave.fin.p[r.clone()], rows.fin.p[r.clone()], "final points, row {y}, {what}");
+                    assert_eq!(bits(&wave.fin.d[r.clone()]), bits(&rows.fin.d[r]), "final distances, row {y}, {what}");
                 }
-                assert_eq!(bits(&wave.fin.d), bits(&rows.fin.d), "distances, {what}");
-                assert_eq!(va, vb, "values, {what}");
+                assert_eq!(bits(&va), bits(&vb), "values, {what}");
             }
         }
     }

@@ -14,19 +14,28 @@
 use std::arch::x86_64::*;
 
 use super::dead_reckoning::{NONE_P, OUTSIDE, S2};
+use super::signed_value;
 
 /// Rows a band sweeps at once (a lane each), and the lag of each lane behind the one before.
 const L: usize = 8;
 const LAG: usize = 2;
 
-/// A band's buffers, in skewed order: entry `t · L + r` holds pixel (t - LAG · r) of the band's
-/// row r, so that step t's eight pixels are one vector. The distances are kept as their bits, so
-/// that one transpose serves all three.
+/// The sweeps' buffers, in skewed order: entry `t · L + r` of a band holds pixel (t - LAG · r) of
+/// the band's row r, so that step t's eight pixels are one vector. The classes and the forward
+/// points are kept for the whole map (the backward sweep starts from them, bottom band first);
+/// the distances and the backward sweep's points for one band only, since what reads them (the
+/// planes' rows) runs right after the band's sweep. A step's distance is a function of its pixel
+/// and its point (see [`distance_of`]), so the backward sweep recomputes the forward distances
+/// instead of reading them: at 512² the whole-map buffers then hold 8 bytes a pixel, not 16.
+/// The distances are kept as their bits, so that one transpose serves them and the points.
 #[derive(Default)]
 pub(super) struct Wave {
     cls: Vec<u32>,
-    d: Vec<u32>,
     p: Vec<u32>,
+    /// One band's distances (the forward sweep's, then the backward's).
+    d: Vec<u32>,
+    /// One band's final points (the backward sweep's).
+    bp: Vec<u32>,
     /// A band's rows, row-major, each [`MARGIN`] entries of padding before its pixels and more
     /// after: what the skewed buffers are made from and unmade into.
     rows: Vec<u32>,
@@ -101,9 +110,10 @@ fn unskew(src: &[u32], rows: &mut [u32], rw: usize) {
 /// What the sweeps read and write: the padded class plane and the forward and final planes (each
 /// `(w + 2) × (h + 2)`, the padding holding "no point" and never written), the map's size and the
 /// band's cut-off. Without `keep_forward` only each band's last row of the forward plane and
-/// first row of the final plane's points are written (what the next band reads), which spares
-/// three transposes in four where nothing reads their results after the sweeps (only an update
-/// does, and only a banded field is updated).
+/// first row of the final plane are written (what the next band reads), and the final distances
+/// go straight into the values: that spares three transposes in four, and the final plane's
+/// round trip, where nothing reads the planes after the sweeps (only an update does, and only a
+/// banded field is updated).
 pub(super) struct Planes<'a> {
     pub cls: &'a [u8],
     pub fwd: (&'a mut [f32], &'a mut [u32]),
@@ -112,6 +122,10 @@ pub(super) struct Planes<'a> {
     pub h: usize,
     pub cutoff: f32,
     pub keep_forward: bool,
+    /// The field's values (row-major, the map's size) and saturation: without `keep_forward`
+    /// the final distances go straight into them, with it into the final plane.
+    pub values: &'a mut [f32],
+    pub sat: f32,
 }
 
 /// What a neighbour offers a step: its (distance, point, class), eight lanes.
@@ -201,6 +215,19 @@ fn consider<const CUT: bool>(
     *bp = _mm256_blendv_epi8(*bp, q, _mm256_castps_si256(take));
 }
 
+/// The distance a step keeps for pixels `xy` with points `p`: "no point" is infinitely far, any
+/// other point at the distance [`consider`] gives it when it takes it (the same operations, so the
+/// same bits). A step changes its distance only with its point, and only as `consider` takes one,
+/// so this is every step's distance.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn distance_of(xy: __m256i, p: __m256i) -> __m256 {
+    let diff = _mm256_sub_epi16(xy, p);
+    let e = _mm256_sqrt_ps(_mm256_cvtepi32_ps(_mm256_madd_epi16(diff, diff)));
+    let none = _mm256_cmpeq_epi32(p, _mm256_set1_epi32(NONE_P as i32));
+    _mm256_blendv_ps(e, _mm256_set1_ps(f32::INFINITY), _mm256_castsi256_ps(none))
+}
+
 /// The packed points of the pixels at columns `x` with packed row part `row` (`pack`'s layout: x
 /// in the low half).
 #[inline]
@@ -227,8 +254,11 @@ impl Wave {
         let steps = (pl.w + LAG * (L - 1)).div_ceil(L) * L;
         let band = steps * L;
         let n = pl.h.div_ceil(L) * band;
-        for v in [&mut self.cls, &mut self.d, &mut self.p] {
+        for v in [&mut self.cls, &mut self.p] {
             v.resize(n, 0);
+        }
+        for v in [&mut self.d, &mut self.bp] {
+            v.resize(band, 0);
         }
         for (b, y0) in (0..pl.h).step_by(L).enumerate() {
             let at = b * band..(b + 1) * band;
@@ -258,6 +288,12 @@ impl Wave {
                 self.edge_row(pl, y0, at.start, false);
             }
         }
+    }
+
+    /// A band's distances (its own buffer, one band long) and points, forward (the whole map's
+    /// buffer, from entry `o`) or backward (the band's own).
+    fn results(&self, o: usize, forward: bool) -> (&[u32], &[u32]) {
+        (&self.d, if forward { &self.p[o..] } else { &self.bp })
     }
 
     /// The width of a band's row in [`Wave::rows`] (pixel 0 at [`MARGIN`]).
@@ -292,7 +328,8 @@ impl Wave {
         let plane = if forward { &mut pl.fwd } else { &mut pl.fin };
         let (d, p) = (&mut plane.0[j..j + w], &mut plane.1[j..j + w]);
         // Pixel x of lane r is step x + LAG · r's entry r.
-        let (sd, sp) = (&self.d[o + LAG * r * L + r..], &self.p[o + LAG * r * L + r..]);
+        let (sd, sp) = self.results(o, forward);
+        let (sd, sp) = (&sd[LAG * r * L + r..], &sp[LAG * r * L + r..]);
         for (x, (d, p)) in d.iter_mut().zip(p.iter_mut()).enumerate() {
             *d = f32::from_bits(sd[x * L]);
             *p = sp[x * L];
@@ -306,10 +343,21 @@ impl Wave {
         let (w, pw, rw) = (pl.w, pl.w + 2, Self::row_width(pl.w));
         let (d, p) = if forward { (&mut *pl.fwd.0, &mut *pl.fwd.1) } else { (&mut *pl.fin.0, &mut *pl.fin.1) };
         self.rows.resize(L * rw, 0);
-        unskew(&self.d[at.clone()], &mut self.rows, rw);
+        unskew(&self.d, &mut self.rows, rw);
+        // Unbanded, nothing reads the final plane's distances but the values (and the next
+        // band up its first row, which `edge_row` writes): they go straight into the values.
+        let fused = !forward && !pl.keep_forward;
         for r in 0..L.min(pl.h - y0) {
             let j = y0 + r + 1;
             let src = &self.rows[r * rw + MARGIN..r * rw + MARGIN + w];
+            if fused {
+                let y = y0 + r;
+                let cls = &pl.cls[j * pw + 1..j * pw + 1 + w];
+                for ((v, &b), &c) in pl.values[y * w..(y + 1) * w].iter_mut().zip(src).zip(cls) {
+                    *v = signed_value(c == 1, f32::from_bits(b), pl.sat);
+                }
+                continue;
+            }
             for (o, &b) in d[j * pw + 1..j * pw + 1 + w].iter_mut().zip(src) {
                 *o = f32::from_bits(b);
             }
@@ -317,7 +365,8 @@ impl Wave {
         if !points {
             return;
         }
-        unskew(&self.p[at], &mut self.rows, rw);
+        let src = if forward { &self.p[at] } else { &self.bp[..] };
+        unskew(src, &mut self.rows, rw);
         for r in 0..L.min(pl.h - y0) {
             let j = y0 + r + 1;
             p[j * pw + 1..j * pw + 1 + w].copy_from_slice(&self.rows[r * rw + MARGIN..r * rw + MARGIN + w]);
@@ -334,7 +383,8 @@ impl Wave {
     fn sweep<const FORWARD: bool, const CUT: bool>(&mut self, pl: &Planes<'_>, y0: usize, o: usize) {
         let (w, h, pw) = (pl.w, pl.h, pl.w + 2);
         let steps = w + LAG * (L - 1);
-        assert!(self.cls.len() >= o + steps * L && self.d.len() >= o + steps * L && self.p.len() >= o + steps * L);
+        assert!(self.cls.len() >= o + steps * L && self.p.len() >= o + steps * L);
+        assert!(self.d.len() >= steps * L && self.bp.len() >= steps * L);
         let (ad, ap) = if FORWARD { (&*pl.fwd.0, &*pl.fwd.1) } else { (&*pl.fin.0, &*pl.fin.1) };
         // The end lane's neighbour in the adjacent row at step t: lane 0's up-right (pixel
         // t + 1), lane 7's down-left (pixel t - LAG · 7 - 1); the padding off the row or the map.
@@ -370,20 +420,18 @@ impl Wave {
             let k = o + t * L;
             // SAFETY: t < steps, and the buffers hold o + steps · L entries (asserted above).
             let c = unsafe { _mm256_loadu_si256(self.cls.as_ptr().add(k).cast()) };
-            // Forward starts from "no point", backward from the forward state the entries hold.
+            let xy = packed(x, row);
+            // Forward starts from "no point", backward from the forward state: its points, and
+            // the distances they give.
             let (mut bd, mut bp) = if FORWARD {
                 (pad.d, pad.p)
             } else {
                 // SAFETY: as above.
-                unsafe {
-                    (
-                        _mm256_castsi256_ps(_mm256_loadu_si256(self.d.as_ptr().add(k).cast())),
-                        _mm256_loadu_si256(self.p.as_ptr().add(k).cast()),
-                    )
-                }
+                let p = unsafe { _mm256_loadu_si256(self.p.as_ptr().add(k).cast()) };
+                (distance_of(xy, p), p)
             };
             let cur = last.shifted(feed(t as isize), FORWARD);
-            let px = (packed(x, row), c);
+            let px = (xy, c);
             // The adjacent row's three, left to right, then the one beside.
             let at = points(x, row_adjacent);
             let taps = if FORWARD { [&back2, &back1, &cur] } else { [&cur, &back1, &back2] };
@@ -397,10 +445,11 @@ impl Wave {
             let none = _mm256_cmpeq_epi32(c, pad.c);
             bd = _mm256_blendv_ps(bd, pad.d, _mm256_castsi256_ps(none));
             bp = _mm256_blendv_epi8(bp, pad.p, none);
-            // SAFETY: as the loads above.
+            // SAFETY: as the loads above (the band's own buffers hold steps · L entries).
             unsafe {
-                _mm256_storeu_si256(self.d.as_mut_ptr().add(k).cast(), _mm256_castps_si256(bd));
-                _mm256_storeu_si256(self.p.as_mut_ptr().add(k).cast(), bp);
+                _mm256_storeu_si256(self.d.as_mut_ptr().add(t * L).cast(), _mm256_castps_si256(bd));
+                let dp = if FORWARD { self.p.as_mut_ptr().add(k) } else { self.bp.as_mut_ptr().add(t * L) };
+                _mm256_storeu_si256(dp.cast(), bp);
             }
             last = Offer { d: bd, p: bp, c };
             back2 = back1;
