@@ -405,8 +405,7 @@ impl Wave {
         let lanes = _mm256_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14);
         let y = _mm256_add_epi32(_mm256_set1_epi32(y0 as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
         let dy = if FORWARD { -1 } else { 1 };
-        let (row, row_adjacent) =
-            (_mm256_slli_epi32::<16>(y), _mm256_slli_epi32::<16>(_mm256_add_epi32(y, _mm256_set1_epi32(dy))));
+        let row = _mm256_slli_epi32::<16>(y);
         let cutoff = _mm256_set1_ps(pl.cutoff);
         // The step before's results (the pixels beside), and the adjacent row's offers the two
         // steps before shifted in (this step's, in sweep order, one and two pixels back).
@@ -414,13 +413,16 @@ impl Wave {
         let mut last = pad;
         let mut back2 = pad.shifted(feed(before(first, 2)), FORWARD);
         let mut back1 = pad.shifted(feed(before(first, 1)), FORWARD);
+        // The packed points move one pixel a step: their x halves step by one (as i16, which is
+        // how `packed` keeps them), and the adjacent row's differ from the own row's in y alone.
+        let (plus1, minus1) = (_mm256_set1_epi32(1), _mm256_set1_epi32(0xFFFF));
+        let to_adjacent = _mm256_set1_epi32(dy << 16);
+        let mut xy = packed(_mm256_sub_epi32(_mm256_set1_epi32(first as i32), lanes), row);
         for i in 0..steps {
             let t = if FORWARD { i } else { steps - 1 - i };
-            let x = _mm256_sub_epi32(_mm256_set1_epi32(t as i32), lanes);
             let k = o + t * L;
             // SAFETY: t < steps, and the buffers hold o + steps · L entries (asserted above).
             let c = unsafe { _mm256_loadu_si256(self.cls.as_ptr().add(k).cast()) };
-            let xy = packed(x, row);
             // Forward starts from "no point", backward from the forward state: its points, and
             // the distances they give.
             let (mut bd, mut bp) = if FORWARD {
@@ -433,13 +435,13 @@ impl Wave {
             let cur = last.shifted(feed(t as isize), FORWARD);
             let px = (xy, c);
             // The adjacent row's three, left to right, then the one beside.
-            let at = points(x, row_adjacent);
+            let straight = _mm256_add_epi32(xy, to_adjacent);
+            let at = [_mm256_add_epi16(straight, minus1), straight, _mm256_add_epi16(straight, plus1)];
             let taps = if FORWARD { [&back2, &back1, &cur] } else { [&cur, &back1, &back2] };
             for ((tap, at), wt) in taps.into_iter().zip(at).zip([S2, 1.0, S2]) {
                 consider::<CUT>((&mut bd, &mut bp), tap, px, (at, wt), cutoff);
             }
-            let beside = if FORWARD { at[0] } else { at[2] };
-            let beside = packed(beside, row);
+            let beside = _mm256_add_epi16(xy, if FORWARD { minus1 } else { plus1 });
             consider::<CUT>((&mut bd, &mut bp), &last, px, (beside, 1.0), cutoff);
             // A lane without a pixel offers what the padding offers.
             let none = _mm256_cmpeq_epi32(c, pad.c);
@@ -454,6 +456,7 @@ impl Wave {
             last = Offer { d: bd, p: bp, c };
             back2 = back1;
             back1 = cur;
+            xy = _mm256_add_epi16(xy, if FORWARD { plus1 } else { minus1 });
         }
     }
 }
