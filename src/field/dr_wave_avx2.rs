@@ -36,6 +36,9 @@ pub(super) struct Wave {
     d: Vec<u32>,
     /// One band's final points (the backward sweep's).
     bp: Vec<u32>,
+    /// What the adjacent row feeds the end lane at each step (see [`Wave::sweep`]), from two
+    /// steps before the first on: (distance, point, class).
+    feed: Vec<(f32, u32, i32)>,
     /// A band's rows, row-major, each [`MARGIN`] entries of padding before its pixels and more
     /// after: what the skewed buffers are made from and unmade into.
     rows: Vec<u32>,
@@ -413,6 +416,11 @@ impl Wave {
         let mut last = pad;
         let mut back2 = pad.shifted(feed(before(first, 2)), FORWARD);
         let mut back1 = pad.shifted(feed(before(first, 1)), FORWARD);
+        // The feed for every step, made before the loop so that a step reads it without the
+        // feed's tests (measured 3-5 % faster, alternated in one process): entry t + 2 is step
+        // t's (t from -2 to steps + 1, both directions' two steps before the first included).
+        self.feed.clear();
+        self.feed.extend((-2..steps as isize + 2).map(feed));
         // The packed points move one pixel a step: their x halves step by one (as i16, which is
         // how `packed` keeps them), and the adjacent row's differ from the own row's in y alone.
         let (plus1, minus1) = (_mm256_set1_epi32(1), _mm256_set1_epi32(0xFFFF));
@@ -432,7 +440,8 @@ impl Wave {
                 let p = unsafe { _mm256_loadu_si256(self.p.as_ptr().add(k).cast()) };
                 (distance_of(xy, p), p)
             };
-            let cur = last.shifted(feed(t as isize), FORWARD);
+            // SAFETY: t + 2 < steps + 4, the feed's length.
+            let cur = last.shifted(unsafe { *self.feed.as_ptr().add(t + 2) }, FORWARD);
             let px = (xy, c);
             // The adjacent row's three, left to right, then the one beside.
             let straight = _mm256_add_epi32(xy, to_adjacent);
