@@ -77,13 +77,43 @@ pub(crate) struct DrState {
     old_p: Vec<u32>,
     /// One row's chain candidates (see [`row_chain`]).
     flags: Vec<u8>,
-    /// The full sweeps' band buffers, with AVX2.
+    /// The full sweeps' band buffers, with AVX2 and with AVX-512.
     #[cfg(target_arch = "x86_64")]
     wave: super::dr_wave_avx2::Wave,
-    /// For tests: the wavefront (`Some(true)`, where AVX2 is present) or the row sweeps
-    /// (`Some(false)`) whatever the host.
+    #[cfg(target_arch = "x86_64")]
+    wave16: super::dr_wave_avx512::Wave,
+    /// For tests: the sweeps to run whatever the host (a wavefront only where its CPU features
+    /// are present).
     #[cfg(test)]
-    force_wave: Option<bool>,
+    force_sweeps: Option<Sweeps>,
+}
+
+/// How the full sweeps run: row by row, or as a wavefront of eight rows (AVX2) or sixteen
+/// (AVX-512). The same steps, so the same bits.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Sweeps {
+    Rows,
+    Wave8,
+    Wave16,
+}
+
+impl Sweeps {
+    /// The fastest this CPU runs. On a Zen 5 host (AVX-512), the three alternated in one
+    /// process (three runs, the unbanded cave, fastest calls): 256² 159-161 µs as sixteen rows,
+    /// 232-235 as eight, 193-197 row by row; 512² 571-578, 928-936 and 698-730. On an AVX2 host
+    /// (Zen 2) the eight rows took 535 µs at 256² against 783-880 row by row.
+    fn best() -> Sweeps {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if avx512_present() {
+                return Sweeps::Wave16;
+            }
+            if avx2_kernels() {
+                return Sweeps::Wave8;
+            }
+        }
+        Sweeps::Rows
+    }
 }
 
 /// The distance from pixel (x, y) to point (px, py), the same f32 operations everywhere (scalar
@@ -210,33 +240,36 @@ impl DrState {
         }
     }
 
-    /// The full forward and backward sweeps: as a wavefront of eight rows with AVX2, else row by
-    /// row (the same steps, so the same bits). With AVX-512 the row sweeps stay: measured there
-    /// they took 267 µs at 256², and the wavefront was measured only on an AVX2 host (Zen 2,
-    /// 783-880 µs row by row, 535 µs as a wavefront).
+    /// The full forward and backward sweeps: as a wavefront of sixteen rows with AVX-512, of
+    /// eight with AVX2, else row by row (the same steps, so the same bits; see [`Sweeps::best`]).
     /// True when the sweeps wrote `values` themselves (else they are the final plane's).
     fn sweeps(&mut self, values: &mut [f32], sat: f32) -> bool {
         let (w, h) = (self.w, self.h);
+        let how = Sweeps::best();
+        #[cfg(test)]
+        let how = self.force_sweeps.unwrap_or(how);
         #[cfg(target_arch = "x86_64")]
-        {
-            let wave = avx2_kernels();
-            #[cfg(test)]
-            let wave = self.force_wave.unwrap_or(wave);
-            if wave && std::arch::is_x86_feature_detected!("avx2") {
-                let mut planes = super::dr_wave_avx2::Planes {
-                    cls: &self.cls,
-                    fwd: (&mut self.fwd.d, &mut self.fwd.p),
-                    fin: (&mut self.fin.d, &mut self.fin.p),
-                    w,
-                    h,
-                    cutoff: self.cutoff,
-                    // Only an update reads the forward plane, and only a banded field is updated.
-                    keep_forward: self.cutoff.is_finite(),
-                    values,
-                    sat,
-                };
+        if how != Sweeps::Rows {
+            let mut planes = super::dr_wave::Planes {
+                cls: &self.cls,
+                fwd: (&mut self.fwd.d, &mut self.fwd.p),
+                fin: (&mut self.fin.d, &mut self.fin.p),
+                w,
+                h,
+                cutoff: self.cutoff,
+                // Only an update reads the forward plane, and only a banded field is updated.
+                keep_forward: self.cutoff.is_finite(),
+                values,
+                sat,
+            };
+            if how == Sweeps::Wave16 && avx512_present() {
+                // SAFETY: AVX-512 F and BW are present (tested just above).
+                unsafe { super::dr_wave_avx512::sweeps(&mut self.wave16, &mut planes) };
+                return !planes.keep_forward;
+            }
+            if how == Sweeps::Wave8 && std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: AVX2 is present (tested just above).
-                unsafe { self.wave.sweeps(&mut planes) };
+                unsafe { super::dr_wave_avx2::sweeps(&mut self.wave, &mut planes) };
                 return !planes.keep_forward;
             }
         }
@@ -492,6 +525,13 @@ fn simd_taps() -> bool {
 #[inline(always)]
 fn avx2_kernels() -> bool {
     std::arch::is_x86_feature_detected!("avx2") && !std::arch::is_x86_feature_detected!("avx512f")
+}
+
+/// Whether the AVX-512 wavefront can run (`dr_wave_avx512`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn avx512_present() -> bool {
+    std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw")
 }
 
 const IN_PLACE: u8 = 0;
@@ -796,9 +836,10 @@ mod tests {
         }
     }
 
-    /// The full sweeps as a wavefront (where the CPU has AVX2) against the row sweeps, plane by
-    /// plane and bit for bit: random maps of every density, sizes around the band height of
-    /// eight rows and the lag of two pixels a row (1×1 up), a cave, with and without a band.
+    /// The full sweeps as each wavefront the CPU can run (eight rows with AVX2, sixteen with
+    /// AVX-512) against the row sweeps, plane by plane and bit for bit: random maps of every
+    /// density, sizes around the band heights and the lag of two pixels a row (1×1 up), a cave,
+    /// with and without a band.
     #[test]
     fn the_wavefront_sweeps_give_the_row_sweeps_bits() {
         let mut rnd = crate::test_rng::xorshift32(0x0bad_cafe);
@@ -809,38 +850,55 @@ mod tests {
                 maps.push(WallMap::from_cells(w, h, cells).expect("map"));
             }
         }
-        for wall in &maps {
-            for band in [None, Some(3.0), Some(16.0)] {
-                let n = wall.width() * wall.height();
-                let (mut va, mut vb) = (vec![0.0; n], vec![0.0; n]);
-                let mut wave = DrState { force_wave: Some(true), ..Default::default() };
-                wave.compute(wall, band, &mut va, 99.0);
-                let mut rows = DrState { force_wave: Some(false), ..Default::default() };
-                rows.compute(wall, band, &mut vb, 99.0);
-                let what = format!("{}×{} band {band:?}", wall.width(), wall.height());
-                // Without a band the wavefront keeps only each band's last forward row and first
-                // row of final points (all an unbanded field's sweeps read); an update, which
-                // needs a band, reads the rest.
-                let (w, h) = (wall.width(), wall.height());
-                let kept = |y: usize| band.is_some() || (y + 1).is_multiple_of(8) || y + 1 == h;
-                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                for y in (0..h).filter(|&y| kept(y)) {
-                    let r = (y + 1) * (w + 2) + 1..(y + 1) * (w + 2) + 1 + w;
-                    assert_eq!(wave.fwd.p[r.clone()], rows.fwd.p[r.clone()], "forward points, row {y}, {what}");
-                    assert_eq!(
-                        bits(&wave.fwd.d[r.clone()]),
-                        bits(&rows.fwd.d[r]),
-                        "forward distances, row {y}, {what}"
-                    );
+        let mut kinds = Vec::new();
+        if std::arch::is_x86_feature_detected!("avx2") {
+            kinds.push((Sweeps::Wave8, 8));
+        }
+        if avx512_present() {
+            kinds.push((Sweeps::Wave16, 16));
+        }
+        if kinds.is_empty() {
+            eprintln!("no AVX2 here: only the row sweeps run");
+        }
+        for &(kind, rows_a_band) in &kinds {
+            for wall in &maps {
+                for band in [None, Some(3.0), Some(16.0)] {
+                    let n = wall.width() * wall.height();
+                    let (mut va, mut vb) = (vec![0.0; n], vec![0.0; n]);
+                    let mut wave = DrState { force_sweeps: Some(kind), ..Default::default() };
+                    wave.compute(wall, band, &mut va, 99.0);
+                    let mut rows = DrState { force_sweeps: Some(Sweeps::Rows), ..Default::default() };
+                    rows.compute(wall, band, &mut vb, 99.0);
+                    let what = format!("{kind:?}, {}×{} band {band:?}", wall.width(), wall.height());
+                    // Without a band the wavefront keeps only each band's last forward row and
+                    // first row of final points (all an unbanded field's sweeps read); an update,
+                    // which needs a band, reads the rest.
+                    let (w, h) = (wall.width(), wall.height());
+                    let kept = |y: usize| band.is_some() || (y + 1).is_multiple_of(rows_a_band) || y + 1 == h;
+                    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    for y in (0..h).filter(|&y| kept(y)) {
+                        let r = (y + 1) * (w + 2) + 1..(y + 1) * (w + 2) + 1 + w;
+                        assert_eq!(wave.fwd.p[r.clone()], rows.fwd.p[r.clone()], "forward points, row {y}, {what}");
+                        assert_eq!(
+                            bits(&wave.fwd.d[r.clone()]),
+                            bits(&rows.fwd.d[r]),
+                            "forward distances, row {y}, {what}"
+                        );
+                    }
+                    // The final plane likewise: unbanded, the final distances go straight into
+                    // the values, and the plane keeps each band's first row (what the band above
+                    // reads).
+                    for y in (0..h).filter(|&y| band.is_some() || y.is_multiple_of(rows_a_band)) {
+                        let r = (y + 1) * (w + 2) + 1..(y + 1) * (w + 2) + 1 + w;
+                        assert_eq!(wave.fin.p[r.clone()], rows.fin.p[r.clone()], "final points, row {y}, {what}");
+                        assert_eq!(
+                            bits(&wave.fin.d[r.clone()]),
+                            bits(&rows.fin.d[r]),
+                            "final distances, row {y}, {what}"
+                        );
+                    }
+                    assert_eq!(bits(&va), bits(&vb), "values, {what}");
                 }
-                // The final plane likewise: unbanded, the final distances go straight into the
-                // values, and the plane keeps each band's first row (what the band above reads).
-                for y in (0..h).filter(|&y| band.is_some() || y.is_multiple_of(8)) {
-                    let r = (y + 1) * (w + 2) + 1..(y + 1) * (w + 2) + 1 + w;
-                    assert_eq!(wave.fin.p[r.clone()], rows.fin.p[r.clone()], "final points, row {y}, {what}");
-                    assert_eq!(bits(&wave.fin.d[r.clone()]), bits(&rows.fin.d[r]), "final distances, row {y}, {what}");
-                }
-                assert_eq!(bits(&va), bits(&vb), "values, {what}");
             }
         }
     }

@@ -34,7 +34,7 @@ pub(super) fn scratch_len(ww: usize) -> usize {
 /// Transposes a 16×16 block of f32 held in 16 registers (row i → register i).
 #[inline]
 #[target_feature(enable = "avx512f")]
-fn transpose16(r: &mut [__m512; L]) {
+pub(super) fn transpose16(r: &mut [__m512; L]) {
     // 32-bit interleaves of row pairs, 64-bit interleaves of those: 4×4 transposes inside each
     // 128-bit lane; then two rounds of 128-bit lane shuffles assemble them.
     let mut t = [_mm512_setzero_ps(); L];
