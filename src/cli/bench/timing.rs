@@ -115,17 +115,57 @@ pub fn measure_part(budget: Budget, mut f: impl FnMut() -> Duration) -> Samples 
     Samples(v)
 }
 
-/// "Intel(R) Xeon(R) Processor, 2 cores" from /proc/cpuinfo (or what the OS reports).
+/// "AMD EPYC (family 26 model 2), 2 cores, AVX-512" from /proc/cpuinfo (or what the OS reports):
+/// the model, which the family and model numbers tell apart where the name does not (Zen 3 and
+/// Zen 5 both say "AMD EPYC"), the cores, and the widest vectors the kernels take here, so that
+/// figures from different hosts can be told apart.
 pub fn machine() -> String {
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    format!("{model}, {cores} cores")
+    describe(&info, cores, vectors())
+}
+
+/// [`machine`]'s words from a /proc/cpuinfo text (its first processor's lines).
+fn describe(info: &str, cores: usize, vectors: &str) -> String {
+    let field = |name: &str| {
+        info.lines()
+            .find(|l| l.split(':').next().is_some_and(|k| k.trim() == name))
+            .and_then(|l| l.split(':').nth(1))
+            .map(|m| m.trim().to_string())
+    };
+    let mut model = field("model name").unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    if let (Some(family), Some(number)) = (field("cpu family"), field("model")) {
+        model = format!("{model} (family {family} model {number})");
+    }
+    format!("{model}, {cores} cores, {vectors}")
+}
+
+/// The widest vectors the field kernels take on this CPU.
+fn vectors() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512bw") {
+            return "AVX-512";
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return "AVX2";
+        }
+    }
+    "no AVX2"
+}
+
+#[cfg(test)]
+mod tests {
+    use super::describe;
+
+    #[test]
+    fn the_machine_is_named_by_model_family_cores_and_vectors() {
+        let info = "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 26\nmodel\t\t: 2\n\
+                    model name\t: AMD EPYC\nprocessor\t: 1\ncpu family\t: 25\nmodel\t\t: 1\n";
+        assert_eq!(describe(info, 2, "AVX-512"), "AMD EPYC (family 26 model 2), 2 cores, AVX-512");
+        // Without the numbers (another OS, another CPU) the name stands alone; without a name,
+        // the architecture.
+        assert_eq!(describe("model name\t: Some CPU\n", 4, "AVX2"), "Some CPU, 4 cores, AVX2");
+        assert_eq!(describe("", 1, "no AVX2"), format!("{}, 1 cores, no AVX2", std::env::consts::ARCH));
+    }
 }
