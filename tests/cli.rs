@@ -88,6 +88,16 @@ fn bench_field_quick_json_has_rows_with_units() {
     for k in ["median_us", "median_256_us", "ratio_to_256"] {
         assert!(linear[0][k].as_f64().unwrap() > 0.0, "{k}: {}", linear[0]);
     }
+    // Dead reckoning's sweeps in each form this CPU runs but does not take, on both caves.
+    let others = caldera::field::DrSweeps::available().len() - 1;
+    let sweeps: Vec<_> = rows.iter().filter(|r| r["what"] == "sweeps").collect();
+    assert_eq!(sweeps.len(), 2 * others);
+    for r in &sweeps {
+        assert_ne!(r["form"], r["default_form"], "{r}");
+        for k in ["median_us", "default_median_us"] {
+            assert!(r[k].as_f64().unwrap() > 0.0, "{k}: {r}");
+        }
+    }
     // The JFA family's 512² rows carry their two-thread ratio too; no other row has one.
     for r in rows.iter().filter(|r| r["what"] == "full") {
         let jfa = r["algorithm"].as_str().unwrap().contains("jfa");

@@ -82,27 +82,51 @@ pub(crate) struct DrState {
     wave: super::dr_wave_avx2::Wave,
     #[cfg(target_arch = "x86_64")]
     wave16: super::dr_wave_avx512::Wave,
-    /// For tests: the sweeps to run whatever the host (a wavefront only where its CPU features
-    /// are present).
-    #[cfg(test)]
-    force_sweeps: Option<Sweeps>,
+    /// The sweeps to run instead of [`Sweeps::best`] (for tests and `bench field`; a wavefront
+    /// only where its CPU features are present, else the row sweeps).
+    pub(crate) force_sweeps: Option<Sweeps>,
 }
 
-/// How the full sweeps run: row by row, or as a wavefront of eight rows (AVX2) or sixteen
-/// (AVX-512). The same steps, so the same bits.
+/// How dead reckoning's full sweeps run: row by row, or as a wavefront of eight rows (AVX2) or
+/// sixteen (AVX-512). The same steps, so the same bits; for `bench field`'s line that times
+/// them against each other ([`super::FieldEngine::set_dr_sweeps`]).
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
-enum Sweeps {
+pub enum Sweeps {
     Rows,
     Wave8,
     Wave16,
 }
 
 impl Sweeps {
+    /// What the bench calls it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Sweeps::Rows => "row by row",
+            Sweeps::Wave8 => "eight rows",
+            Sweeps::Wave16 => "sixteen rows",
+        }
+    }
+
+    /// Every form this CPU can run, the row sweeps first.
+    pub fn available() -> Vec<Sweeps> {
+        let mut v = vec![Sweeps::Rows];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                v.push(Sweeps::Wave8);
+            }
+            if avx512_present() {
+                v.push(Sweeps::Wave16);
+            }
+        }
+        v
+    }
+
     /// The fastest this CPU runs. On a Zen 5 host (AVX-512), the three alternated in one
     /// process (three runs, the unbanded cave, fastest calls): 256² 159-161 µs as sixteen rows,
     /// 232-235 as eight, 193-197 row by row; 512² 571-578, 928-936 and 698-730. On an AVX2 host
     /// (Zen 2) the eight rows took 535 µs at 256² against 783-880 row by row.
-    fn best() -> Sweeps {
+    pub fn best() -> Sweeps {
         #[cfg(target_arch = "x86_64")]
         {
             if avx512_present() {
@@ -245,9 +269,7 @@ impl DrState {
     /// True when the sweeps wrote `values` themselves (else they are the final plane's).
     fn sweeps(&mut self, values: &mut [f32], sat: f32) -> bool {
         let (w, h) = (self.w, self.h);
-        let how = Sweeps::best();
-        #[cfg(test)]
-        let how = self.force_sweeps.unwrap_or(how);
+        let how = self.force_sweeps.unwrap_or_else(Sweeps::best);
         #[cfg(target_arch = "x86_64")]
         if how != Sweeps::Rows {
             let mut planes = super::dr_wave::Planes {

@@ -29,6 +29,8 @@ mod seed_avx512;
 mod seed_bits;
 
 pub use algorithm::Algorithm;
+#[doc(hidden)]
+pub use dead_reckoning::Sweeps as DrSweeps;
 pub use distance_field::{DistanceField, PICTURE_LEVELS_PER_PX};
 pub use error::FieldError;
 pub use jfa::JfaRun;
@@ -163,6 +165,14 @@ impl FieldEngine {
         exact::envelope(wall, field.values_mut(), sat, &mut self.scratch.exact, true);
         // Not this engine's own result: an update must not start from it.
         self.base = None;
+    }
+
+    /// Runs [`Algorithm::DeadReckoning`]'s full sweeps in the form `how` (where this CPU can;
+    /// else row by row), or in the fastest form again with `None`: the same bits either way.
+    /// For `bench field`'s line that times the forms against each other.
+    #[doc(hidden)]
+    pub fn set_dr_sweeps(&mut self, how: Option<DrSweeps>) {
+        self.dr.force_sweeps = how;
     }
 
     /// Refreshes `field` after the cells inside `dirty` changed in `wall`. `field` must be this

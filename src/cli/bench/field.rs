@@ -2,12 +2,13 @@
 //! 256² and 512²: median time of a full compute, errors against `exact` (everywhere and inside the
 //! collision band |d| <= 2 px), wrong signs; `exact` on the 256² cave tiled 2 × 2 (the same
 //! distances on four times the pixels); `exact` by Meijster's lower envelope on every row (linear
-//! in the pixels) on both caves; then incremental brush updates.
+//! in the pixels) on both caves; dead reckoning's sweeps in each other form this CPU can run,
+//! against the one it takes; then incremental brush updates.
 
 use std::process::ExitCode;
 use std::time::Instant;
 
-use caldera::field::{Algorithm, DistanceField, FieldEngine, FieldSettings};
+use caldera::field::{Algorithm, DistanceField, DrSweeps, FieldEngine, FieldSettings};
 use caldera::terrain::{cave, material};
 use serde_json::{Value, json};
 
@@ -122,6 +123,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     rows.extend(large);
     rows.push(exact_scaling(budget, &one, &walls[0])?);
     rows.push(exact_linear(budget, &one, &walls, &exacts)?);
+    rows.extend(dr_sweeps(budget, &one, &walls)?);
     // Incremental: a brush painted and taken back again at the same spot, over and over.
     let wall0 = cave::cave(256, 1)?;
     for algo in Algorithm::ALL.into_iter().filter(|a| a.supports_incremental()) {
@@ -253,6 +255,44 @@ fn exact_linear(
     }))
 }
 
+/// Dead reckoning's full sweeps in each other form this CPU can run, each timed in alternation
+/// with the form the field takes here (`DrSweeps::best`), on the table's two caves: why it takes
+/// that one. Every form must give its bits.
+fn dr_sweeps(
+    budget: Budget,
+    one: &rayon::ThreadPool,
+    walls: &[caldera::terrain::WallMap],
+) -> anyhow::Result<Vec<Value>> {
+    let s = FieldSettings::full(Algorithm::DeadReckoning);
+    let best = DrSweeps::best();
+    let mut rows = Vec::new();
+    for wall in walls {
+        let mut ours = FieldEngine::new(s)?;
+        let mut f0 = ours.compute(wall);
+        for other in DrSweeps::available().into_iter().filter(|&o| o != best) {
+            let mut theirs = FieldEngine::new(s)?;
+            theirs.set_dr_sweeps(Some(other));
+            let mut f1 = theirs.compute(wall);
+            let same = f0.values().iter().zip(f1.values()).all(|(a, b)| a.to_bits() == b.to_bits());
+            anyhow::ensure!(same, "dead reckoning {} differs from {} at {}²", other.name(), best.name(), wall.width());
+            let (t0, t1) = one.install(|| {
+                measure_alternating(budget, || ours.compute_into(wall, &mut f0), || theirs.compute_into(wall, &mut f1))
+            });
+            rows.push(json!({
+                "what": "sweeps",
+                "algorithm": "dead-reckoning",
+                "size_px": wall.width(),
+                "form": other.name(),
+                "median_us": t1.median(),
+                "runs": t1.runs(),
+                "default_form": best.name(),
+                "default_median_us": t0.median(),
+            }));
+        }
+    }
+    Ok(rows)
+}
+
 fn print_tables(report: &Value) {
     println!(
         "caldera bench field — cave(size, seed 1), medians, one thread unless noted; {}",
@@ -314,6 +354,17 @@ fn print_tables(report: &Value) {
             num(r, "median_us"),
             r["size_px"],
             num(r, "ratio_to_256"),
+        );
+    }
+    for r in rows.iter().filter(|r| r["what"] == "sweeps") {
+        println!(
+            "{}'s sweeps {} at {}²: {} us, against {} us {} (this CPU's form), alternated",
+            r["algorithm"].as_str().unwrap_or(""),
+            r["form"].as_str().unwrap_or(""),
+            r["size_px"],
+            num(r, "median_us"),
+            num(r, "default_median_us"),
+            r["default_form"].as_str().unwrap_or(""),
         );
     }
     println!();
