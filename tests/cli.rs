@@ -88,6 +88,16 @@ fn bench_field_quick_json_has_rows_with_units() {
     for k in ["median_us", "median_256_us", "ratio_to_256"] {
         assert!(linear[0][k].as_f64().unwrap() > 0.0, "{k}: {}", linear[0]);
     }
+    // The JFA's passes alone, per pixel and pass: 9 passes at 512² against 8 at 256², so
+    // 4 × 9/8 the work.
+    let passes: Vec<_> = rows.iter().filter(|r| r["what"] == "jfa_passes").collect();
+    assert_eq!(passes.len(), 1);
+    let p = passes[0];
+    assert_eq!((p["passes_256"].as_u64(), p["passes"].as_u64(), p["size_px"].as_u64()), (Some(8), Some(9), Some(512)));
+    assert_eq!(p["pixels_and_passes_ratio"].as_f64(), Some(4.5));
+    for k in ["median_256_us", "ns_per_px_pass", "ns_per_px_pass_256", "ratio_to_256"] {
+        assert!(p[k].as_f64().unwrap() > 0.0, "{k}: {p}");
+    }
     // Dead reckoning's sweeps in each form this CPU runs but does not take, on both caves.
     let others = caldera::field::DrSweeps::available().len() - 1;
     let sweeps: Vec<_> = rows.iter().filter(|r| r["what"] == "sweeps").collect();

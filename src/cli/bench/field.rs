@@ -2,17 +2,17 @@
 //! 256² and 512²: median time of a full compute, errors against `exact` (everywhere and inside the
 //! collision band |d| <= 2 px), wrong signs; `exact` on the 256² cave tiled 2 × 2 (the same
 //! distances on four times the pixels); `exact` by Meijster's lower envelope on every row (linear
-//! in the pixels) on both caves; dead reckoning's sweeps in each other form this CPU can run,
+//! in the pixels) on both caves; the JFA's passes alone, per pixel and pass; dead reckoning's sweeps in each other form this CPU can run,
 //! against the one it takes; then incremental brush updates.
 
 use std::process::ExitCode;
 use std::time::Instant;
 
-use caldera::field::{Algorithm, DistanceField, DrSweeps, FieldEngine, FieldSettings};
+use caldera::field::{Algorithm, DistanceField, DrSweeps, FieldEngine, FieldSettings, JfaRun};
 use caldera::terrain::{cave, material};
 use serde_json::{Value, json};
 
-use super::timing::{Budget, machine, measure_alternating, measure_part, percentile};
+use super::timing::{Budget, machine, measure_alternating, measure_alternating_parts, measure_part, percentile};
 use super::{BenchArgs, plot};
 
 /// Error of a field against the exact one.
@@ -123,6 +123,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     rows.extend(large);
     rows.push(exact_scaling(budget, &one, &walls[0])?);
     rows.push(exact_linear(budget, &one, &walls, &exacts)?);
+    rows.push(jfa_passes(budget, &one, &walls)?);
     rows.extend(dr_sweeps(budget, &one, &walls)?);
     // Incremental: a brush painted and taken back again at the same spot, over and over.
     let wall0 = cave::cave(256, 1)?;
@@ -255,6 +256,42 @@ fn exact_linear(
     }))
 }
 
+/// The JFA's passes alone (not the set-up before them or the field after), on the table's two
+/// caves, timed in alternation, as a cost per pixel and pass: the 512² field takes one pass more
+/// (9 against 8), so its time is 4 × 9/8 = 4.5 × the 256² one times the ratio of those costs.
+fn jfa_passes(budget: Budget, one: &rayon::ThreadPool, walls: &[caldera::terrain::WallMap]) -> anyhow::Result<Value> {
+    let [w0, w1, ..] = walls else {
+        anyhow::bail!("the JFA's passes line needs the two caves");
+    };
+    let (mut r0, mut r1) = (JfaRun::new(w0, Algorithm::Jfa, None), JfaRun::new(w1, Algorithm::Jfa, None));
+    let passes = |wall: &caldera::terrain::WallMap, run: &mut JfaRun| {
+        run.restart(wall, Algorithm::Jfa, None);
+        let t = Instant::now();
+        run.run(usize::MAX);
+        t.elapsed()
+    };
+    let (t0, t1) = one.install(|| measure_alternating_parts(budget, || passes(w0, &mut r0), || passes(w1, &mut r1)));
+    let per = |t: f64, run: &JfaRun, wall: &caldera::terrain::WallMap| {
+        t * 1e3 / (run.passes() * wall.width() * wall.height()) as f64
+    };
+    let (c0, c1) = (per(t0.median(), &r0, w0), per(t1.median(), &r1, w1));
+    Ok(json!({
+        "what": "jfa_passes",
+        "algorithm": "jfa",
+        "size_px": w1.width(),
+        "passes": r1.passes(),
+        "passes_256": r0.passes(),
+        "median_us": t1.median(),
+        "median_256_us": t0.median(),
+        "ns_per_px_pass": c1,
+        "ns_per_px_pass_256": c0,
+        "ratio_to_256": t1.median() / t0.median(),
+        "pixels_and_passes_ratio": (r1.passes() * w1.width() * w1.height()) as f64
+            / (r0.passes() * w0.width() * w0.height()) as f64,
+        "runs": t1.runs(),
+    }))
+}
+
 /// Dead reckoning's full sweeps in each other form this CPU can run, each timed in alternation
 /// with the form the field takes here (`DrSweeps::best`), on the table's two caves: why it takes
 /// that one. Every form must give its bits.
@@ -354,6 +391,20 @@ fn print_tables(report: &Value) {
             num(r, "median_us"),
             r["size_px"],
             num(r, "ratio_to_256"),
+        );
+    }
+    for r in rows.iter().filter(|r| r["what"] == "jfa_passes") {
+        println!(
+            "{}'s passes alone: {} at 256², {} ns a pixel and pass; {} at {}², {} ns; x256 {} \
+             (the pixels and passes alone: {})",
+            r["algorithm"].as_str().unwrap_or(""),
+            r["passes_256"],
+            num(r, "ns_per_px_pass_256"),
+            r["passes"],
+            r["size_px"],
+            num(r, "ns_per_px_pass"),
+            num(r, "ratio_to_256"),
+            num(r, "pixels_and_passes_ratio"),
         );
     }
     for r in rows.iter().filter(|r| r["what"] == "sweeps") {

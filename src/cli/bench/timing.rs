@@ -71,28 +71,38 @@ pub fn measure_alternating<T, U>(
     mut f: impl FnMut() -> T,
     mut g: impl FnMut() -> U,
 ) -> (Samples, Samples) {
+    let time = |h: &mut dyn FnMut()| {
+        let t = Instant::now();
+        h();
+        t.elapsed()
+    };
+    let (mut f, mut g) = (move || drop(std::hint::black_box(f())), move || drop(std::hint::black_box(g())));
+    measure_alternating_parts(budget, || time(&mut f), || time(&mut g))
+}
+
+/// [`measure_alternating`] for calls that time the part of their work that counts and return
+/// that duration, as [`measure_part`]'s do.
+pub fn measure_alternating_parts(
+    budget: Budget,
+    mut f: impl FnMut() -> Duration,
+    mut g: impl FnMut() -> Duration,
+) -> (Samples, Samples) {
     const BLOCK: usize = 4;
     // Dead reckoning's wavefront branches on its data: after four 512² computes, its 256² calls
     // took (medians by call, Zen 3) 429, 379, 354, 335, 325, 324, 318, 315, 315, 313 us, where
     // back to back they take 290-305 (the branch-free chamfers: the same from the first call).
     // One call of warm-up left that kernel 15 % slow; five leave it within 3 %.
     const WARM: usize = 5;
-    let time = |h: &mut dyn FnMut()| {
-        let t = Instant::now();
-        h();
-        t.elapsed().as_secs_f64() * 1e6
-    };
     let (mut a, mut b) = (Vec::new(), Vec::new());
-    let (mut f, mut g) = (move || drop(std::hint::black_box(f())), move || drop(std::hint::black_box(g())));
     let start = Instant::now();
     // Twice a single measurement's time, since each round runs both.
     while a.len() + BLOCK <= budget.max_runs && (a.len() < budget.min_runs || start.elapsed() < 2 * budget.min_time) {
-        for (h, v) in [(&mut f as &mut dyn FnMut(), &mut a), (&mut g, &mut b)] {
+        for (h, v) in [(&mut f as &mut dyn FnMut() -> Duration, &mut a), (&mut g, &mut b)] {
             for _ in 0..WARM {
-                time(h);
+                h();
             }
             for _ in 0..BLOCK {
-                v.push(time(h));
+                v.push(h().as_secs_f64() * 1e6);
             }
         }
     }
