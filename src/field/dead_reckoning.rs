@@ -531,18 +531,22 @@ fn row_taps3(
     }
 }
 
-/// Whether the row taps take [`super::dr_wave_avx2::taps3_chunks`]: where its kernels run.
+/// Whether the row taps take [`super::dr_wave_avx2::taps3_chunks`]: wherever AVX2 is present,
+/// AVX-512 hosts included. There the taps had run a tap at a time over the row, compiled for
+/// AVX-512; the AVX2 chunks keep a chunk's best in registers through its three taps and skip
+/// the square roots of a tap that takes nothing. A 16-px brush's update (dead reckoning, band 16,
+/// alternated in one process, Zen 5): 16.9 µs a tap at a time, 13.0 with the AVX2 chunks.
 #[inline(always)]
 fn simd_taps() -> bool {
     #[cfg(target_arch = "x86_64")]
-    return avx2_kernels();
+    return std::arch::is_x86_feature_detected!("avx2");
     #[cfg(not(target_arch = "x86_64"))]
     return false;
 }
 
-/// Whether the AVX2 kernels run (`dr_wave_avx2`: the wavefront sweeps and the row taps'
-/// chunks): where AVX2 is present and AVX-512 is not (there the portable row sweeps, compiled for
-/// AVX-512, were measured; the AVX2 kernels were not).
+/// Whether the eight-row wavefront is the sweeps' form (`dr_wave_avx2`): where AVX2 is present
+/// and AVX-512 is not (there the sixteen rows of `dr_wave_avx512` are faster, see
+/// [`Sweeps::best`]).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn avx2_kernels() -> bool {
