@@ -458,10 +458,11 @@ enum Start<'a> {
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn row_taps(cls: &[u8], p: &mut Plane, w: usize, y: usize, dy: isize, cutoff: f32, start: Start<'_>) {
-    row_taps_range(cls, p, w, y, dy, cutoff, start, (0, w));
+    row_taps_range(cls, p, w, y, dy, cutoff, start, (0, w), simd_taps(true));
 }
 
-/// [`row_taps`] for pixels `x0..x1` of the row only.
+/// [`row_taps`] for pixels `x0..x1` of the row only, through the vector chunks if `simd` (see
+/// [`simd_taps`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn row_taps_range(
@@ -473,6 +474,7 @@ fn row_taps_range(
     cutoff: f32,
     start: Start<'_>,
     (x0, x1): (usize, usize),
+    simd: bool,
 ) {
     let pw = w + 2;
     let (cur, adj) = (y + 1, (y as isize + 1 + dy) as usize);
@@ -488,7 +490,7 @@ fn row_taps_range(
         Start::From(q) => Some((&q.d[r..r + n], &q.p[r..r + n])),
     };
     let out = (&mut dst.d[1 + x0..1 + x1], &mut dst.p[1 + x0..1 + x1]);
-    row_taps3(c, adj, init, out, (yi, ny, cutoff, x0 as i32), simd_taps());
+    row_taps3(c, adj, init, out, (yi, ny, cutoff, x0 as i32), simd);
 }
 
 /// The three taps of a row's pixels `c` (x0.., row yi), each pixel's left, straight and right
@@ -531,17 +533,23 @@ fn row_taps3(
     }
 }
 
-/// Whether the row taps take [`super::dr_wave_avx2::taps3_chunks`]: wherever AVX2 is present,
-/// AVX-512 hosts included. There the taps had run a tap at a time over the row, compiled for
-/// AVX-512; the AVX2 chunks keep a chunk's best in registers through its three taps and skip
-/// the square roots of a tap that takes nothing. A 16-px brush's update (dead reckoning, band 16,
-/// alternated in one process, Zen 5): 16.9 µs a tap at a time, 13.0 with the AVX2 chunks.
+/// Whether the row taps take [`super::dr_wave_avx2::taps3_chunks`] (a chunk's best in
+/// registers through its three taps, square roots skipped where no lane takes) rather than a tap
+/// at a time over the row: wherever AVX2 is present for an update's short ranges, and for whole
+/// rows (the row-by-row sweeps) only where AVX-512 is not. Alternated in one process on Zen 5
+/// (AVX-512), the chunks against a tap at a time: a 16-px brush's update (band 16) 13.0 against
+/// 16.9 µs; the row-by-row sweeps (on a busy host) of the 256² cave 328-329 against 327-329 µs
+/// unbanded and 296-298 against 309-312 with band 16, but of the 512² cave 1720-1745 against
+/// 1273-1350 unbanded and 1110-1306 against 927-1064 with band 16.
 #[inline(always)]
-fn simd_taps() -> bool {
+fn simd_taps(whole_rows: bool) -> bool {
     #[cfg(target_arch = "x86_64")]
-    return std::arch::is_x86_feature_detected!("avx2");
+    return if whole_rows { avx2_kernels() } else { std::arch::is_x86_feature_detected!("avx2") };
     #[cfg(not(target_arch = "x86_64"))]
-    return false;
+    return {
+        let _ = whole_rows;
+        false
+    };
 }
 
 /// Whether the eight-row wavefront is the sweeps' form (`dr_wave_avx2`): where AVX2 is present
@@ -748,10 +756,10 @@ fn resweep_row(
     cutoff: f32,
 ) {
     if forward {
-        row_taps_range(cls, fwd, w, y, -1, cutoff, Start::Fresh, range);
+        row_taps_range(cls, fwd, w, y, -1, cutoff, Start::Fresh, range, simd_taps(false));
         row_chain_range(cls, fwd, w, y, (true, cutoff), range);
     } else {
-        row_taps_range(cls, fin, w, y, 1, cutoff, Start::From(&*fwd), range);
+        row_taps_range(cls, fin, w, y, 1, cutoff, Start::From(&*fwd), range, simd_taps(false));
         row_chain_range(cls, fin, w, y, (false, cutoff), range);
     }
 }
@@ -822,7 +830,7 @@ mod tests {
     /// a host its row sweeps take these taps.)
     #[test]
     fn the_avx2_row_taps_give_the_portable_ones() {
-        if !simd_taps() {
+        if !simd_taps(false) {
             eprintln!("the AVX2 row taps do not run here");
             return;
         }
