@@ -826,8 +826,9 @@ mod tests {
     /// The AVX2 row taps against the portable lanes, bit for bit, from "no point" and from a
     /// given state: random rows of classes (padding included), points and their distances (some
     /// "no point"), lengths 0 to 40 (tails included), with and without a cut-off. Skipped where
-    /// the AVX2 taps would not run. (The near-ties of real maps are the wavefront test's: on such
-    /// a host its row sweeps take these taps.)
+    /// the AVX2 taps would not run. (The near-ties of real maps: an update takes these taps
+    /// wherever AVX2 is present, and the incremental tests hold it to a full compute; without
+    /// AVX-512 the wavefront test's row sweeps take them too.)
     #[test]
     fn the_avx2_row_taps_give_the_portable_ones() {
         if !simd_taps(false) {

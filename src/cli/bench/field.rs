@@ -2,8 +2,9 @@
 //! 256² and 512²: median time of a full compute, errors against `exact` (everywhere and inside the
 //! collision band |d| <= 2 px), wrong signs; `exact` on the 256² cave tiled 2 × 2 (the same
 //! distances on four times the pixels); `exact` by Meijster's lower envelope on every row (linear
-//! in the pixels) on both caves; the JFA's passes alone, per pixel and pass; dead reckoning's sweeps in each other form this CPU can run,
-//! against the one it takes; then incremental brush updates.
+//! in the pixels) on both caves; the JFA's passes alone, per pixel and pass; dead reckoning's
+//! sweeps in each other form this CPU can run, against the one it takes; then incremental brush
+//! updates.
 
 use std::process::ExitCode;
 use std::time::Instant;
