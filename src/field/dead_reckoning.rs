@@ -29,7 +29,7 @@ pub(super) const OUTSIDE: u8 = 2;
 /// A point as one word: x in the low half, y in the high half, each as i16 (maps are at most
 /// 8192 px across and [`NONE`] is -16384), so that a step moves one word instead of two.
 #[inline(always)]
-const fn pack(x: i32, y: i32) -> u32 {
+pub(super) const fn pack(x: i32, y: i32) -> u32 {
     (x as u32 & 0xFFFF) | ((y as u32) << 16)
 }
 
@@ -885,17 +885,12 @@ mod tests {
                 maps.push(WallMap::from_cells(w, h, cells).expect("map"));
             }
         }
-        let mut kinds = Vec::new();
-        if std::arch::is_x86_feature_detected!("avx2") {
-            kinds.push((Sweeps::Wave8, 8));
-        }
-        if avx512_present() {
-            kinds.push((Sweeps::Wave16, 16));
-        }
+        let kinds: Vec<Sweeps> = Sweeps::available().into_iter().filter(|&k| k != Sweeps::Rows).collect();
         if kinds.is_empty() {
             eprintln!("no AVX2 here: only the row sweeps run");
         }
-        for &(kind, rows_a_band) in &kinds {
+        for &kind in &kinds {
+            let rows_a_band = if kind == Sweeps::Wave16 { 16 } else { 8 };
             for wall in &maps {
                 for band in [None, Some(3.0), Some(16.0)] {
                     let n = wall.width() * wall.height();
@@ -909,29 +904,22 @@ mod tests {
                     // first row of final points (all an unbanded field's sweeps read); an update,
                     // which needs a band, reads the rest.
                     let (w, h) = (wall.width(), wall.height());
-                    let kept = |y: usize| band.is_some() || (y + 1).is_multiple_of(rows_a_band) || y + 1 == h;
                     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                    for y in (0..h).filter(|&y| kept(y)) {
-                        let r = (y + 1) * (w + 2) + 1..(y + 1) * (w + 2) + 1 + w;
-                        assert_eq!(wave.fwd.p[r.clone()], rows.fwd.p[r.clone()], "forward points, row {y}, {what}");
-                        assert_eq!(
-                            bits(&wave.fwd.d[r.clone()]),
-                            bits(&rows.fwd.d[r]),
-                            "forward distances, row {y}, {what}"
-                        );
-                    }
+                    // A plane's rows `kept`, points and distances, bit for bit.
+                    let same_rows = |plane: &str, a: &Plane, b: &Plane, kept: &dyn Fn(usize) -> bool| {
+                        for y in (0..h).filter(|&y| kept(y)) {
+                            let r = (y + 1) * (w + 2) + 1..(y + 1) * (w + 2) + 1 + w;
+                            assert_eq!(a.p[r.clone()], b.p[r.clone()], "{plane} points, row {y}, {what}");
+                            assert_eq!(bits(&a.d[r.clone()]), bits(&b.d[r]), "{plane} distances, row {y}, {what}");
+                        }
+                    };
+                    same_rows("forward", &wave.fwd, &rows.fwd, &|y| {
+                        band.is_some() || (y + 1).is_multiple_of(rows_a_band) || y + 1 == h
+                    });
                     // The final plane likewise: unbanded, the final distances go straight into
                     // the values, and the plane keeps each band's first row (what the band above
                     // reads).
-                    for y in (0..h).filter(|&y| band.is_some() || y.is_multiple_of(rows_a_band)) {
-                        let r = (y + 1) * (w + 2) + 1..(y + 1) * (w + 2) + 1 + w;
-                        assert_eq!(wave.fin.p[r.clone()], rows.fin.p[r.clone()], "final points, row {y}, {what}");
-                        assert_eq!(
-                            bits(&wave.fin.d[r.clone()]),
-                            bits(&rows.fin.d[r]),
-                            "final distances, row {y}, {what}"
-                        );
-                    }
+                    same_rows("final", &wave.fin, &rows.fin, &|y| band.is_some() || y.is_multiple_of(rows_a_band));
                     assert_eq!(bits(&va), bits(&vb), "values, {what}");
                 }
             }

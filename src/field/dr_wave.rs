@@ -17,7 +17,7 @@
 
 use std::marker::PhantomData;
 
-use super::dead_reckoning::{NONE_P, OUTSIDE, S2};
+use super::dead_reckoning::{NONE_P, OUTSIDE, S2, pack};
 use super::signed_value;
 
 /// The lag of each lane behind the one before.
@@ -443,10 +443,7 @@ impl<K: Lanes> Wave<K> {
         let first = if FORWARD { 0 } else { steps as isize - 1 };
         let dy = if FORWARD { -1 } else { 1 };
         // Lane r's pixel at the first step, packed as points are (x in the low half).
-        let start = std::array::from_fn(|r| {
-            let (x, y) = (first as i32 - (LAG * r) as i32, (y0 + r) as i32);
-            ((x as u32 & 0xFFFF) | (y as u32) << 16) as i32
-        });
+        let start = std::array::from_fn(|r| pack(first as i32 - (LAG * r) as i32, (y0 + r) as i32) as i32);
         // SAFETY: the caller's (the features); the loads and stores stay in the buffers, whose
         // lengths are asserted above.
         unsafe {

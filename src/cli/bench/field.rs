@@ -217,6 +217,12 @@ fn num(v: &Value, k: &str) -> String {
     }
 }
 
+/// Whether two fields hold the same values bit for bit (stricter than `==`, which takes -0 for
+/// 0): what each comparison line checks before it times another way to the same field.
+fn same_bits(a: &DistanceField, b: &DistanceField) -> bool {
+    a.values().len() == b.values().len() && a.values().iter().zip(b.values()).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 /// `exact` by Meijster's lower envelope on every row, linear in the pixels, on the table's two
 /// caves, timed in alternation: what a linear method costs against the row search, whose ratio
 /// grows with the distances. It must give the search's bits.
@@ -235,8 +241,7 @@ fn exact_linear(
     e0.compute_exact_linear_into(w0, &mut f0);
     e1.compute_exact_linear_into(w1, &mut f1);
     for (f, x) in [(&f0, x0), (&f1, x1)] {
-        let same = f.values().iter().zip(x.values()).all(|(a, b)| a.to_bits() == b.to_bits());
-        anyhow::ensure!(same, "exact by the envelope on every row differs from exact at {}²", f.width());
+        anyhow::ensure!(same_bits(f, x), "exact by the envelope on every row differs from exact at {}²", f.width());
     }
     let (t0, t1) = one.install(|| {
         measure_alternating(
@@ -311,8 +316,13 @@ fn dr_sweeps(
             let mut theirs = FieldEngine::new(s)?;
             theirs.set_dr_sweeps(Some(other));
             let mut f1 = theirs.compute(wall);
-            let same = f0.values().iter().zip(f1.values()).all(|(a, b)| a.to_bits() == b.to_bits());
-            anyhow::ensure!(same, "dead reckoning {} differs from {} at {}²", other.name(), best.name(), wall.width());
+            anyhow::ensure!(
+                same_bits(&f0, &f1),
+                "dead reckoning {} differs from {} at {}²",
+                other.name(),
+                best.name(),
+                wall.width()
+            );
             let (t0, t1) = one.install(|| {
                 measure_alternating(budget, || ours.compute_into(wall, &mut f0), || theirs.compute_into(wall, &mut f1))
             });
