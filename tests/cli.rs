@@ -88,6 +88,16 @@ fn bench_field_quick_json_has_rows_with_units() {
     for k in ["median_us", "median_256_us", "ratio_to_256"] {
         assert!(linear[0][k].as_f64().unwrap() > 0.0, "{k}: {}", linear[0]);
     }
+    // How far exact's row search looks: the 512² cave's distances are about twice the 256² one's.
+    let reach: Vec<_> = rows.iter().filter(|r| r["what"] == "reach").collect();
+    assert_eq!(reach.len(), 1);
+    let r = reach[0];
+    assert_eq!((r["chunk_px"].as_u64(), r["size_px"].as_u64()), (Some(32), Some(512)));
+    let f = |k: &str| r[k].as_f64().unwrap();
+    // A chunk's farthest pixel is at least as far as the mean one.
+    assert!(f("chunk_reach_256_px") >= f("mean_abs_d_256_px") && f("chunk_reach_px") >= f("mean_abs_d_px"), "{r}");
+    // Same shapes twice as fine: the distances double, within what the pixel grid rounds (±25 %).
+    assert!((1.5..2.5).contains(&f("ratio_to_256")), "{r}");
     // The JFA's passes alone, per pixel and pass: 9 passes at 512² against 8 at 256², so
     // 4 × 9/8 the work.
     let passes: Vec<_> = rows.iter().filter(|r| r["what"] == "jfa_passes").collect();
@@ -114,7 +124,8 @@ fn bench_field_quick_json_has_rows_with_units() {
         let want = jfa && r["size_px"] == 512;
         assert_eq!(r["ratio_2_threads_to_256"].as_f64().is_some(), want, "{r}");
     }
-    for r in &rows {
+    // Every timed row has its time (the reach row holds distances).
+    for r in rows.iter().filter(|r| r["what"] != "reach") {
         assert!(r["median_us"].as_f64().unwrap() > 0.0, "{r}");
     }
     let exact = rows.iter().find(|r| r["algorithm"] == "exact" && r["size_px"] == 256).unwrap();

@@ -11,6 +11,10 @@ use multiversion::multiversion;
 use super::signed_value;
 use crate::terrain::{Rect, WallMap};
 
+/// Pixels of a row the search takes at once (one 512-bit register of u16 lanes): each chunk
+/// searches as far as its own farthest pixel needs.
+pub const SEARCH_CHUNK_PX: usize = 32;
+
 /// Largest window half-width for the banded search; wider bands use the envelope.
 pub(crate) const MAX_BANDED_REACH: usize = 48;
 
@@ -263,7 +267,7 @@ fn search_adaptive<const ONE_PLANE: bool>(
     max_reach: usize,
     none: u16,
 ) -> bool {
-    const C: usize = 32;
+    const C: usize = SEARCH_CHUNK_PX;
     // The steps read offsets' squares from the table.
     assert!(max_reach < SQUARES.len(), "a search reaches at most 255 px");
     let n = best.len();

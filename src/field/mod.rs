@@ -33,6 +33,8 @@ pub use algorithm::Algorithm;
 pub use dead_reckoning::Sweeps as DrSweeps;
 pub use distance_field::{DistanceField, PICTURE_LEVELS_PER_PX};
 pub use error::FieldError;
+#[doc(hidden)]
+pub use exact::SEARCH_CHUNK_PX as EXACT_SEARCH_CHUNK_PX;
 pub use jfa::JfaRun;
 
 use crate::terrain::{Rect, WallMap};

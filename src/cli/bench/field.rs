@@ -2,14 +2,14 @@
 //! 256² and 512²: median time of a full compute, errors against `exact` (everywhere and inside the
 //! collision band |d| <= 2 px), wrong signs; `exact` on the 256² cave tiled 2 × 2 (the same
 //! distances on four times the pixels); `exact` by Meijster's lower envelope on every row (linear
-//! in the pixels) on both caves; the JFA's passes alone, per pixel and pass; dead reckoning's
+//! in the pixels) on both caves; how far exact's row search must look on each; the JFA's passes alone, per pixel and pass; dead reckoning's
 //! sweeps in each other form this CPU can run, against the one it takes; then incremental brush
 //! updates.
 
 use std::process::ExitCode;
 use std::time::Instant;
 
-use caldera::field::{Algorithm, DistanceField, DrSweeps, FieldEngine, FieldSettings, JfaRun};
+use caldera::field::{Algorithm, DistanceField, DrSweeps, EXACT_SEARCH_CHUNK_PX, FieldEngine, FieldSettings, JfaRun};
 use caldera::terrain::{cave, material};
 use serde_json::{Value, json};
 
@@ -124,6 +124,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     rows.extend(large);
     rows.push(exact_scaling(budget, &one, &walls[0])?);
     rows.push(exact_linear(budget, &one, &walls, &exacts)?);
+    rows.push(exact_reach(&exacts)?);
     rows.push(jfa_passes(budget, &one, &walls)?);
     rows.extend(dr_sweeps(budget, &one, &walls)?);
     // Incremental: a brush painted and taken back again at the same spot, over and over.
@@ -259,6 +260,47 @@ fn exact_linear(
         "median_256_us": t0.median(),
         "ratio_to_256": t1.median() / t0.median(),
         "runs": t1.runs(),
+    }))
+}
+
+/// How far `exact`'s row search must look on the table's two caves, from the exact fields: each
+/// chunk of [`EXACT_SEARCH_CHUNK_PX`] pixels of a row searches out to its farthest pixel's
+/// distance, so the mean of those maxima is the search's work per pixel (up to its steps of 4
+/// offsets), beside the plain mean |d|. The 512² cave draws the same shapes twice as fine, so
+/// both double: the part of the time that follows them grows 8-fold, not 4-fold.
+fn exact_reach(exacts: &[DistanceField]) -> anyhow::Result<Value> {
+    let [x0, x1, ..] = exacts else {
+        anyhow::bail!("the exact reach line needs the two caves");
+    };
+    // (mean |d|, mean of each chunk's max |d|), in px; saturated values (no other class in
+    // reach) are left out.
+    let reach = |f: &DistanceField| {
+        let (mut sum, mut chunks_sum, mut px, mut chunks) = (0.0f64, 0.0f64, 0usize, 0usize);
+        for row in f.values().chunks(f.width().max(1)) {
+            for chunk in row.chunks(EXACT_SEARCH_CHUNK_PX) {
+                let d = chunk.iter().map(|v| v.abs()).filter(|d| *d < f.saturation());
+                let (s, m, n) = d.fold((0.0f64, 0.0f32, 0usize), |(s, m, n), d| (s + d as f64, m.max(d), n + 1));
+                sum += s;
+                px += n;
+                if n > 0 {
+                    chunks_sum += m as f64;
+                    chunks += 1;
+                }
+            }
+        }
+        (sum / px.max(1) as f64, chunks_sum / chunks.max(1) as f64)
+    };
+    let ((mean0, reach0), (mean1, reach1)) = (reach(x0), reach(x1));
+    Ok(json!({
+        "what": "reach",
+        "algorithm": "exact",
+        "size_px": x1.width(),
+        "chunk_px": EXACT_SEARCH_CHUNK_PX,
+        "chunk_reach_px": reach1,
+        "chunk_reach_256_px": reach0,
+        "mean_abs_d_px": mean1,
+        "mean_abs_d_256_px": mean0,
+        "ratio_to_256": reach1 / reach0,
     }))
 }
 
@@ -402,6 +444,20 @@ fn print_tables(report: &Value) {
             num(r, "median_us"),
             r["size_px"],
             num(r, "ratio_to_256"),
+        );
+    }
+    for r in rows.iter().filter(|r| r["what"] == "reach") {
+        println!(
+            "{}'s row search reaches each {}-px chunk's farthest |d|: {} px at 256², {} px at {}², x256 {} \
+             (mean |d| {} and {} px)",
+            r["algorithm"].as_str().unwrap_or(""),
+            r["chunk_px"],
+            num(r, "chunk_reach_256_px"),
+            num(r, "chunk_reach_px"),
+            r["size_px"],
+            num(r, "ratio_to_256"),
+            num(r, "mean_abs_d_256_px"),
+            num(r, "mean_abs_d_px"),
         );
     }
     for r in rows.iter().filter(|r| r["what"] == "jfa_passes") {
