@@ -2,9 +2,9 @@
 //! 256² and 512²: median time of a full compute, errors against `exact` (everywhere and inside the
 //! collision band |d| <= 2 px), wrong signs; `exact` on the 256² cave tiled 2 × 2 (the same
 //! distances on four times the pixels); `exact` by Meijster's lower envelope on every row (linear
-//! in the pixels) on both caves; how far exact's row search must look on each; the JFA's passes alone, per pixel and pass; dead reckoning's
-//! sweeps in each other form this CPU can run, against the one it takes; then incremental brush
-//! updates.
+//! in the pixels) on both caves; how far exact's row search must look on each; the JFA's passes
+//! alone, per pixel and pass; dead reckoning's sweeps in each other form this CPU can run,
+//! against the one it takes; then incremental brush updates.
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -267,7 +267,7 @@ fn exact_linear(
 /// chunk of [`EXACT_SEARCH_CHUNK_PX`] pixels of a row searches out to its farthest pixel's
 /// distance, so the mean of those maxima is the search's work per pixel (up to its steps of 4
 /// offsets), beside the plain mean |d|. The 512² cave draws the same shapes twice as fine, so
-/// both double: the part of the time that follows them grows 8-fold, not 4-fold.
+/// both grow (the mean |d| doubles), and so does the search's time per pixel.
 fn exact_reach(exacts: &[DistanceField]) -> anyhow::Result<Value> {
     let [x0, x1, ..] = exacts else {
         anyhow::bail!("the exact reach line needs the two caves");
