@@ -98,9 +98,10 @@ fn bench_field_quick_json_has_rows_with_units() {
     assert!(f("chunk_reach_256_px") >= f("mean_abs_d_256_px") && f("chunk_reach_px") >= f("mean_abs_d_px"), "{r}");
     // Same shapes twice as fine: the mean distance doubles (2.01 measured; ±10 % for what the
     // grid rounds, the 512² cave being drawn anew, not scaled).
-    assert!((1.8..2.2).contains(&(f("mean_abs_d_px") / f("mean_abs_d_256_px"))), "{r}");
+    let mean_growth = f("mean_abs_d_px") / f("mean_abs_d_256_px");
+    assert!((1.8..2.2).contains(&mean_growth), "{r}");
     // The chunks' reach grows, by less (1.68 measured): a chunk spans half as much of the shapes.
-    assert!(f("ratio_to_256") > 1.2 && f("ratio_to_256") < f("mean_abs_d_px") / f("mean_abs_d_256_px"), "{r}");
+    assert!(f("ratio_to_256") > 1.2 && f("ratio_to_256") < mean_growth, "{r}");
     // The JFA's passes alone, per pixel and pass: 9 passes at 512² against 8 at 256², so
     // 4 × 9/8 the work.
     let passes: Vec<_> = rows.iter().filter(|r| r["what"] == "jfa_passes").collect();
