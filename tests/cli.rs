@@ -296,6 +296,14 @@ fn check_passes_every_shipped_level_and_fails_a_broken_one_at_its_place() {
     let o = caldera(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains(&format!("check: {} stages, 0 failed", levels.len())), "{}", stdout(&o));
+    // The default stage has one emitter: counts are singular at 1.
+    assert!(
+        stdout(&o).contains(
+            "levels/default.rhai: 'First cave', 256×256, 9 terrain operations, 3157 particles, 1 emitter, 3 things"
+        ),
+        "{}",
+        stdout(&o)
+    );
     let mut args = vec!["fmt", "--check"];
     args.extend(levels.iter().map(|s| s.as_str()));
     let o = caldera(&args);

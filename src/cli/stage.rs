@@ -25,15 +25,15 @@ pub fn check(stages: &[std::path::PathBuf]) -> anyhow::Result<ExitCode> {
     for p in stages {
         match load_and_build(p) {
             Ok((s, w)) => println!(
-                "ok: {}: '{}', {}×{}, {} terrain operations, {} particles, {} emitters, {} things",
+                "ok: {}: '{}', {}×{}, {}, {}, {}, {}",
                 p.display(),
                 s.name,
                 s.width,
                 s.height,
-                s.terrain.len(),
-                w.scene.particles.len(),
-                s.emitters.len(),
-                s.things.len()
+                counted(s.terrain.len(), "terrain operation"),
+                counted(w.scene.particles.len(), "particle"),
+                counted(s.emitters.len(), "emitter"),
+                counted(s.things.len(), "thing")
             ),
             Err(e) => {
                 failed += 1;
@@ -45,6 +45,11 @@ pub fn check(stages: &[std::path::PathBuf]) -> anyhow::Result<ExitCode> {
         println!("check: {} stages, {failed} failed", stages.len());
     }
     Ok(if failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+/// `n` and the noun, plural unless `n` is 1 ("1 emitter", "3 emitters").
+fn counted(n: usize, noun: &str) -> String {
+    if n == 1 { format!("1 {noun}") } else { format!("{n} {noun}s") }
 }
 
 pub fn fmt(stages: &[std::path::PathBuf], check_only: bool) -> anyhow::Result<ExitCode> {
