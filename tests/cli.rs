@@ -64,7 +64,14 @@ fn field_bad_input_exits_1_and_names_the_file() {
 
 #[test]
 fn bad_command_lines_exit_2() {
-    for args in [&["frobnicate"][..], &["field"], &["bench", "nothing"], &["field", "x.png", "--no-such-flag"]] {
+    for args in [
+        &["frobnicate"][..],
+        &["field"],
+        &["bench", "nothing"],
+        &["field", "x.png", "--no-such-flag"],
+        // Nothing can be made under /proc: a parser that let 0 through fails to write, not pass.
+        &["run", "--scene", "pile-up", "--frames", "1", "--frames-dir", "/proc/caldera-frames", "--every", "0"],
+    ] {
         let o = caldera(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
     }

@@ -35,7 +35,8 @@ pub struct RunArgs {
     /// Write every K-th frame into this directory (frame-000000.png, …).
     #[arg(long)]
     pub frames_dir: Option<PathBuf>,
-    #[arg(long, default_value_t = 10)]
+    /// With --frames-dir: write frame 0, K, 2K, … (K at least 1).
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub every: u64,
     /// Width of the written frames, px (the height keeps the stage's aspect), at most 4096.
     #[arg(long, default_value_t = 512)]
@@ -154,7 +155,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         for (k, j) in jobs.iter_mut().enumerate() {
             j.push(sim.timing().job_ms[k]);
         }
-        let to_dir = a.frames_dir.as_ref().filter(|_| f % a.every.max(1) == 0);
+        let to_dir = a.frames_dir.as_ref().filter(|_| f % a.every == 0);
         // The last frames are rendered in turn so that the afterimage of the picture written
         // with --png has its history.
         let warm_last = a.png.is_some() && f + 8 >= a.frames;
