@@ -257,6 +257,7 @@ fn raster_writes_a_bitmap_and_art_per_template() {
     let again = dir.join("again");
     let o = caldera(&["raster", &inputs[0], "--out", again.to_str().unwrap(), "--size", "128", "--seed", "3"]);
     assert!(o.status.success());
+    assert!(stdout(&o).contains("raster: 1 input, 2 files written to"), "{}", stdout(&o));
     let name = std::path::Path::new(&inputs[0]).file_stem().unwrap().to_string_lossy().into_owned();
     let (a, b) = (
         std::fs::read(out.join(format!("{name}.png"))).unwrap(),

@@ -57,6 +57,11 @@ pub enum Command {
 }
 
 /// The stage `caldera edit` opens without an argument: the README's default stage.
+/// `n` and the noun, plural unless `n` is 1 ("1 emitter", "3 emitters"), for the summary lines.
+fn counted(n: usize, noun: &str) -> String {
+    if n == 1 { format!("1 {noun}") } else { format!("{n} {noun}s") }
+}
+
 fn default_stage() -> PathBuf {
     let here = PathBuf::from("levels/default.rhai");
     if here.is_file() { here } else { std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("levels/default.rhai") }

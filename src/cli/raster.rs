@@ -69,7 +69,12 @@ pub fn run(a: RasterArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    println!("raster: {} inputs, {written} files written to {}, {failed} failed", results.len(), a.out.display());
+    println!(
+        "raster: {}, {} written to {}, {failed} failed",
+        super::counted(results.len(), "input"),
+        super::counted(written, "file"),
+        a.out.display()
+    );
     Ok(if failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 

@@ -5,6 +5,7 @@
 use std::path::Path;
 use std::process::ExitCode;
 
+use super::counted;
 use caldera::stage::{self, Stage, StageError, TemplateLibrary};
 
 /// Loads `path` and builds its world (the wall bitmap and particles, no simulation).
@@ -45,11 +46,6 @@ pub fn check(stages: &[std::path::PathBuf]) -> anyhow::Result<ExitCode> {
         println!("check: {} stages, {failed} failed", stages.len());
     }
     Ok(if failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
-}
-
-/// `n` and the noun, plural unless `n` is 1 ("1 emitter", "3 emitters").
-fn counted(n: usize, noun: &str) -> String {
-    if n == 1 { format!("1 {noun}") } else { format!("{n} {noun}s") }
 }
 
 pub fn fmt(stages: &[std::path::PathBuf], check_only: bool) -> anyhow::Result<ExitCode> {
