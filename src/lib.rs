@@ -7,6 +7,7 @@
 //! data; the CLI and the editor orchestrate.
 
 pub mod atomic_file;
+pub mod capped_read;
 pub mod editor;
 pub mod field;
 pub mod fluid;

@@ -18,7 +18,7 @@ fn main() -> ExitCode {
     match cli::run(args) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("caldera: {e:#}");
+            eprintln!("caldera: {}", cli::message(&e));
             ExitCode::from(1)
         }
     }

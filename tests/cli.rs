@@ -63,6 +63,50 @@ fn field_bad_input_exits_1_and_names_the_file() {
 }
 
 #[test]
+fn an_unreadable_input_is_named_once_with_its_cause_once() {
+    let o = caldera(&["run", "/nonexistent/stage.rhai", "--frames", "1"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("/nonexistent/stage.rhai: cannot read"), "{e}");
+    assert_eq!(e.matches("No such file or directory").count(), 1, "the cause is repeated: {e}");
+}
+
+#[cfg(unix)]
+#[test]
+fn an_input_that_does_not_end_is_refused_at_its_size_limit() {
+    // /dev/zero reports no size and never ends: each loader stops at its cap instead of reading
+    // until memory runs out.
+    // Should a loader lose its cap, the child runs out of its 4 GiB of address space and fails
+    // this test, rather than eating the machine's memory.
+    let capped = |args: &[&str]| {
+        use std::os::unix::process::CommandExt;
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_caldera"));
+        c.args(args);
+        // SAFETY: setrlimit is async-signal-safe and touches only the child's own limits.
+        unsafe {
+            c.pre_exec(|| {
+                let lim = libc::rlimit { rlim_cur: 4 << 30, rlim_max: 4 << 30 };
+                if libc::setrlimit(libc::RLIMIT_AS, &lim) == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+            });
+        }
+        c.output().expect("run caldera")
+    };
+    for (args, limit) in [
+        (&["check", "/dev/zero"][..], "limit for a stage script"),
+        (&["run", "/dev/zero", "--frames", "1"], "limit for a stage script"),
+        (&["field", "/dev/zero"], "limit for a wall PNG"),
+    ] {
+        let o = capped(args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert!(
+            stderr(&o).contains("/dev/zero: cannot read: more than the") && stderr(&o).contains(limit),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+    }
+}
+
+#[test]
 fn bad_command_lines_exit_2() {
     for args in [
         &["frobnicate"][..],

@@ -57,6 +57,21 @@ pub enum Command {
 }
 
 /// The stage `caldera edit` opens without an argument: the README's default stage.
+/// An error and its causes on one line, as `{:#}` prints them, but each cause only if the text so
+/// far does not already say it: the library's errors name their cause in their own message
+/// ("FILE: cannot read: CAUSE"), which the chain would repeat.
+pub fn message(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
+}
+
 /// `n` and the noun, plural unless `n` is 1 ("1 emitter", "3 emitters"), for the summary lines.
 fn counted(n: usize, noun: &str) -> String {
     if n == 1 { format!("1 {noun}") } else { format!("{n} {noun}s") }

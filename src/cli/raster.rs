@@ -65,7 +65,7 @@ pub fn run(a: RasterArgs) -> anyhow::Result<ExitCode> {
             Ok(files) => written += files.len(),
             Err(e) => {
                 failed += 1;
-                eprintln!("caldera: {}: {e:#}", input.display());
+                eprintln!("caldera: {}: {}", input.display(), super::message(e));
             }
         }
     }

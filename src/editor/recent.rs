@@ -17,7 +17,9 @@ pub fn default_file() -> Option<PathBuf> {
 
 /// The list in `file` (missing or unreadable: empty), existing files only.
 pub fn load(file: &Path) -> Vec<PathBuf> {
-    std::fs::read_to_string(file)
+    crate::capped_read::read_capped(file, 1 << 20, "the recent-files list")
+        .ok()
+        .and_then(|b| String::from_utf8(b).ok())
         .map(|t| {
             t.lines().filter(|l| !l.trim().is_empty()).map(PathBuf::from).filter(|p| p.is_file()).take(MAX).collect()
         })

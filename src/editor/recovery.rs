@@ -75,5 +75,7 @@ pub fn install_panic_hook() {
 
 /// A recovery file left by an earlier session, if any.
 pub fn pending(path: &Path) -> Option<String> {
-    std::fs::read_to_string(path).ok().filter(|t| !t.trim().is_empty())
+    let max = crate::stage::script::engine::Limits::default().max_bytes;
+    let bytes = crate::capped_read::read_capped(path, max, "a recovery file").ok()?;
+    String::from_utf8(bytes).ok().filter(|t| !t.trim().is_empty())
 }

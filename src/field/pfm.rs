@@ -7,6 +7,9 @@ use super::{DistanceField, FieldError};
 use crate::atomic_file::{AtomicOptions, write_atomic};
 use crate::terrain::{MAX_SIDE, encode_grey_png};
 
+/// The largest PFM read: a field of the largest map (one f32 a pixel) and room for its header.
+const MAX_PFM_BYTES: u64 = (MAX_SIDE * MAX_SIDE * 4 + 4096) as u64;
+
 impl DistanceField {
     /// The PFM bytes: header `Pf\n<w> <h>\n-1.0\n`, then f32 little-endian, bottom row first.
     pub fn encode_pfm(&self) -> Vec<u8> {
@@ -35,7 +38,8 @@ impl DistanceField {
     /// Reads a grey PFM written by any tool (either endianness). The saturation of the loaded field
     /// is the largest magnitude it holds.
     pub fn load_pfm(path: &Path) -> Result<DistanceField, FieldError> {
-        let bytes = std::fs::read(path).map_err(|cause| FieldError::Read { path: path.into(), cause })?;
+        let bytes = crate::capped_read::read_capped(path, MAX_PFM_BYTES, "a PFM field")
+            .map_err(|cause| FieldError::Read { path: path.into(), cause })?;
         Self::decode_pfm(&bytes).map_err(|message| FieldError::BadPfm { path: path.into(), message })
     }
 

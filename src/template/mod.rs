@@ -146,7 +146,7 @@ impl Template {
         if size > MAX_BYTES {
             return Err(TemplateError::TooLarge { file: path.to_path_buf(), size, max: MAX_BYTES });
         }
-        let bytes = std::fs::read(path).map_err(io)?;
+        let bytes = crate::capped_read::read_capped(path, MAX_BYTES, "a template").map_err(io)?;
         let text = String::from_utf8(bytes).map_err(|e| TemplateError::Template {
             file: path.to_path_buf(),
             message: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),

@@ -21,7 +21,8 @@ impl WallMap {
                 message: format!("file is {} bytes, more than the {} allowed", meta.len(), MAX_FILE_BYTES),
             });
         }
-        let bytes = std::fs::read(path).map_err(|cause| TerrainError::Read { path: path.into(), cause })?;
+        let bytes = crate::capped_read::read_capped(path, MAX_FILE_BYTES, "a wall PNG")
+            .map_err(|cause| TerrainError::Read { path: path.into(), cause })?;
         Self::decode_png(&bytes).map_err(|e| match e {
             TerrainError::Decode { message, .. } => TerrainError::Decode { path: path.into(), message },
             TerrainError::Size { width, height, max } => TerrainError::BadImage {

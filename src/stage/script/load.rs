@@ -203,7 +203,8 @@ pub fn load(path: &Path) -> Result<Stage, StageError> {
     if meta.len() > limits.max_bytes {
         return Err(StageError::TooLarge { file: path.to_path_buf(), size: meta.len(), max: limits.max_bytes });
     }
-    let bytes = std::fs::read(path).map_err(|source| StageError::Read { file: path.to_path_buf(), source })?;
+    let bytes = crate::capped_read::read_capped(path, limits.max_bytes, "a stage script")
+        .map_err(|source| StageError::Read { file: path.to_path_buf(), source })?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let before = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
