@@ -69,6 +69,16 @@ fn an_unreadable_input_is_named_once_with_its_cause_once() {
     let e = stderr(&o);
     assert!(e.contains("/nonexistent/stage.rhai: cannot read"), "{e}");
     assert_eq!(e.matches("No such file or directory").count(), 1, "the cause is repeated: {e}");
+    // Nor is the file named twice, where the command's own words would name it again.
+    let out = temp_dir("cli-named-once");
+    let o = caldera(&["raster", "/nonexistent/t.svg", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(stderr(&o).matches("/nonexistent/t.svg").count(), 1, "{}", stderr(&o));
+    let o = caldera(&["field", repo("tests/data/cave256.png").to_str().unwrap(), "--out", "/proc/caldera.pfm"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(stderr(&o).matches("/proc/caldera.pfm").count(), 1, "{}", stderr(&o));
+    let o = caldera(&["fmt", "--check", "/nonexistent/s.rhai"]);
+    assert!(stdout(&o).contains("fmt: 1 stage, 0 not canonical, 1 failed"), "{}", stdout(&o));
 }
 
 #[cfg(unix)]

@@ -4,7 +4,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::Context;
 use caldera::field::{Algorithm, FieldEngine, FieldSettings, PICTURE_LEVELS_PER_PX};
 use caldera::terrain::WallMap;
 
@@ -39,7 +38,8 @@ pub fn run(a: FieldArgs) -> anyhow::Result<ExitCode> {
     let field = engine.compute(&wall);
     let ms = t.elapsed().as_secs_f64() * 1e3;
     if let Some(out) = &a.out {
-        field.save_pfm(out).with_context(|| format!("writing {}", out.display()))?;
+        // The library's error names the file and the cause.
+        field.save_pfm(out)?;
     }
     if let Some(png) = &a.png {
         field.save_picture_png(png)?;

@@ -65,7 +65,9 @@ pub fn run(a: RasterArgs) -> anyhow::Result<ExitCode> {
             Ok(files) => written += files.len(),
             Err(e) => {
                 failed += 1;
-                eprintln!("caldera: {}: {}", input.display(), super::message(e));
+                // Most errors name the input themselves ("FILE:LINE:COL: ...").
+                let (name, m) = (input.display().to_string(), super::message(e));
+                if m.contains(&name) { eprintln!("caldera: {m}") } else { eprintln!("caldera: {name}: {m}") }
             }
         }
     }

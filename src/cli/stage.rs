@@ -43,7 +43,7 @@ pub fn check(stages: &[std::path::PathBuf]) -> anyhow::Result<ExitCode> {
         }
     }
     if stages.len() > 1 {
-        println!("check: {} stages, {failed} failed", stages.len());
+        println!("check: {}, {failed} failed", counted(stages.len(), "stage"));
     }
     Ok(if failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
@@ -76,8 +76,8 @@ pub fn fmt(stages: &[std::path::PathBuf], check_only: bool) -> anyhow::Result<Ex
         }
     }
     println!(
-        "fmt: {} stages, {changed} {}, {failed} failed",
-        stages.len(),
+        "fmt: {}, {changed} {}, {failed} failed",
+        counted(stages.len(), "stage"),
         if check_only { "not canonical" } else { "rewritten" }
     );
     Ok(if failed > 0 || (check_only && changed > 0) { ExitCode::from(1) } else { ExitCode::SUCCESS })
