@@ -56,7 +56,6 @@ pub enum Command {
     Bench(bench::BenchArgs),
 }
 
-/// The stage `caldera edit` opens without an argument: the README's default stage.
 /// An error and its causes on one line, as `{:#}` prints them, but each cause only if the text so
 /// far does not already say it: the library's errors name their cause in their own message
 /// ("FILE: cannot read: CAUSE"), which the chain would repeat.
@@ -77,6 +76,7 @@ fn counted(n: usize, noun: &str) -> String {
     if n == 1 { format!("1 {noun}") } else { format!("{n} {noun}s") }
 }
 
+/// The stage `caldera edit` opens without an argument: the README's default stage.
 fn default_stage() -> PathBuf {
     let here = PathBuf::from("levels/default.rhai");
     if here.is_file() { here } else { std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("levels/default.rhai") }

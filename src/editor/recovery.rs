@@ -75,7 +75,8 @@ pub fn install_panic_hook() {
 
 /// A recovery file left by an earlier session, if any.
 pub fn pending(path: &Path) -> Option<String> {
-    let max = crate::stage::script::engine::Limits::default().max_bytes;
-    let bytes = crate::capped_read::read_capped(path, max, "a recovery file").ok()?;
+    // Far above any stage's script (4 MiB loads), so that no real recovery is ever dropped; the
+    // cap only keeps a file that does not end from filling memory.
+    let bytes = crate::capped_read::read_capped(path, 64 << 20, "a recovery file").ok()?;
     String::from_utf8(bytes).ok().filter(|t| !t.trim().is_empty())
 }
