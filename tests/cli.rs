@@ -85,9 +85,8 @@ fn an_unreadable_input_is_named_once_with_its_cause_once() {
 #[test]
 fn an_input_that_does_not_end_is_refused_at_its_size_limit() {
     // /dev/zero reports no size and never ends: each loader stops at its cap instead of reading
-    // until memory runs out.
-    // Should a loader lose its cap, the child runs out of its 4 GiB of address space and fails
-    // this test, rather than eating the machine's memory.
+    // until memory runs out. Should a loader lose its cap, the child runs out of its 4 GiB of
+    // address space and fails this test, rather than eating the machine's memory.
     let capped = |args: &[&str]| {
         use std::os::unix::process::CommandExt;
         let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_caldera"));
