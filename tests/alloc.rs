@@ -91,7 +91,8 @@ fn main() {
     {
         let n = allocations(name, workers, warm, frames);
         let verdict = if n == 0 { "ok" } else { "FAILED" };
-        println!("alloc: {name}, {workers} workers, {frames} frames after {warm}: {n} allocations ... {verdict}");
+        let on = if workers == 1 { "1 worker".to_string() } else { format!("{workers} workers") };
+        println!("alloc: {name}, {on}, {frames} frames after {warm}: {n} allocations ... {verdict}");
         if n != 0 {
             failed += 1;
         }

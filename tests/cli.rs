@@ -273,6 +273,14 @@ fn run_json_reports_the_contract_fields_and_a_frame_png() {
 }
 
 #[test]
+fn run_prints_a_summary_line() {
+    let o = caldera(&["run", "--scene", "pile-up", "--frames", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).starts_with("pile-up: 1 frame, 1000 particles, frame median "), "{}", stdout(&o));
+    assert!(stdout(&o).contains(" 0 non-finite, 0 inside walls, max speed "), "{}", stdout(&o));
+}
+
+#[test]
 fn run_with_bad_input_exits_1() {
     let o = caldera(&["run", "--scene", "no-such-scene"]);
     assert_eq!(o.status.code(), Some(1));

@@ -234,9 +234,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         println!("{j}");
     } else if !a.hash {
         println!(
-            "{name}: {} frames, {} particles, frame median {:.3} ms, {} non-finite, {} inside walls, max speed {:.2} px/frame",
-            a.frames,
-            stats.particles,
+            "{name}: {}, {}, frame median {:.3} ms, {} non-finite, {} inside walls, max speed {:.2} px/frame",
+            super::counted(a.frames as usize, "frame"),
+            super::counted(stats.particles, "particle"),
             median(&mut frame_ms, 0.5),
             stats.nan_particles,
             stats.inside_walls,
